@@ -1,0 +1,175 @@
+"""The one in-memory type for a recorded or simulated drive: :class:`SensorLog`."""
+
+from __future__ import annotations
+
+import datetime as _dt
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+
+from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
+from fuzzynav.validation import (
+    DEFAULT_MAX_GAP_PERIODS,
+    Origin,
+    validate_imu_frame,
+    validate_reference_frame,
+)
+
+_IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class Place:
+    """Where a drive happened: geodetic latitude and longitude (deg, WGS84), altitude (m)."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class LogMetadata:
+    """What is known about a drive besides its samples.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Nominal IMU rate (Hz): the inverse of the median sample period.
+    source : str
+        Where the samples came from (file path, ``"simulator: paper"``, ...).
+    units : dict
+        The units the source used before conversion to SI at the edge, e.g.
+        ``{"acc": "g", "gyr": "rad/s", "mag": "uT"}``.
+    mounting : tuple of tuples
+        ``C_bs``, the rotation from sensor axes to body FRD already applied to the samples.
+    place : Place or None
+        Where the drive was, when known (needed for the World Magnetic Model).
+    date : datetime.date or None
+        When the drive was, when known.
+    description : str
+        Free text.
+    """
+
+    rate_hz: float
+    source: str = ""
+    units: dict[str, str] = field(
+        default_factory=lambda: {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT"}
+    )
+    mounting: tuple[tuple[float, float, float], ...] = _IDENTITY
+    place: Place | None = None
+    date: _dt.date | None = None
+    description: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class SensorLog:
+    """A drive: the IMU table, an optional GNSS reference and metadata.
+
+    ``imu`` holds DESIGN.md's canonical columns ``t acc_x acc_y acc_z gyr_x gyr_y gyr_z`` and,
+    optionally, ``mag_x mag_y mag_z`` (s, m/s², rad/s, µT); ``reference`` holds ``t`` and
+    ``lat lon`` and/or ``north east`` and optionally ``alt speed course`` (s, deg, m, m/s, rad).
+    Both are validated on construction; build from arrays with :meth:`from_arrays` or read files
+    with :func:`fuzzynav.read_log`.
+    """
+
+    imu: pd.DataFrame
+    metadata: LogMetadata
+    reference: pd.DataFrame | None = None
+
+    @classmethod
+    def from_frames(
+        cls,
+        imu: pd.DataFrame,
+        *,
+        reference: pd.DataFrame | None = None,
+        metadata: LogMetadata | None = None,
+        origin: Origin | None = None,
+        reference_origin: Origin | None = None,
+        max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
+        check_units: bool = True,
+    ) -> SensorLog:
+        """Validate canonical tables and wrap them; ``metadata.rate_hz`` is taken from the data."""
+        origin = origin or Origin("SensorLog.imu")
+        imu = validate_imu_frame(
+            imu, origin, max_gap_periods=max_gap_periods, check_units=check_units
+        )
+        if reference is not None:
+            reference = validate_reference_frame(
+                reference, reference_origin or Origin("SensorLog.reference")
+            )
+        rate = 1.0 / float(np.median(np.diff(imu["t"].to_numpy())))
+        metadata = replace(metadata or LogMetadata(rate_hz=rate), rate_hz=rate)
+        return cls(imu=imu, metadata=metadata, reference=reference)
+
+    @classmethod
+    def from_arrays(
+        cls,
+        t: ArrayLike,
+        acc: ArrayLike,
+        gyr: ArrayLike,
+        mag: ArrayLike | None = None,
+        *,
+        reference: pd.DataFrame | None = None,
+        metadata: LogMetadata | None = None,
+        max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
+        check_units: bool = True,
+    ) -> SensorLog:
+        """Build a log from arrays in SI units: ``t`` (n,), ``acc``/``gyr``/``mag`` (n, 3)."""
+        columns = {"t": np.asarray(t, float)}
+        groups = [(ACC_COLUMNS, acc), (GYR_COLUMNS, gyr)]
+        if mag is not None:
+            groups.append((MAG_COLUMNS, mag))
+        for names, values in groups:
+            values = np.asarray(values, float).reshape(-1, 3)
+            columns.update({name: values[:, i] for i, name in enumerate(names)})
+        return cls.from_frames(
+            pd.DataFrame(columns),
+            reference=reference,
+            metadata=metadata,
+            max_gap_periods=max_gap_periods,
+            check_units=check_units,
+        )
+
+    @property
+    def t(self) -> NDArray[np.float64]:
+        """Sample times (s)."""
+        return self.imu["t"].to_numpy()
+
+    @property
+    def acc(self) -> NDArray[np.float64]:
+        """Specific force f_b (m/s²), shape (n, 3)."""
+        return self.imu[list(ACC_COLUMNS)].to_numpy()
+
+    @property
+    def gyr(self) -> NDArray[np.float64]:
+        """Body rate ω_b (rad/s), shape (n, 3)."""
+        return self.imu[list(GYR_COLUMNS)].to_numpy()
+
+    @property
+    def has_magnetometer(self) -> bool:
+        """Whether the log has the three magnetometer columns."""
+        return all(c in self.imu.columns for c in MAG_COLUMNS)
+
+    @property
+    def mag(self) -> NDArray[np.float64] | None:
+        """Magnetic field (µT), shape (n, 3), or ``None`` without a magnetometer."""
+        return self.imu[list(MAG_COLUMNS)].to_numpy() if self.has_magnetometer else None
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last sample (s)."""
+        t = self.t
+        return float(t[-1] - t[0])
+
+    def __len__(self) -> int:
+        return len(self.imu)
+
+    def __repr__(self) -> str:
+        mag = "with magnetometer" if self.has_magnetometer else "no magnetometer"
+        ref = f"{len(self.reference)} reference fixes" if self.reference is not None else "no reference"
+        return (
+            f"SensorLog({len(self)} samples, {self.duration:.1f} s at {self.metadata.rate_hz:.4g} Hz, "
+            f"{mag}, {ref}, source={self.metadata.source!r})"
+        )

@@ -1,0 +1,203 @@
+"""Named scenarios: documented segment tables for the drives the project tests on.
+
+Each scenario is deterministic (the seeds draw only sensor errors and noise); ``fuzzynav simulate
+--scenario NAME --dump-scenario FILE`` writes one as TOML to start a table of one's own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from fuzzynav.errors import ScenarioError
+from fuzzynav.sim.segments import Scenario, Segment
+
+
+def _stop(duration: float, engine: str = "idle") -> Segment:
+    return Segment("stop", duration=duration, engine=engine)
+
+
+def _go(speed: float, accel: float = 1.5) -> Segment:
+    return Segment("accelerate", speed=speed, accel=accel)
+
+
+def _brake(speed: float = 0.0, accel: float = 2.0) -> Segment:
+    return Segment("brake", speed=speed, accel=accel)
+
+
+def _cruise(duration: float) -> Segment:
+    return Segment("cruise", duration=duration)
+
+
+def _turn(direction: str, angle: float = 90.0, radius: float = 15.0, bank: float | None = None) -> Segment:
+    return Segment("turn", direction=direction, angle=angle, radius=radius, bank=bank)
+
+
+def paper() -> Scenario:
+    """The paper's test: a van in a parking lot, about 6 minutes, 4 stops during the drive."""
+    segments = (
+        _stop(30.0),  # alignment at the start, engine idling
+        _go(6.0, 1.2), _cruise(12.0), _turn("right", 90, 15), _cruise(8.0), _brake(accel=1.5),
+        _stop(20.0),  # stop 1
+        _go(8.0, 1.5), _cruise(10.0), _turn("left", 90, 20), _cruise(12.0),
+        _turn("left", 90, 15), _cruise(4.0), _brake(accel=1.8),
+        _stop(15.0),  # stop 2
+        _go(7.0, 1.3), _cruise(6.0), _turn("right", 180, 18), _cruise(14.0), _brake(accel=1.6),
+        _stop(25.0),  # stop 3
+        _go(6.0, 1.2), _turn("right", 90, 12), _cruise(8.0), _turn("left", 90, 12),
+        _cruise(10.0), _brake(accel=1.5),
+        _stop(12.0),  # stop 4
+        _go(5.0, 1.0), _cruise(8.0), _turn("right", 90, 10), _cruise(5.0), _brake(accel=1.2),
+        _stop(20.0, engine="off"),  # parked at the end
+    )
+    return Scenario(
+        name="paper",
+        description=(
+            "A van in a parking lot at the University of Calgary, as in Wang & Gao's field test: "
+            "30 s alignment, then about 5 minutes of driving at 5-8 m/s with right and left turns "
+            "(radius 10-20 m) and 4 stops of 12-25 s, parked with the engine off at the end."
+        ),
+        segments=segments,
+        initial_heading_deg=30.0,
+        disturbances_per_hour=6.0,
+    )
+
+
+def urban() -> Scenario:
+    """15 minutes of stop-and-go: traffic-light stops of 5-60 s and right-angle turns."""
+    stops = (35, 5, 60, 12, 45, 8, 25, 50, 15)
+    turns = ("right", None, "left", "right", None, "left", "left", None, "right")
+    cruise = (22, 32, 17, 27, 29, 19, 22, 32, 19)
+    segments: list[Segment] = [_stop(20.0)]
+    for stop, turn, cruise_s in zip(stops, turns, cruise, strict=True):
+        segments += [_go(13.9, 1.8), _cruise(cruise_s)]
+        if turn is not None:
+            segments += [_brake(5.0, 2.0), _turn(turn, 90, 11), _go(11.0, 1.5), _cruise(8.0)]
+        segments += [_brake(accel=2.2), _stop(float(stop))]
+    return Scenario(
+        name="urban",
+        description=(
+            "15 minutes of city driving: up to 50 km/h between traffic lights, 9 stops of 5-60 s, "
+            "6 right-angle turns (radius 11 m at 5 m/s), ordinary road roughness."
+        ),
+        segments=tuple(segments),
+        place=paper().place,
+        initial_heading_deg=0.0,
+        disturbances_per_hour=20.0,
+    )
+
+
+def highway() -> Scenario:
+    """10 minutes of smooth cruising with lane changes and no stop after the start."""
+    segments: list[Segment] = [
+        _stop(20.0),
+        _go(15.0, 2.0), Segment("turn", direction="right", angle=40, radius=120),
+        _go(30.0, 1.5), Segment("cruise", duration=30.0, roughness=0.6),
+    ]
+    pattern = (
+        Segment("lane_change", direction="left", width=3.5, duration=6.0), _cruise(35.0),
+        Segment("turn", direction="right", angle=12, radius=1200), _cruise(30.0),
+        Segment("lane_change", direction="right", width=3.5, duration=5.0), _cruise(40.0),
+        Segment("accelerate", speed=33.0, accel=0.5), _cruise(25.0),
+        Segment("turn", direction="left", angle=15, radius=1500), _cruise(30.0),
+        Segment("brake", speed=28.0, accel=0.6), _cruise(30.0),
+        Segment("lane_change", direction="left", width=3.5, duration=6.0), _cruise(20.0),
+        Segment("accelerate", speed=30.0, accel=0.4),
+    )
+    segments += list(pattern) + list(pattern[:9])
+    return Scenario(
+        name="highway",
+        description=(
+            "10 minutes on a smooth motorway (roughness 0.6) at 28-33 m/s: on-ramp from a stop, "
+            "then lane changes and gentle curves (radius 1.2-1.5 km), no stop after the start; "
+            "the hard case for a jerk-based stop detector."
+        ),
+        segments=tuple(segments),
+        initial_heading_deg=90.0,
+        disturbances_per_hour=12.0,
+    )
+
+
+def hilly() -> Scenario:
+    """Grades up to 10 %, stops on slopes and banked curves."""
+    g = Segment
+    segments = (
+        _stop(20.0),
+        _go(10.0), g("grade", grade=6.0, distance=60.0), _cruise(15.0),
+        g("grade", grade=10.0, distance=50.0), _cruise(8.0), _brake(accel=1.5),
+        _stop(20.0),  # stopped on a 10 % climb
+        _go(9.0, 1.2), g("grade", grade=2.0, distance=60.0),
+        _turn("right", 90, 40, bank=5.0), g("bank", bank=3.0, duration=4.0), _cruise(10.0),
+        g("bank", bank=0.0, duration=4.0), g("grade", grade=-8.0, distance=70.0), _cruise(12.0),
+        _brake(accel=1.5),
+        _stop(15.0),  # stopped on an 8 % descent
+        _go(11.0), _turn("left", 120, 45, bank=6.0), g("grade", grade=-3.0, distance=50.0),
+        _cruise(10.0), g("grade", grade=7.0, distance=80.0), _turn("right", 60, 50, bank=4.0),
+        _cruise(10.0), _brake(accel=1.8),
+        _stop(18.0),  # stopped on a 7 % climb
+        _go(10.0), g("grade", grade=0.0, distance=60.0), _turn("left", 90, 35, bank=5.0),
+        g("grade", grade=-10.0, distance=60.0), _cruise(8.0), g("grade", grade=0.0, distance=60.0),
+        _cruise(10.0), _brake(accel=1.5),
+        _stop(15.0, engine="off"),
+    )
+    return Scenario(
+        name="hilly",
+        description=(
+            "About 7 minutes on hill roads: grades from -10 % to +10 %, three stops on slopes "
+            "(+10 %, -8 %, +7 %), banked curves (4-6 deg) and a banked straight (3 deg)."
+        ),
+        segments=segments,
+        initial_heading_deg=200.0,
+        roughness=1.2,
+    )
+
+
+def calibration() -> Scenario:
+    """Two full circles each way and a figure-eight with stops, for magnetometer/mounting calibration."""
+    segments = (
+        _stop(20.0),
+        _go(4.0, 1.0), _turn("right", 720, 12), _brake(accel=1.0), _stop(10.0),
+        _go(4.0, 1.0), _turn("left", 720, 12), _brake(accel=1.0), _stop(10.0),
+        _go(4.0, 1.0), _turn("right", 360, 10), _turn("left", 360, 10), _brake(accel=1.0),
+        _stop(10.0), _go(4.0, 1.0), _turn("right", 360, 10), _turn("left", 360, 10),
+        _brake(accel=1.0), _stop(15.0, engine="off"),
+    )
+    return Scenario(
+        name="calibration",
+        description=(
+            "The once-per-installation calibration drive in an empty parking lot at 4 m/s: two "
+            "full circles to the right, two to the left (radius 12 m), then a figure-eight twice "
+            "(radius 10 m), with stops between; heading diversity for hard/soft-iron and mounting fits."
+        ),
+        segments=segments,
+        disturbances_per_hour=0.0,
+    )
+
+
+def static() -> Scenario:
+    """Two hours parked with the engine off: no motion, no vibration (sensor error studies)."""
+    return Scenario(
+        name="static",
+        description="Two hours parked with the engine off: the sensors' own errors alone.",
+        segments=(_stop(7200.0, engine="off"),),
+        disturbances_per_hour=0.0,
+    )
+
+
+SCENARIOS: dict[str, Callable[[], Scenario]] = {
+    "paper": paper,
+    "urban": urban,
+    "highway": highway,
+    "hilly": hilly,
+    "calibration": calibration,
+    "static": static,
+}
+
+
+def named_scenario(name: str) -> Scenario:
+    """The named scenario ``name`` (one of :data:`SCENARIOS`)."""
+    try:
+        return SCENARIOS[name]()
+    except KeyError:
+        raise ScenarioError(
+            f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)} or pass a segment table"
+        ) from None

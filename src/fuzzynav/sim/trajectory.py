@@ -1,0 +1,367 @@
+"""Truth trajectories of a land vehicle from a segment table.
+
+The vehicle moves along its body x axis (no side slip, no vertical slip: the paper's constrained
+motion, eq. 7-9, holds exactly). Four channels describe it: forward speed v, heading ψ, pitch θ
+(the road grade, atan(grade/100)) and roll φ (the road bank). Each segment changes a channel by a
+smooth shape (see :mod:`~fuzzynav.sim.profiles`) and holds the others, so every quantity and its
+time derivative is known in closed form at any time:
+
+* velocity ``v_n = v (cos θ cos ψ, cos θ sin ψ, -sin θ)``;
+* acceleration ``a_n = d v_n / dt`` from v̇, θ̇, ψ̇;
+* specific force ``f_b = C_bn (a_n - g_n)`` with ``g_n = (0, 0, g)``;
+* body rates ``ω_b`` from the Euler angles and their rates (the inverse of eq. 1-3).
+
+Position is the integral of ``v_n``, by 3-point Gauss-Legendre quadrature on each sample interval.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fuzzynav.conventions import STANDARD_GRAVITY
+from fuzzynav.errors import ScenarioError
+from fuzzynav.rotations import body_rates_from_euler_rates, dcm_from_euler
+from fuzzynav.sim.profiles import (
+    HOLD,
+    PULSE,
+    PULSE_AREA,
+    STEP,
+    STEP_PEAK_SLOPE,
+    shape_slope,
+    shape_value,
+)
+from fuzzynav.sim.segments import Scenario, Segment
+
+SPEED, YAW, PITCH, ROLL = range(4)
+
+#: Defaults of segment fields left empty.
+DEFAULT_ACCEL = 1.5  # m/s², accelerate
+DEFAULT_DECEL = 2.0  # m/s², brake
+DEFAULT_TURN_ANGLE = 90.0  # deg
+DEFAULT_TURN_RADIUS = 15.0  # m
+DEFAULT_LANE_WIDTH = 3.5  # m
+DEFAULT_LANE_CHANGE_DURATION = 5.0  # s
+
+#: Plausibility limits: a segment beyond them is rejected with a message.
+MAX_LATERAL_ACCEL = 8.0  # m/s², about 0.8 g
+MAX_GRADE = 30.0  # %
+MAX_BANK = 15.0  # deg
+MAX_ACCEL = 8.0  # m/s²
+MAX_SPEED = 70.0  # m/s
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A compiled segment table: per segment its start, length and channel transitions.
+
+    Attributes
+    ----------
+    start, duration : ndarray, shape (m,)
+        Segment start times and lengths (s).
+    base, delta : ndarray, shape (m, 4)
+        Channel values at the segment start and the shape's amplitude (speed m/s, yaw/pitch/roll
+        rad), channels ordered speed, yaw, pitch, roll.
+    shape : ndarray of int8, shape (m, 4)
+        ``HOLD``, ``STEP`` or ``PULSE`` per channel.
+    engine_on : ndarray of bool, shape (m,)
+    roughness : ndarray, shape (m,)
+    kinds : tuple of str
+    """
+
+    start: NDArray[np.float64]
+    duration: NDArray[np.float64]
+    base: NDArray[np.float64]
+    delta: NDArray[np.float64]
+    shape: NDArray[np.int8]
+    engine_on: NDArray[np.bool_]
+    roughness: NDArray[np.float64]
+    kinds: tuple[str, ...]
+
+    @property
+    def total_duration(self) -> float:
+        """Length of the whole drive (s)."""
+        return float(self.start[-1] + self.duration[-1])
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Error-free motion at sample times ``t``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Times (s).
+    roll, pitch, yaw : ndarray, shape (n,)
+        Attitude (rad); ``yaw`` is continuous (not wrapped).
+    speed, speed_rate : ndarray, shape (n,)
+        Forward speed (m/s) and its rate (m/s²).
+    vel_n : ndarray, shape (n, 3)
+        Velocity in NED (m/s).
+    specific_force_b, rate_b : ndarray, shape (n, 3)
+        True specific force (m/s²) and body rate (rad/s) in body FRD.
+    engine_on : ndarray of bool, shape (n,)
+    roughness : ndarray, shape (n,)
+    """
+
+    t: NDArray[np.float64]
+    roll: NDArray[np.float64]
+    pitch: NDArray[np.float64]
+    yaw: NDArray[np.float64]
+    speed: NDArray[np.float64]
+    speed_rate: NDArray[np.float64]
+    vel_n: NDArray[np.float64]
+    specific_force_b: NDArray[np.float64]
+    rate_b: NDArray[np.float64]
+    engine_on: NDArray[np.bool_]
+    roughness: NDArray[np.float64]
+
+
+def compile_scenario(scenario: Scenario) -> Plan:
+    """Turn a segment table into a :class:`Plan`, checking that each segment is drivable.
+
+    Raises
+    ------
+    ScenarioError
+        A segment that cannot be driven from the state the previous ones left (a stop while
+        moving, a turn while stopped, a turn too tight for the speed, ...), naming the segment.
+    """
+    if not scenario.segments:
+        raise ScenarioError(f"scenario {scenario.name!r}: no segments")
+    state = np.array([0.0, math.radians(scenario.initial_heading_deg), 0.0, 0.0])
+    roughness = scenario.roughness
+    rows = []
+    t = 0.0
+    for number, segment in enumerate(scenario.segments, start=1):
+        where = f"scenario {scenario.name!r}, segment {number} ({segment.kind})"
+        if segment.roughness is not None:
+            if segment.roughness < 0:
+                raise ScenarioError(f"{where}: roughness must be >= 0")
+            roughness = segment.roughness
+        duration, delta, shape, engine_on = _segment_transition(segment, state, where)
+        if not duration > 0:
+            raise ScenarioError(f"{where}: duration must be > 0 s (got {duration:g})")
+        rows.append((t, duration, state.copy(), delta, shape, engine_on, roughness, segment.kind))
+        state = state + np.where(shape == STEP, delta, 0.0)
+        if state[SPEED] < 1e-9:  # a brake to 0 ends exactly at rest
+            state[SPEED] = 0.0
+        t += duration
+    start, dur, base, dlt, shp, eng, rough, kinds = zip(*rows, strict=True)
+    return Plan(
+        start=np.array(start),
+        duration=np.array(dur),
+        base=np.array(base),
+        delta=np.array(dlt),
+        shape=np.array(shp, dtype=np.int8),
+        engine_on=np.array(eng, dtype=bool),
+        roughness=np.array(rough),
+        kinds=tuple(kinds),
+    )
+
+
+def _need(segment: Segment, name: str, where: str) -> float:
+    value = getattr(segment, name)
+    if value is None:
+        raise ScenarioError(f"{where}: needs {name!r}")
+    return float(value)
+
+
+def _moving_length(segment: Segment, speed: float, where: str) -> float:
+    if segment.duration is not None:
+        return float(segment.duration)
+    if segment.distance is not None:
+        return float(segment.distance) / speed
+    raise ScenarioError(f"{where}: needs 'duration' (s) or 'distance' (m)")
+
+
+def _side(segment: Segment, where: str) -> float:
+    if segment.direction not in ("left", "right"):
+        raise ScenarioError(f"{where}: direction must be 'left' or 'right' (got {segment.direction!r})")
+    return 1.0 if segment.direction == "right" else -1.0
+
+
+def _segment_transition(
+    segment: Segment, state: NDArray[np.float64], where: str
+) -> tuple[float, NDArray[np.float64], NDArray[np.int8], bool]:
+    """Duration (s), channel amplitudes, shapes and engine state of one segment."""
+    speed = float(state[SPEED])
+    delta = np.zeros(4)
+    shape = np.full(4, HOLD, dtype=np.int8)
+    kind = segment.kind
+    if kind == "stop":
+        if speed > 0:
+            raise ScenarioError(
+                f"{where}: the vehicle is moving at {speed:.1f} m/s; put a 'brake' segment before it"
+            )
+        engine = segment.engine or "idle"
+        if engine not in ("idle", "off"):
+            raise ScenarioError(f"{where}: engine must be 'idle' or 'off' (got {engine!r})")
+        return _need(segment, "duration", where), delta, shape, engine == "idle"
+    if kind in ("accelerate", "brake"):
+        accelerating = kind == "accelerate"
+        target = segment.speed if segment.speed is not None else (None if accelerating else 0.0)
+        if target is None:
+            raise ScenarioError(f"{where}: needs 'speed' (target, m/s)")
+        if not 0.0 <= target <= MAX_SPEED:
+            raise ScenarioError(f"{where}: speed {target:g} m/s is outside 0-{MAX_SPEED:g} m/s")
+        if accelerating and target <= speed:
+            raise ScenarioError(
+                f"{where}: target speed {target:g} m/s is not above the current {speed:g} m/s"
+            )
+        if not accelerating and target >= speed:
+            raise ScenarioError(
+                f"{where}: target speed {target:g} m/s is not below the current {speed:g} m/s"
+            )
+        peak = segment.accel if segment.accel is not None else (
+            DEFAULT_ACCEL if accelerating else DEFAULT_DECEL
+        )
+        if not 0.0 < peak <= MAX_ACCEL:
+            raise ScenarioError(f"{where}: accel {peak:g} m/s² is outside (0, {MAX_ACCEL:g}]")
+        change = target - speed
+        duration = segment.duration or STEP_PEAK_SLOPE * abs(change) / peak
+        delta[SPEED], shape[SPEED] = change, STEP
+        return duration, delta, shape, True
+    if speed <= 0:
+        raise ScenarioError(f"{where}: the vehicle is stopped; put an 'accelerate' segment before it")
+    if kind == "cruise":
+        return _moving_length(segment, speed, where), delta, shape, True
+    if kind == "turn":
+        side = _side(segment, where)
+        angle = math.radians(segment.angle if segment.angle is not None else DEFAULT_TURN_ANGLE)
+        if angle <= 0:
+            raise ScenarioError(f"{where}: angle must be > 0 deg; use direction for the side")
+        if segment.duration is not None:
+            duration = float(segment.duration)
+            radius = speed * duration / (STEP_PEAK_SLOPE * angle)
+        else:
+            radius = segment.radius if segment.radius is not None else DEFAULT_TURN_RADIUS
+            if radius <= 0:
+                raise ScenarioError(f"{where}: radius must be > 0 m")
+            duration = STEP_PEAK_SLOPE * angle * radius / speed
+        lateral = speed**2 / radius
+        if lateral > MAX_LATERAL_ACCEL:
+            raise ScenarioError(
+                f"{where}: {lateral:.1f} m/s² lateral acceleration at {speed:.1f} m/s on a "
+                f"{radius:.1f} m radius exceeds {MAX_LATERAL_ACCEL:g} m/s²; widen the turn or slow down"
+            )
+        delta[YAW], shape[YAW] = side * angle, STEP
+        if segment.bank is not None:
+            _check_bank(segment.bank, where)
+            delta[ROLL], shape[ROLL] = side * math.radians(segment.bank), PULSE
+        return duration, delta, shape, True
+    if kind == "lane_change":
+        side = _side(segment, where)
+        width = segment.width if segment.width is not None else DEFAULT_LANE_WIDTH
+        duration = segment.duration or DEFAULT_LANE_CHANGE_DURATION
+        delta[YAW] = side * math.asin(min(1.0, width / (speed * duration * PULSE_AREA)))
+        shape[YAW] = PULSE
+        return duration, delta, shape, True
+    if kind == "grade":
+        grade = _need(segment, "grade", where)
+        if abs(grade) > MAX_GRADE:
+            raise ScenarioError(f"{where}: grade {grade:g} % exceeds ±{MAX_GRADE:g} %")
+        delta[PITCH], shape[PITCH] = math.atan(grade / 100.0) - state[PITCH], STEP
+        return _moving_length(segment, speed, where), delta, shape, True
+    if kind == "bank":
+        bank = _need(segment, "bank", where)
+        _check_bank(bank, where)
+        delta[ROLL], shape[ROLL] = math.radians(bank) - state[ROLL], STEP
+        return _moving_length(segment, speed, where), delta, shape, True
+    raise ScenarioError(f"{where}: unknown kind {kind!r}")  # pragma: no cover - checked on load
+
+
+def _check_bank(bank: float, where: str) -> None:
+    if abs(bank) > MAX_BANK:
+        raise ScenarioError(f"{where}: bank {bank:g} deg exceeds ±{MAX_BANK:g} deg")
+
+
+def _channels(
+    plan: Plan, t: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
+    """Channel values and rates at times ``t``: arrays of shape (n, 4), and the segment index."""
+    index = np.clip(np.searchsorted(plan.start, t, side="right") - 1, 0, len(plan.start) - 1)
+    duration = plan.duration[index]
+    tau = np.clip((t - plan.start[index]) / duration, 0.0, 1.0)[:, None]
+    shape = plan.shape[index]
+    delta = plan.delta[index]
+    values = plan.base[index] + delta * shape_value(shape, tau)
+    rates = delta * shape_slope(shape, tau) / duration[:, None]
+    rates[np.broadcast_to(tau, rates.shape) >= 1.0] = 0.0
+    return values, rates, index
+
+
+def _velocity(values: NDArray[np.float64]) -> NDArray[np.float64]:
+    v, psi, theta = values[:, SPEED], values[:, YAW], values[:, PITCH]
+    ct = np.cos(theta)
+    return v[:, None] * np.stack([ct * np.cos(psi), ct * np.sin(psi), -np.sin(theta)], axis=1)
+
+
+def evaluate(plan: Plan, t: NDArray[np.float64], *, gravity: float = STANDARD_GRAVITY) -> Kinematics:
+    """Error-free kinematics of the plan at times ``t`` (s), in closed form."""
+    t = np.asarray(t, float)
+    values, rates, index = _channels(plan, t)
+    v, psi, theta, phi = (values[:, k] for k in (SPEED, YAW, PITCH, ROLL))
+    dv, dpsi, dtheta, dphi = (rates[:, k] for k in (SPEED, YAW, PITCH, ROLL))
+    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    vel_n = _velocity(values)
+    acc_n = np.stack(
+        [
+            dv * ct * cp + v * (-st * dtheta * cp - ct * sp * dpsi),
+            dv * ct * sp + v * (-st * dtheta * sp + ct * cp * dpsi),
+            -dv * st - v * ct * dtheta,
+        ],
+        axis=1,
+    )
+    acc_n[:, 2] -= gravity
+    c_nb = dcm_from_euler(phi, theta, psi)
+    specific_force_b = np.einsum("nji,nj->ni", c_nb, acc_n)
+    rate_b = body_rates_from_euler_rates(phi, theta, dphi, dtheta, dpsi)
+    return Kinematics(
+        t=t,
+        roll=phi,
+        pitch=theta,
+        yaw=psi,
+        speed=np.maximum(v, 0.0),
+        speed_rate=dv,
+        vel_n=vel_n,
+        specific_force_b=specific_force_b,
+        rate_b=rate_b,
+        engine_on=plan.engine_on[index],
+        roughness=plan.roughness[index],
+    )
+
+
+_GL_NODES = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
+_GL_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 18.0
+
+
+def integrate_position(plan: Plan, t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Position in NED (m) at times ``t``, zero at ``t[0]``: ∫ v_n dt by Gauss-Legendre quadrature."""
+    t = np.asarray(t, float)
+    h = np.diff(t)
+    increments = np.zeros((h.size, 3))
+    for node, weight in zip(_GL_NODES, _GL_WEIGHTS, strict=True):
+        values, _, _ = _channels(plan, t[:-1] + 0.5 * h * (1.0 + node))
+        increments += weight * _velocity(values)
+    increments *= h[:, None]
+    position = np.zeros((t.size, 3))
+    np.cumsum(increments, axis=0, out=position[1:])
+    return position
+
+
+def sample_times(plan: Plan, rate_hz: float) -> NDArray[np.float64]:
+    """Sample times ``k / rate_hz`` covering the whole plan (s)."""
+    if not rate_hz > 0:
+        raise ScenarioError(f"rate must be > 0 Hz (got {rate_hz:g})")
+    count = int(math.floor(plan.total_duration * rate_hz + 1e-9)) + 1
+    return np.arange(count) / rate_hz
+
+
+def stop_intervals(t: NDArray[np.float64], moving: NDArray[np.bool_]) -> list[tuple[float, float]]:
+    """Maximal intervals ``(t_start, t_end)`` (s) where ``moving`` is false."""
+    still = ~np.asarray(moving, bool)
+    edges = np.flatnonzero(np.diff(np.concatenate([[False], still, [False]]).astype(np.int8)))
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]

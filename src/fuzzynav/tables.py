@@ -1,0 +1,264 @@
+"""Reading and writing the canonical tables (CSV, and Parquet when pyarrow is installed).
+
+A log on disk is a directory (or an ``imu.csv`` file) with ``imu.csv``, optionally
+``reference.csv`` beside it, and optionally ``log.toml`` holding the metadata. Units are converted
+to SI here, once; all writes are atomic.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import tomli_w
+
+from fuzzynav.atomic import atomic_path, write_text_atomic
+from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
+from fuzzynav.errors import LogFormatError
+from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
+from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
+
+#: Accepted source units and their factor to SI (m/s², rad/s, µT).
+UNIT_FACTORS: Mapping[str, Mapping[str, float]] = {
+    "acc": {"m/s^2": 1.0, "m/s2": 1.0, "g": 9.80665},
+    "gyr": {"rad/s": 1.0, "deg/s": math.pi / 180.0},
+    "mag": {"uT": 1.0, "µT": 1.0, "gauss": 100.0, "G": 100.0, "mG": 0.1, "nT": 1e-3},
+}
+_UNIT_COLUMNS = {"acc": ACC_COLUMNS, "gyr": GYR_COLUMNS, "mag": MAG_COLUMNS}
+
+#: Float format of written CSV files: 10 significant digits, enough for t up to 10⁵ s at 10 µs.
+CSV_FLOAT_FORMAT = "%.10g"
+
+_METADATA_FILE = "log.toml"
+
+
+def read_table(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, Origin]:
+    """Read a CSV or Parquet table; return it with its :class:`Origin` for messages."""
+    path = Path(path)
+    if not path.is_file():
+        raise LogFormatError(f"{path}: no such file")
+    if path.suffix.lower() == ".parquet":
+        try:
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise LogFormatError(
+                f"{path}: reading Parquet needs pyarrow; pip install 'fuzzynav[parquet]'"
+            ) from None
+        try:
+            return pq.read_table(path).to_pandas(), Origin(str(path))
+        except Exception as exc:  # pyarrow raises several types for corrupt files
+            raise LogFormatError(f"{path}: not a readable Parquet file ({exc})") from None
+    if path.stat().st_size == 0:
+        raise LogFormatError(f"{path}: the file is empty; expected a CSV header line and samples")
+    try:
+        frame = pd.read_csv(path, skipinitialspace=True)
+    except pd.errors.EmptyDataError:
+        raise LogFormatError(
+            f"{path}: the file has no CSV content; expected a header line and samples"
+        ) from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise LogFormatError(f"{path}: not a readable CSV file ({_first_line(exc)})") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    return frame, Origin(str(path), first_line=2)
+
+
+def _first_line(exc: Exception) -> str:
+    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+
+
+def write_table(frame: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
+    """Write ``frame`` atomically as CSV or, for a ``.parquet`` path, Parquet."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        if path.suffix.lower() == ".parquet":
+            try:
+                import pyarrow as pa
+                import pyarrow.parquet as pq
+            except ImportError:
+                raise LogFormatError(
+                    f"{path}: writing Parquet needs pyarrow; pip install 'fuzzynav[parquet]'"
+                ) from None
+            pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), tmp)
+        else:
+            frame.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
+    return path
+
+
+def convert_units(
+    frame: pd.DataFrame,
+    origin: Origin,
+    *,
+    acc_unit: str = "m/s^2",
+    gyr_unit: str = "rad/s",
+    mag_unit: str = "uT",
+) -> pd.DataFrame:
+    """Scale the sensor columns of ``frame`` from the given units to SI (m/s², rad/s, µT)."""
+    out = frame.copy()
+    for group, unit in (("acc", acc_unit), ("gyr", gyr_unit), ("mag", mag_unit)):
+        factors = UNIT_FACTORS[group]
+        if unit not in factors:
+            raise LogFormatError(
+                f"{origin.name}: unknown {group}_unit {unit!r}; use one of {', '.join(factors)}"
+            )
+        if factors[unit] == 1.0:
+            continue
+        for name in _UNIT_COLUMNS[group]:
+            if name in out.columns:
+                out[name] = pd.to_numeric(out[name], errors="coerce") * factors[unit]
+    return out
+
+
+def _find(directory: Path, stem: str) -> Path | None:
+    for suffix in (".csv", ".parquet"):
+        candidate = directory / f"{stem}{suffix}"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def read_log(
+    path: str | os.PathLike[str],
+    *,
+    reference: str | os.PathLike[str] | None = None,
+    acc_unit: str = "m/s^2",
+    gyr_unit: str = "rad/s",
+    mag_unit: str = "uT",
+    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
+    check_units: bool = True,
+) -> SensorLog:
+    """Read a canonical log: a directory with ``imu.csv`` (or ``.parquet``), or the file itself.
+
+    Parameters
+    ----------
+    path : path-like
+        Directory holding ``imu.csv``/``imu.parquet`` (and optionally ``reference.*`` and
+        ``log.toml``), or the IMU table file.
+    reference : path-like, optional
+        Reference table; by default ``reference.csv``/``.parquet`` beside the IMU table if present.
+    acc_unit, gyr_unit, mag_unit : str
+        Units of the file's sensor columns, converted to SI on reading (see :data:`UNIT_FACTORS`).
+    max_gap_periods : float or None
+        Largest allowed time step in median sample periods; ``None`` accepts gaps.
+    check_units : bool
+        Reject an accelerometer plainly in g, a gyro plainly in deg/s or a magnetometer plainly in
+        gauss/nT (after conversion).
+
+    Returns
+    -------
+    SensorLog
+    """
+    path = Path(path)
+    if path.is_dir():
+        imu_path = _find(path, "imu")
+        if imu_path is None:
+            raise LogFormatError(f"{path}: no imu.csv or imu.parquet in this directory")
+    else:
+        imu_path = path
+    directory = imu_path.parent
+    ref_path = Path(reference) if reference is not None else _find(directory, "reference")
+    frame, origin = read_table(imu_path)
+    frame = convert_units(frame, origin, acc_unit=acc_unit, gyr_unit=gyr_unit, mag_unit=mag_unit)
+    ref_frame, ref_origin = read_table(ref_path) if ref_path is not None else (None, None)
+    metadata = read_metadata(directory / _METADATA_FILE, default_source=str(imu_path))
+    units = {"acc": acc_unit, "gyr": gyr_unit, "mag": mag_unit}
+    if units != {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT"}:
+        metadata = replace(metadata, units=units)
+    return SensorLog.from_frames(
+        frame,
+        reference=ref_frame,
+        metadata=metadata,
+        origin=origin,
+        reference_origin=ref_origin,
+        max_gap_periods=max_gap_periods,
+        check_units=check_units,
+    )
+
+
+def write_log(
+    log: SensorLog, directory: str | os.PathLike[str], *, fmt: str = "csv"
+) -> list[Path]:
+    """Write ``imu``, ``reference`` (if any) and ``log.toml`` into ``directory``, each atomically.
+
+    Parameters
+    ----------
+    log : SensorLog
+    directory : path-like
+    fmt : {"csv", "parquet"}
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    if fmt not in ("csv", "parquet"):
+        raise LogFormatError(f"unknown table format {fmt!r}; use 'csv' or 'parquet'")
+    directory = Path(directory)
+    written = [write_table(log.imu, directory / f"imu.{fmt}")]
+    if log.reference is not None:
+        written.append(write_table(log.reference, directory / f"reference.{fmt}"))
+    written.append(write_metadata(log.metadata, directory / _METADATA_FILE))
+    return written
+
+
+def metadata_to_dict(metadata: LogMetadata) -> dict[str, Any]:
+    """TOML-ready dictionary of :class:`LogMetadata` (units in key names)."""
+    out: dict[str, Any] = {
+        "rate_hz": float(metadata.rate_hz),
+        "source": metadata.source,
+        "description": metadata.description,
+        "units": dict(metadata.units),
+        "mounting_c_bs": [list(map(float, row)) for row in metadata.mounting],
+    }
+    if metadata.date is not None:
+        out["date"] = metadata.date
+    if metadata.place is not None:
+        out["place"] = {
+            "lat_deg": metadata.place.lat_deg,
+            "lon_deg": metadata.place.lon_deg,
+            "alt_m": metadata.place.alt_m,
+        }
+    return out
+
+
+def write_metadata(metadata: LogMetadata, path: str | os.PathLike[str]) -> Path:
+    """Write ``log.toml`` atomically."""
+    path = Path(path)
+    write_text_atomic(path, tomli_w.dumps({"log": metadata_to_dict(metadata)}))
+    return path
+
+
+def read_metadata(path: Path, *, default_source: str) -> LogMetadata:
+    """Read ``log.toml`` if it exists, else metadata naming ``default_source``."""
+    if not path.is_file():
+        return LogMetadata(rate_hz=float("nan"), source=default_source)
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8")).get("log", {})
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise LogFormatError(f"{path}: not valid TOML ({exc})") from None
+    place = table.get("place")
+    date = table.get("date")
+    if isinstance(date, str):
+        date = _dt.date.fromisoformat(date)
+    mounting = table.get("mounting_c_bs")
+    try:
+        return LogMetadata(
+            rate_hz=float(table.get("rate_hz", float("nan"))),
+            source=str(table.get("source", default_source)),
+            description=str(table.get("description", "")),
+            units=dict(table.get("units", {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT"})),
+            mounting=tuple(tuple(float(v) for v in row) for row in np.asarray(mounting, float))
+            if mounting is not None
+            else LogMetadata(rate_hz=0.0).mounting,
+            place=Place(**place) if place else None,
+            date=date,
+        )
+    except (TypeError, ValueError) as exc:
+        raise LogFormatError(f"{path}: [log] table is malformed ({exc})") from None
