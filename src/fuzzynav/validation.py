@@ -134,7 +134,7 @@ def require_increasing_time(
         raise LogFormatError(
             f"{origin.name}: {gaps.size} gap(s) longer than {max_gap_periods:g} sample periods "
             f"({max_gap_periods * period:.3f} s): {shown}{more}; split the log at the gaps or "
-            f"raise max_gap_periods"
+            f"raise max_gap_periods (CLI: --max-gap)"
         )
 
 

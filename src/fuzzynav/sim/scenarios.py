@@ -142,7 +142,7 @@ def hilly() -> Scenario:
     return Scenario(
         name="hilly",
         description=(
-            "About 7 minutes on hill roads: grades from -10 % to +10 %, three stops on slopes "
+            "About 6.5 minutes on hill roads: grades from -10 % to +10 %, three stops on slopes "
             "(+10 %, -8 %, +7 %), banked curves (4-6 deg) and a banked straight (3 deg)."
         ),
         segments=segments,

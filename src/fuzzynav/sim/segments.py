@@ -34,6 +34,12 @@ SEGMENT_KINDS: dict[str, str] = {
     "bank": "change the road's bank (cross slope) to `bank` deg over `distance` m or `duration` s",
 }
 
+#: Tables of a simulator's ``scenario.toml`` that describe a run, ignored when reading it back as
+#: a segment table (so ``--segments OUT/scenario.toml`` reproduces the drive).
+SIMULATION_OUTPUT_TABLES = (
+    "simulation", "earth_field", "grade", "installation", "run", "disturbance", "vibration", "gnss",
+)
+
 _DEFAULT_PLACE = Place(lat_deg=51.0794, lon_deg=-114.1337, alt_m=1110.0)  # U of Calgary lots
 _DEFAULT_DATE = _dt.date(2026, 6, 15)
 
@@ -188,7 +194,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
         for key in data:
-            if key not in ("scenario", "segment"):
+            if key not in ("scenario", "segment", *SIMULATION_OUTPUT_TABLES):
                 raise _unknown(key, ("scenario", "segment"), str(path))
         rows = data.get("segment", [])
         settings = data.get("scenario", {})

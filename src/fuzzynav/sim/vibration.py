@@ -12,8 +12,9 @@ physical signal. Its standard deviation follows the vehicle state:
 The defaults reproduce the 1-s statistics of the real drive in ``../shared/data/cloudpose_dataset1``
 (10 Hz, phone on the dashboard, median speed about 12 m/s): accelerometer 0.03-0.06 m/s² stopped and
 0.32-0.38 m/s² moving, gyro 0.002-0.005 rad/s stopped and 0.011-0.038 rad/s moving, with the
-speed dependence seen there (about half the level at 3 m/s, 1.6 times at 22 m/s); see
-docs/simulator.md.
+speed dependence seen there (about half the level at 3 m/s, 1.6 times at 22 m/s). The levels
+are the process's σ; the standard deviation of 10 samples in a second reads about 0.85 of it, which
+is what the real-drive figures are. See docs/simulator.md.
 """
 
 from __future__ import annotations
@@ -48,10 +49,10 @@ class VibrationModel:
         Correlation time of the vibration process (s).
     """
 
-    idle_acc: tuple[float, float, float] = (0.050, 0.028, 0.052)
-    idle_gyr: tuple[float, float, float] = (0.0018, 0.0045, 0.0018)
-    drive_acc: tuple[float, float, float] = (0.36, 0.32, 0.36)
-    drive_gyr: tuple[float, float, float] = (0.016, 0.036, 0.009)
+    idle_acc: tuple[float, float, float] = (0.060, 0.033, 0.062)
+    idle_gyr: tuple[float, float, float] = (0.0022, 0.0054, 0.0022)
+    drive_acc: tuple[float, float, float] = (0.43, 0.38, 0.42)
+    drive_gyr: tuple[float, float, float] = (0.022, 0.050, 0.012)
     reference_speed: float = 12.0
     speed_floor: float = 0.35
     correlation_time: float = 0.05

@@ -1,0 +1,250 @@
+"""The ``fuzzynav`` command line.
+
+Only the standard library is imported at start-up; each command imports what it needs, so
+``fuzzynav --help`` answers at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from fuzzynav import __version__
+
+EXIT_INPUT_ERROR = 2
+EXIT_INTERNAL_ERROR = 1
+
+
+class Console:
+    """Progress on standard error (silenced by ``--quiet``); results on standard output."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+        self._start = time.perf_counter()
+
+    def progress(self, stage: str) -> None:
+        if not self.quiet:
+            elapsed = time.perf_counter() - self._start
+            print(f"[{elapsed:6.1f} s] {stage}", file=sys.stderr, flush=True)
+
+    def result(self, text: str) -> None:
+        print(text, flush=True)
+
+
+def _angles(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not three numbers 'roll,pitch,yaw'") from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r} is not three numbers 'roll,pitch,yaw' (deg)")
+    return values  # type: ignore[return-value]
+
+
+def _add_simulation_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=int, default=1, help="run seed: biases, noise, vibration (default 1)")
+    parser.add_argument(
+        "--sensor-seed", type=int, default=0,
+        help="installation seed: scale factors, misalignment, hard/soft iron, mounting (default 0)",
+    )
+    parser.add_argument("--rate", type=float, default=20.0, help="IMU rate in Hz (default 20)")
+    parser.add_argument("--grade", default="mt9", help="sensor grade: mt9 (default), phone, tactical")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="fuzzynav",
+        description=(
+            "Drift-free land-vehicle attitude, forward speed and dead reckoning from low-cost MEMS "
+            "sensors (Wang & Gao's fuzzy expert-rule fusion), with a drive simulator."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"fuzzynav {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    sim = commands.add_parser(
+        "simulate",
+        help="simulate a drive: imu.csv, reference.csv, truth.csv, scenario.toml",
+        description="Simulate a land-vehicle drive with truth, sensor errors and a GNSS reference.",
+    )
+    source = sim.add_mutually_exclusive_group()
+    source.add_argument("--scenario", default=None, help="named scenario (see 'fuzzynav scenarios'); default paper")
+    source.add_argument("--segments", type=Path, help="your own segment table (.toml or .csv)")
+    _add_simulation_options(sim)
+    sim.add_argument("--mounting", type=_angles, default=(0.0, 0.0, 0.0), metavar="R,P,Y",
+                     help="sensor attitude in the vehicle, roll,pitch,yaw in deg (default 0,0,0)")
+    sim.add_argument("--random-mounting", type=float, default=0.0, metavar="DEG",
+                     help="add a random mounting error of up to ±DEG per angle (from the sensor seed)")
+    sim.add_argument("--no-vibration", action="store_true", help="no engine or road vibration")
+    sim.add_argument("--no-disturbances", action="store_true", help="no transient magnetic disturbances")
+    sim.add_argument("--dump-scenario", type=Path, metavar="FILE",
+                     help="write the segment table as TOML to FILE (a start for your own) and stop")
+    sim.add_argument("--out", type=Path, help="output directory")
+    sim.set_defaults(handler=_cmd_simulate, parser=sim)
+
+    scen = commands.add_parser("scenarios", help="list the named scenarios",
+                               description="List the simulator's named scenarios.")
+    scen.set_defaults(handler=_cmd_scenarios)
+
+    check = commands.add_parser(
+        "check", help="validate a log and summarise it",
+        description="Read a canonical log (directory or imu.csv), validate it and summarise it.",
+    )
+    check.add_argument("log", type=Path, help="directory with imu.csv, or the IMU table itself")
+    check.add_argument("--reference", type=Path, help="reference table (default: reference.csv beside it)")
+    check.add_argument("--acc-unit", default="m/s^2", help="accelerometer unit in the file: m/s^2 (default) or g")
+    check.add_argument("--gyr-unit", default="rad/s", help="gyro unit in the file: rad/s (default) or deg/s")
+    check.add_argument("--mag-unit", default="uT", help="magnetometer unit in the file: uT (default), gauss, mG, nT")
+    check.add_argument("--max-gap", type=float, default=5.0, metavar="PERIODS",
+                       help="largest allowed time step in sample periods (default 5)")
+    check.set_defaults(handler=_cmd_check)
+
+    demo = commands.add_parser(
+        "demo", help="simulate a calibration drive and the paper's drive of one installation",
+        description=(
+            "Simulate the calibration drive and the paper's test drive with one installation "
+            "(sensor seed 0) and summarise them."
+        ),
+    )
+    demo.add_argument("--out", type=Path, default=Path("fuzzynav-demo"), help="output directory (default ./fuzzynav-demo)")
+    demo.set_defaults(handler=_cmd_demo)
+    return parser
+
+
+def _cmd_simulate(args: argparse.Namespace, console: Console) -> int:
+    from fuzzynav.sim import SimulationSettings, load_scenario, named_scenario, simulate
+    from fuzzynav.sim.segments import scenario_to_dict
+
+    scenario = load_scenario(args.segments) if args.segments else named_scenario(args.scenario or "paper")
+    if args.dump_scenario:
+        import tomli_w
+
+        from fuzzynav.atomic import write_text_atomic
+
+        write_text_atomic(args.dump_scenario, tomli_w.dumps(scenario_to_dict(scenario)))
+        console.result(f"wrote {args.dump_scenario}")
+        return 0
+    if args.out is None:
+        raise _UsageError("simulate needs --out DIR (or --dump-scenario FILE)")
+    settings = SimulationSettings(
+        rate_hz=args.rate,
+        grade=args.grade,
+        seed=args.seed,
+        sensor_seed=args.sensor_seed,
+        mounting_deg=args.mounting,
+        random_mounting_deg=args.random_mounting,
+        vibration=not args.no_vibration,
+        disturbances=not args.no_disturbances,
+    )
+    drive = simulate(scenario, settings, progress=lambda s: console.progress(f"simulating {s}"))
+    console.progress(f"writing {args.out}")
+    files = drive.write(args.out)
+    console.result(_drive_summary(drive))
+    console.result("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def _drive_summary(drive) -> str:  # noqa: ANN001 - SimulatedDrive, imported lazily
+    stops = drive.stops
+    t_end = float(drive.kinematics.t[-1])
+    inner = [s for s in stops if s[0] > 0.0 and s[1] < t_end]
+    speed = drive.kinematics.speed
+    return (
+        f"{drive.scenario.name}: {t_end:.1f} s at {drive.settings.rate_hz:g} Hz, "
+        f"{drive.distance:.0f} m, max speed {speed.max():.1f} m/s, "
+        f"{len(inner)} stops during the drive ({len(stops)} standstills in all), "
+        f"grade {drive.settings.grade}, seed {drive.settings.seed}, sensor seed "
+        f"{drive.settings.sensor_seed}; declination {drive.earth.declination * 57.29578:.2f} deg, "
+        f"field {drive.earth.total:.1f} µT ({drive.earth.model})"
+    )
+
+
+def _cmd_scenarios(args: argparse.Namespace, console: Console) -> int:
+    from fuzzynav.sim import SCENARIOS
+    from fuzzynav.sim.trajectory import compile_scenario
+
+    for name, build in SCENARIOS.items():
+        scenario = build()
+        minutes = compile_scenario(scenario).total_duration / 60.0
+        console.result(f"{name:12s} {minutes:5.1f} min  {scenario.description}")
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace, console: Console) -> int:
+    from fuzzynav.tables import read_log
+
+    log = read_log(
+        args.log,
+        reference=args.reference,
+        acc_unit=args.acc_unit,
+        gyr_unit=args.gyr_unit,
+        mag_unit=args.mag_unit,
+        max_gap_periods=args.max_gap,
+    )
+    console.result(f"{args.log}: OK: {log!r}")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    for name, seed in (("calibration", 2), ("paper", 1)):
+        settings = SimulationSettings(seed=seed, sensor_seed=0)
+        drive = simulate(name, settings, progress=lambda s, n=name: console.progress(f"{n}: {s}"))
+        files = drive.write(args.out / name)
+        console.result(_drive_summary(drive))
+        console.result(f"  wrote {len(files)} files to {args.out / name}")
+    console.result(
+        "The estimator runs on these drives once it lands (issue 3); "
+        f"inspect the logs with 'fuzzynav check {args.out / 'paper'}'."
+    )
+    return 0
+
+
+class _UsageError(Exception):
+    pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``fuzzynav`` console script; returns the exit status."""
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    console = Console(args.quiet)
+    handler: Callable[[argparse.Namespace, Console], int] = args.handler
+    try:
+        return handler(args, console)
+    except _UsageError as exc:
+        getattr(args, "parser", parser).error(str(exc))
+    except KeyboardInterrupt:
+        print("fuzzynav: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        from fuzzynav.errors import FuzzynavError
+
+        if args.debug:
+            raise
+        if isinstance(exc, FuzzynavError):
+            print(f"fuzzynav: error: {exc}", file=sys.stderr)
+            return EXIT_INPUT_ERROR
+        if isinstance(exc, OSError):
+            print(f"fuzzynav: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+            return EXIT_INPUT_ERROR
+        print(
+            f"fuzzynav: internal error: {type(exc).__name__}: {exc} (rerun with --debug for a "
+            "traceback and report it)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL_ERROR
+    return 0  # pragma: no cover - parser.error exits
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

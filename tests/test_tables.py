@@ -1,0 +1,70 @@
+"""Canonical tables on disk: round trips, Parquet, metadata, atomic writes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fuzzynav import read_log, write_log
+from fuzzynav.atomic import atomic_path
+from fuzzynav.sim import simulate
+from fuzzynav.tables import write_table
+
+
+@pytest.fixture(scope="module")
+def drive():
+    return simulate("paper")
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_round_trip_keeps_samples_and_metadata(tmp_path, drive, fmt) -> None:
+    files = write_log(drive.log, tmp_path, fmt=fmt)
+    assert {f.name for f in files} == {f"imu.{fmt}", f"reference.{fmt}", "log.toml"}
+    log = read_log(tmp_path)
+    atol = 1e-9 * np.abs(drive.log.imu.to_numpy()).max() if fmt == "csv" else 0.0
+    np.testing.assert_allclose(log.imu.to_numpy(), drive.log.imu.to_numpy(), rtol=1e-9, atol=atol)
+    np.testing.assert_allclose(log.reference.to_numpy(), drive.log.reference.to_numpy(), rtol=1e-9)
+    assert log.metadata.place == drive.log.metadata.place
+    assert log.metadata.date == drive.log.metadata.date
+    assert log.metadata.source == drive.log.metadata.source
+
+
+def test_reading_the_imu_file_itself_finds_the_reference_beside_it(tmp_path, drive) -> None:
+    write_log(drive.log, tmp_path)
+    log = read_log(tmp_path / "imu.csv")
+    assert log.reference is not None
+    other = tmp_path / "elsewhere.csv"
+    drive.log.reference.iloc[:10].to_csv(other, index=False)
+    assert len(read_log(tmp_path / "imu.csv", reference=other).reference) == 10
+
+
+def test_failed_write_leaves_no_file_behind(tmp_path) -> None:
+    target = tmp_path / "out.csv"
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("disk full")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_write_keeps_the_previous_file(tmp_path) -> None:
+    target = tmp_path / "out.csv"
+    write_table(pd.DataFrame({"a": [1.0]}), target)
+    before = target.read_bytes()
+
+    class Broken(pd.DataFrame):
+        def to_csv(self, *args, **kwargs):
+            raise OSError("no space left on device")
+
+    with pytest.raises(OSError):
+        write_table(Broken({"a": [2.0]}), target)
+    assert target.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
+
+
+def test_csv_is_written_with_enough_digits(tmp_path) -> None:
+    frame = pd.DataFrame({"t": [3599.99], "gyr_x": [1.234567890123e-5]})
+    path = write_table(frame, tmp_path / "x.csv")
+    back = pd.read_csv(path)
+    assert back["t"].iloc[0] == 3599.99
+    assert back["gyr_x"].iloc[0] == pytest.approx(1.234567890123e-5, rel=1e-9)

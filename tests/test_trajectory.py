@@ -1,0 +1,89 @@
+"""Truth trajectories: closed-form kinematics against finite differences and strapdown integration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from strapdown import integrate
+
+from fuzzynav.rotations import dcm_from_euler, euler_from_dcm
+from fuzzynav.sim import named_scenario, simulate
+from fuzzynav.sim.trajectory import compile_scenario, evaluate, integrate_position, sample_times
+
+
+@pytest.mark.parametrize("name", ["paper", "hilly"])
+def test_strapdown_of_error_free_inputs_reproduces_truth(name: str) -> None:
+    """Acceptance: attitude within 1e-4 rad and position within 0.05 m over the whole drive."""
+    drive = simulate(name)
+    plan, truth = drive.plan, drive.truth
+
+    def inputs(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        kin = evaluate(plan, t)
+        return kin.rate_b, kin.specific_force_b
+
+    rate = drive.settings.rate_hz
+    every = 10  # internal rate 200 Hz, compared at the 20 Hz samples
+    t_end = float(truth["t"].iloc[-1])
+    times, dcms, positions = integrate(
+        inputs, 0.0, t_end, 1.0 / (rate * every), *truth[["roll", "pitch", "yaw"]].iloc[0],
+        drive.kinematics.vel_n[0], every,
+    )
+    assert np.allclose(times, truth["t"].to_numpy())
+    # attitude error as the angle of C_true^T C_integrated
+    c_true = dcm_from_euler(truth["roll"], truth["pitch"], truth["yaw"])
+    rel = np.einsum("nji,njk->nik", c_true, dcms)
+    angle = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    assert angle.max() < 1e-4
+    horizontal = positions[:, :2] - truth[["north", "east"]].to_numpy()
+    vertical = positions[:, 2] - drive.position_n[:, 2]
+    assert np.abs(horizontal).max() < 0.05
+    assert np.abs(vertical).max() < 0.05
+    # Euler angles of the integrated attitude agree as well
+    roll, pitch, _ = euler_from_dcm(dcms)
+    assert np.abs(roll - truth["roll"]).max() < 1e-4
+    assert np.abs(pitch - truth["pitch"]).max() < 1e-4
+
+
+@pytest.mark.parametrize("name", ["paper", "hilly", "highway", "urban", "calibration"])
+def test_rates_match_finite_differences_of_the_closed_form(name: str) -> None:
+    plan = compile_scenario(named_scenario(name))
+    t = np.linspace(0.5, plan.total_duration - 0.5, 4000)
+    h = 1e-4
+    kin, ahead, behind = evaluate(plan, t), evaluate(plan, t + h), evaluate(plan, t - h)
+    speed_rate = (ahead.speed - behind.speed) / (2 * h)
+    assert np.allclose(kin.speed_rate, speed_rate, atol=1e-5)
+    accel_n = (ahead.vel_n - behind.vel_n) / (2 * h)
+    c_nb = dcm_from_euler(kin.roll, kin.pitch, kin.yaw)
+    force_n = np.einsum("nij,nj->ni", c_nb, kin.specific_force_b)
+    assert np.allclose(force_n + [0, 0, 9.80665], accel_n, atol=1e-5)
+    # ω× = C_nb^T dC_nb/dt
+    dc = (dcm_from_euler(ahead.roll, ahead.pitch, ahead.yaw) - dcm_from_euler(
+        behind.roll, behind.pitch, behind.yaw)) / (2 * h)
+    skew = np.einsum("nji,njk->nik", c_nb, dc)
+    omega = np.stack([skew[:, 2, 1], skew[:, 0, 2], skew[:, 1, 0]], axis=1)
+    assert np.allclose(kin.rate_b, omega, atol=1e-6)
+
+
+def test_position_quadrature_converges() -> None:
+    plan = compile_scenario(named_scenario("hilly"))
+    coarse = integrate_position(plan, sample_times(plan, 10.0))[-1]
+    fine = integrate_position(plan, sample_times(plan, 200.0))[-1]
+    assert np.linalg.norm(coarse - fine) < 1e-3
+
+
+def test_specific_force_at_rest_on_level_ground_is_minus_g() -> None:
+    kin = evaluate(compile_scenario(named_scenario("paper")), np.array([1.0, 10.0]))
+    assert np.allclose(kin.specific_force_b, [[0, 0, -9.80665]] * 2, atol=1e-12)
+    assert np.allclose(kin.rate_b, 0.0)
+
+
+def test_stopped_on_a_slope_senses_gravity_along_x() -> None:
+    """At rest pitched up by θ: f_b = (g sin θ, 0, -g cos θ) (eq. 5 gives θ back)."""
+    drive = simulate("hilly")
+    kin = drive.kinematics
+    still = (kin.speed == 0) & (np.abs(kin.pitch) > 0.05)
+    assert still.any()
+    f = kin.specific_force_b[still]
+    theta = kin.pitch[still]
+    assert np.allclose(f[:, 0], 9.80665 * np.sin(theta), atol=1e-9)
+    assert np.allclose(np.arcsin(f[:, 0] / 9.80665), theta, atol=1e-9)

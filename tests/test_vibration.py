@@ -1,0 +1,90 @@
+"""Vehicle vibration against the real drive's statistics (DESIGN.md; ../shared/data/cloudpose_dataset1)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fuzzynav.sim import SimulationSettings, simulate
+from fuzzynav.sim.vibration import VibrationModel
+
+# DESIGN.md's real-drive figures: 1-s standard deviation per axis at 10 Hz, (low, high).
+ACC_STOPPED, ACC_MOVING = (0.03, 0.06), (0.32, 0.38)  # m/s²
+GYR_STOPPED, GYR_MOVING = (0.002, 0.005), (0.011, 0.038)  # rad/s
+FACTOR = 1.5
+
+
+def one_second_stats(acc, gyr, speed, engine_on=None):
+    """Per-axis medians of the 1-s (10-sample) std, stopped (engine on) and moving (> 1 m/s)."""
+    n = len(speed) // 10
+    windows = lambda x: x[: n * 10].reshape(n, 10, -1)  # noqa: E731
+    acc_std, gyr_std = windows(acc).std(axis=1), windows(gyr).std(axis=1)
+    v = windows(speed[:, None])[..., 0]
+    stopped = v.max(axis=1) < 0.1
+    if engine_on is not None:
+        stopped &= windows(engine_on[:, None])[..., 0].all(axis=1)
+    moving = v.min(axis=1) > 1.0
+    return {
+        "acc_stopped": np.median(acc_std[stopped], axis=0),
+        "acc_moving": np.median(acc_std[moving], axis=0),
+        "gyr_stopped": np.median(gyr_std[stopped], axis=0),
+        "gyr_moving": np.median(gyr_std[moving], axis=0),
+    }
+
+
+@pytest.fixture(scope="module")
+def simulated_stats():
+    """The phone grade at 10 Hz on the urban drive (median moving speed 12 m/s, as the real drive)."""
+    drive = simulate("urban", SimulationSettings(rate_hz=10.0, grade="phone", seed=21))
+    kin = drive.kinematics
+    return one_second_stats(drive.log.acc, drive.log.gyr, kin.speed, kin.engine_on)
+
+
+@pytest.mark.parametrize(
+    ("key", "band"),
+    [("acc_stopped", ACC_STOPPED), ("acc_moving", ACC_MOVING),
+     ("gyr_stopped", GYR_STOPPED), ("gyr_moving", GYR_MOVING)],
+)
+def test_vibration_matches_design_figures_within_factor(simulated_stats, key, band) -> None:
+    """Acceptance: each axis's median 1-s std lies within a factor 1.5 of DESIGN.md's band."""
+    low, high = band
+    values = simulated_stats[key]
+    assert np.all(values >= low / FACTOR), (key, values)
+    assert np.all(values <= high * FACTOR), (key, values)
+
+
+def test_vibration_grows_with_speed_and_roughness() -> None:
+    model = VibrationModel()
+    speed = np.array([0.0, 3.0, 12.0, 25.0, 12.0])
+    rough = np.array([1.0, 1.0, 1.0, 1.0, 2.0])
+    acc, gyr = model.levels(speed, np.ones(5, bool), rough)
+    assert np.all(np.diff(acc[:4, 0]) > 0) and np.all(np.diff(gyr[:4, 1]) > 0)
+    assert acc[4, 0] > 1.8 * acc[2, 0]
+    np.testing.assert_allclose(acc[0], model.idle_acc)
+    off, _ = model.levels(np.zeros(1), np.zeros(1, bool), np.ones(1))
+    assert np.all(off == 0.0)
+
+
+def _real_drive(folder: Path):
+    phone = pd.read_csv(folder / "dataset1_phone.csv")
+    car = pd.read_csv(folder / "dataset1_car.csv")
+    t_phone = pd.to_datetime(phone["loggingTime(txt)"]).astype("int64").to_numpy() / 1e9
+    t_car = pd.to_datetime(car["Time"]).astype("int64").to_numpy() / 1e9
+    speed = np.interp(t_phone, t_car, car["Speed (MPH)"].to_numpy() * 0.44704)
+    acc = phone[[f"accelerometerAcceleration{a}(G)" for a in "XYZ"]].to_numpy() * 9.80665
+    gyr = phone[[f"gyroRotation{a}(rad/s)" for a in "XYZ"]].to_numpy()
+    # landscape on the dashboard: phone Z (out of the screen) is the body's x, Y its y, X its z
+    order = [2, 1, 0]
+    return acc[:, order], gyr[:, order], speed
+
+
+@pytest.mark.realdata
+def test_vibration_matches_the_real_drive_per_axis(cloudpose_dir: Path, simulated_stats) -> None:
+    """Each axis's simulated median 1-s std within a factor 1.5 of the real drive's."""
+    real = one_second_stats(*_real_drive(cloudpose_dir))
+    for key, values in simulated_stats.items():
+        ratio = values / real[key]
+        assert np.all((ratio > 1 / FACTOR) & (ratio < FACTOR)), (key, values, real[key])
