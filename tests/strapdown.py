@@ -16,9 +16,15 @@ from fuzzynav.rotations import dcm_from_euler
 
 def _quat_from_dcm(c: np.ndarray) -> np.ndarray:
     w = math.sqrt(max(0.0, 1.0 + c[0, 0] + c[1, 1] + c[2, 2])) / 2.0
-    x = math.copysign(math.sqrt(max(0.0, 1.0 + c[0, 0] - c[1, 1] - c[2, 2])) / 2.0, c[2, 1] - c[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1.0 - c[0, 0] + c[1, 1] - c[2, 2])) / 2.0, c[0, 2] - c[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1.0 - c[0, 0] - c[1, 1] + c[2, 2])) / 2.0, c[1, 0] - c[0, 1])
+    x = math.copysign(
+        math.sqrt(max(0.0, 1.0 + c[0, 0] - c[1, 1] - c[2, 2])) / 2.0, c[2, 1] - c[1, 2]
+    )
+    y = math.copysign(
+        math.sqrt(max(0.0, 1.0 - c[0, 0] + c[1, 1] - c[2, 2])) / 2.0, c[0, 2] - c[2, 0]
+    )
+    z = math.copysign(
+        math.sqrt(max(0.0, 1.0 - c[0, 0] - c[1, 1] + c[2, 2])) / 2.0, c[1, 0] - c[0, 1]
+    )
     return np.array([w, x, y, z])
 
 
@@ -38,7 +44,12 @@ def _derivative(state: np.ndarray, omega: np.ndarray, force: np.ndarray) -> np.n
     w, x, y, z = q
     p, r_, s = omega
     dq = 0.5 * np.array(
-        [-x * p - y * r_ - z * s, w * p + y * s - z * r_, w * r_ - x * s + z * p, w * s + x * r_ - y * p]
+        [
+            -x * p - y * r_ - z * s,
+            w * p + y * s - z * r_,
+            w * r_ - x * s + z * p,
+            w * s + x * r_ - y * p,
+        ]
     )
     dv = dcm_from_quat(q) @ force + np.array([0.0, 0.0, STANDARD_GRAVITY])
     return np.concatenate([dq, dv, state[4:7]])

@@ -27,7 +27,16 @@ def test_speed_never_negative_and_moving_exactly_when_speed_positive(drive) -> N
 
 
 def test_truth_has_canonical_columns_and_wrapped_yaw(drive) -> None:
-    assert list(drive.truth.columns) == ["t", "roll", "pitch", "yaw", "speed", "north", "east", "moving"]
+    assert list(drive.truth.columns) == [
+        "t",
+        "roll",
+        "pitch",
+        "yaw",
+        "speed",
+        "north",
+        "east",
+        "moving",
+    ]
     yaw = drive.truth["yaw"].to_numpy()
     assert yaw.min() > -np.pi and yaw.max() <= np.pi
     assert np.all(np.diff(drive.truth["t"]) > 0)
@@ -76,7 +85,9 @@ def test_hilly_has_grades_up_to_ten_percent_stops_on_slopes_and_banked_curves() 
     drive = simulate("hilly")
     kin = drive.kinematics
     grade = np.tan(kin.pitch) * 100.0
-    assert grade.max() == pytest.approx(10.0, abs=1e-6) and grade.min() == pytest.approx(-10.0, abs=1e-6)
+    assert grade.max() == pytest.approx(10.0, abs=1e-6) and grade.min() == pytest.approx(
+        -10.0, abs=1e-6
+    )
     stopped_on_slope = [
         np.abs(grade[(kin.t >= a) & (kin.t <= b)]).min() for a, b in _inner_stops(drive)
     ]
@@ -103,15 +114,22 @@ def test_same_seeds_give_identical_files(tmp_path) -> None:
     c = simulate("paper", SimulationSettings(seed=4, sensor_seed=2)).write(tmp_path / "c")
     assert c[0].read_bytes() != a[0].read_bytes()
     # the truth does not depend on the seeds
-    assert (tmp_path / "c" / "truth.csv").read_bytes() == (tmp_path / "a" / "truth.csv").read_bytes()
+    assert (tmp_path / "c" / "truth.csv").read_bytes() == (
+        tmp_path / "a" / "truth.csv"
+    ).read_bytes()
 
 
 def test_rate_changes_sampling_not_physics() -> None:
     slow = simulate("paper", SimulationSettings(rate_hz=10.0))
     fast = simulate("paper", SimulationSettings(rate_hz=100.0))
     np.testing.assert_allclose(
-        slow.truth[["north", "east"]].to_numpy()[-1], fast.truth[["north", "east"]].to_numpy()[-1],
+        slow.truth[["north", "east"]].to_numpy()[-1],
+        fast.truth[["north", "east"]].to_numpy()[-1],
         atol=1e-3,
     )
     common = fast.truth.iloc[::10].reset_index(drop=True).iloc[: len(slow.truth)]
-    np.testing.assert_allclose(common[["t", "roll", "pitch", "speed"]], slow.truth[["t", "roll", "pitch", "speed"]], atol=1e-9)
+    np.testing.assert_allclose(
+        common[["t", "roll", "pitch", "speed"]],
+        slow.truth[["t", "roll", "pitch", "speed"]],
+        atol=1e-9,
+    )

@@ -76,7 +76,14 @@ def test_csv_table_and_round_trip_through_scenario_toml(tmp_path) -> None:
         "turn,,,,right,45,30,\nbrake,,0,,,,,\nstop,3,,,,,,\n"
     )
     scenario = load_scenario(path)
-    assert [s.kind for s in scenario.segments] == ["stop", "accelerate", "cruise", "turn", "brake", "stop"]
+    assert [s.kind for s in scenario.segments] == [
+        "stop",
+        "accelerate",
+        "cruise",
+        "turn",
+        "brake",
+        "stop",
+    ]
     drive = simulate(scenario)
     files = drive.write(tmp_path / "out")
     again = simulate(load_scenario(tmp_path / "out" / "scenario.toml"))
@@ -87,9 +94,15 @@ def test_csv_table_and_round_trip_through_scenario_toml(tmp_path) -> None:
 @pytest.mark.parametrize(
     ("segments", "message"),
     [
-        ((Segment("accelerate", speed=5), Segment("stop", duration=3)), "put a 'brake' segment before"),
+        (
+            (Segment("accelerate", speed=5), Segment("stop", duration=3)),
+            "put a 'brake' segment before",
+        ),
         ((Segment("turn", direction="left"),), "the vehicle is stopped"),
-        ((Segment("accelerate", speed=30), Segment("turn", direction="left", radius=5)), "lateral acceleration"),
+        (
+            (Segment("accelerate", speed=30), Segment("turn", direction="left", radius=5)),
+            "lateral acceleration",
+        ),
         ((Segment("accelerate", speed=5), Segment("turn", direction="up")), "direction must be"),
         ((Segment("accelerate", speed=5), Segment("grade", grade=50, duration=5)), "grade 50 %"),
         ((Segment("accelerate", speed=5), Segment("accelerate", speed=3)), "not above the current"),
@@ -130,5 +143,5 @@ def test_missing_file_and_wrong_suffix(tmp_path) -> None:
         load_scenario(tmp_path / "nope.toml")
     other = tmp_path / "drive.json"
     other.write_text("{}")
-    with pytest.raises(ScenarioError, match=".toml or .csv"):
+    with pytest.raises(ScenarioError, match=r"\.toml or \.csv"):
         load_scenario(other)

@@ -55,8 +55,10 @@ def test_in_run_bias_std_and_correlation_time_come_back(grade_name: str) -> None
     """
     rate = 10.0
     runs = [
-        simulate("static", SimulationSettings(rate_hz=rate, grade=grade_name, seed=100 + s,
-                                              disturbances=False))
+        simulate(
+            "static",
+            SimulationSettings(rate_hz=rate, grade=grade_name, seed=100 + s, disturbances=False),
+        )
         for s in range(12)
     ]
     for sensor, attr in (("gyro", "gyr"), ("accel", "acc")):

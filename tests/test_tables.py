@@ -47,22 +47,25 @@ def test_failed_write_leaves_no_file_behind(tmp_path) -> None:
     assert list(tmp_path.iterdir()) == []
 
 
-def test_failed_write_keeps_the_previous_file(tmp_path) -> None:
+def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch) -> None:
     target = tmp_path / "out.csv"
     write_table(pd.DataFrame({"a": [1.0]}), target)
     before = target.read_bytes()
 
-    class Broken(pd.DataFrame):
-        def to_csv(self, *args, **kwargs):
-            raise OSError("no space left on device")
+    def crash_half_way(path, *args, **kwargs):
+        with open(path, "w") as handle:
+            handle.write("a\n2.0\n3.")
+        raise OSError("no space left on device")
 
-    with pytest.raises(OSError):
-        write_table(Broken({"a": [2.0]}), target)
+    monkeypatch.setattr(np, "savetxt", crash_half_way)
+    with pytest.raises(OSError, match="no space"):
+        write_table(pd.DataFrame({"a": [2.0, 3.0]}), target)
     assert target.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
 
 
 def test_csv_is_written_with_enough_digits(tmp_path) -> None:
+    """10 significant digits: t to 10 µs below 10⁵ s, small rates to 1e-9 relative."""
     frame = pd.DataFrame({"t": [3599.99], "gyr_x": [1.234567890123e-5]})
     path = write_table(frame, tmp_path / "x.csv")
     back = pd.read_csv(path)

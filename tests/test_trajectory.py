@@ -1,14 +1,14 @@
-"""Truth trajectories: closed-form kinematics against finite differences and strapdown integration."""
+"""Truth trajectories: closed-form kinematics vs finite differences and strapdown integration."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from strapdown import integrate
 
 from fuzzynav.rotations import dcm_from_euler, euler_from_dcm
 from fuzzynav.sim import named_scenario, simulate
 from fuzzynav.sim.trajectory import compile_scenario, evaluate, integrate_position, sample_times
+from strapdown import integrate
 
 
 @pytest.mark.parametrize("name", ["paper", "hilly"])
@@ -25,8 +25,13 @@ def test_strapdown_of_error_free_inputs_reproduces_truth(name: str) -> None:
     every = 10  # internal rate 200 Hz, compared at the 20 Hz samples
     t_end = float(truth["t"].iloc[-1])
     times, dcms, positions = integrate(
-        inputs, 0.0, t_end, 1.0 / (rate * every), *truth[["roll", "pitch", "yaw"]].iloc[0],
-        drive.kinematics.vel_n[0], every,
+        inputs,
+        0.0,
+        t_end,
+        1.0 / (rate * every),
+        *truth[["roll", "pitch", "yaw"]].iloc[0],
+        drive.kinematics.vel_n[0],
+        every,
     )
     assert np.allclose(times, truth["t"].to_numpy())
     # attitude error as the angle of C_true^T C_integrated
@@ -55,10 +60,13 @@ def test_rates_match_finite_differences_of_the_closed_form(name: str) -> None:
     accel_n = (ahead.vel_n - behind.vel_n) / (2 * h)
     c_nb = dcm_from_euler(kin.roll, kin.pitch, kin.yaw)
     force_n = np.einsum("nij,nj->ni", c_nb, kin.specific_force_b)
-    assert np.allclose(force_n + [0, 0, 9.80665], accel_n, atol=1e-5)
+    gravity_n = np.array([0.0, 0.0, 9.80665])
+    assert np.allclose(force_n + gravity_n, accel_n, atol=1e-5)
     # ω× = C_nb^T dC_nb/dt
-    dc = (dcm_from_euler(ahead.roll, ahead.pitch, ahead.yaw) - dcm_from_euler(
-        behind.roll, behind.pitch, behind.yaw)) / (2 * h)
+    dc = (
+        dcm_from_euler(ahead.roll, ahead.pitch, ahead.yaw)
+        - dcm_from_euler(behind.roll, behind.pitch, behind.yaw)
+    ) / (2 * h)
     skew = np.einsum("nji,njk->nik", c_nb, dc)
     omega = np.stack([skew[:, 2, 1], skew[:, 0, 2], skew[:, 1, 0]], axis=1)
     assert np.allclose(kin.rate_b, omega, atol=1e-6)

@@ -86,7 +86,9 @@ def test_time_going_backwards(tmp_path, good_imu) -> None:
 
 def test_gaps_are_reported_with_where_they_are(tmp_path, good_imu) -> None:
     frame = good_imu.drop(index=range(300, 340)).drop(index=range(1000, 1010))
-    message = expect_error(write(tmp_path, frame), "2 gap(s)", "after t=14.950 s", "after t=49.950 s")
+    message = expect_error(
+        write(tmp_path, frame), "2 gap(s)", "after t=14.950 s", "after t=49.950 s"
+    )
     assert "split the log" in message
     assert len(read_log(tmp_path / "imu.csv", max_gap_periods=None)) == len(frame)
 
@@ -167,7 +169,9 @@ def test_missing_file_and_directory_without_imu(tmp_path) -> None:
 
 def test_ragged_csv(tmp_path) -> None:
     path = tmp_path / "imu.csv"
-    path.write_text("t,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,0,-9.8,0,0,0\n0.1,0,0,-9.8,0,0,0,5,6\n")
+    path.write_text(
+        "t,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,0,-9.8,0,0,0\n0.1,0,0,-9.8,0,0,0,5,6\n"
+    )
     expect_error(path, "not a readable CSV")
 
 

@@ -1,4 +1,4 @@
-"""Vehicle vibration against the real drive's statistics (DESIGN.md; ../shared/data/cloudpose_dataset1)."""
+"""Vehicle vibration against the real drive's statistics (DESIGN.md, shared/data/cloudpose)."""
 
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ def one_second_stats(acc, gyr, speed, engine_on=None):
 
 @pytest.fixture(scope="module")
 def simulated_stats():
-    """The phone grade at 10 Hz on the urban drive (median moving speed 12 m/s, as the real drive)."""
+    """The phone grade at 10 Hz on the urban drive (median moving speed 12 m/s, as the real one)."""
     drive = simulate("urban", SimulationSettings(rate_hz=10.0, grade="phone", seed=21))
     kin = drive.kinematics
     return one_second_stats(drive.log.acc, drive.log.gyr, kin.speed, kin.engine_on)
@@ -45,8 +45,12 @@ def simulated_stats():
 
 @pytest.mark.parametrize(
     ("key", "band"),
-    [("acc_stopped", ACC_STOPPED), ("acc_moving", ACC_MOVING),
-     ("gyr_stopped", GYR_STOPPED), ("gyr_moving", GYR_MOVING)],
+    [
+        ("acc_stopped", ACC_STOPPED),
+        ("acc_moving", ACC_MOVING),
+        ("gyr_stopped", GYR_STOPPED),
+        ("gyr_moving", GYR_MOVING),
+    ],
 )
 def test_vibration_matches_design_figures_within_factor(simulated_stats, key, band) -> None:
     """Acceptance: each axis's median 1-s std lies within a factor 1.5 of DESIGN.md's band."""

@@ -17,9 +17,7 @@ def cluster_times(count: int, rate_hz: float, per_decade: int = 10) -> NDArray[n
     return sizes / rate_hz
 
 
-def allan_variance(
-    samples: ArrayLike, rate_hz: float, taus: ArrayLike
-) -> NDArray[np.float64]:
+def allan_variance(samples: ArrayLike, rate_hz: float, taus: ArrayLike) -> NDArray[np.float64]:
     """Overlapping Allan variance of a rate signal at cluster times ``taus``.
 
     Parameters
@@ -44,7 +42,7 @@ def allan_variance(
     n = y.shape[0]
     out = np.empty((len(np.atleast_1d(taus)), y.shape[1]))
     for i, tau in enumerate(np.atleast_1d(taus)):
-        m = int(round(tau * rate_hz))
+        m = round(tau * rate_hz)
         if not 1 <= m <= n // 2:
             raise ValueError(f"cluster time {tau:g} s is outside 1 sample to half the record")
         d = theta[2 * m :] - 2.0 * theta[m:-m] + theta[: -2 * m]

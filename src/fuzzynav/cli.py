@@ -38,20 +38,28 @@ def _angles(text: str) -> tuple[float, float, float]:
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not three numbers 'roll,pitch,yaw'") from None
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not three numbers 'roll,pitch,yaw'"
+        ) from None
     if len(values) != 3:
         raise argparse.ArgumentTypeError(f"{text!r} is not three numbers 'roll,pitch,yaw' (deg)")
     return values  # type: ignore[return-value]
 
 
 def _add_simulation_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seed", type=int, default=1, help="run seed: biases, noise, vibration (default 1)")
     parser.add_argument(
-        "--sensor-seed", type=int, default=0,
+        "--seed", type=int, default=1, help="run seed: biases, noise, vibration (default 1)"
+    )
+    parser.add_argument(
+        "--sensor-seed",
+        type=int,
+        default=0,
         help="installation seed: scale factors, misalignment, hard/soft iron, mounting (default 0)",
     )
     parser.add_argument("--rate", type=float, default=20.0, help="IMU rate in Hz (default 20)")
-    parser.add_argument("--grade", default="mt9", help="sensor grade: mt9 (default), phone, tactical")
+    parser.add_argument(
+        "--grade", default="mt9", help="sensor grade: mt9 (default), phone, tactical"
+    )
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -73,45 +81,88 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Simulate a land-vehicle drive with truth, sensor errors and a GNSS reference.",
     )
     source = sim.add_mutually_exclusive_group()
-    source.add_argument("--scenario", default=None, help="named scenario (see 'fuzzynav scenarios'); default paper")
+    source.add_argument(
+        "--scenario", default=None, help="named scenario (see 'fuzzynav scenarios'); default paper"
+    )
     source.add_argument("--segments", type=Path, help="your own segment table (.toml or .csv)")
     _add_simulation_options(sim)
-    sim.add_argument("--mounting", type=_angles, default=(0.0, 0.0, 0.0), metavar="R,P,Y",
-                     help="sensor attitude in the vehicle, roll,pitch,yaw in deg (default 0,0,0)")
-    sim.add_argument("--random-mounting", type=float, default=0.0, metavar="DEG",
-                     help="add a random mounting error of up to ±DEG per angle (from the sensor seed)")
+    sim.add_argument(
+        "--mounting",
+        type=_angles,
+        default=(0.0, 0.0, 0.0),
+        metavar="R,P,Y",
+        help="sensor attitude in the vehicle, roll,pitch,yaw in deg (default 0,0,0)",
+    )
+    sim.add_argument(
+        "--random-mounting",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="add a random mounting error of up to ±DEG per angle (from the sensor seed)",
+    )
     sim.add_argument("--no-vibration", action="store_true", help="no engine or road vibration")
-    sim.add_argument("--no-disturbances", action="store_true", help="no transient magnetic disturbances")
-    sim.add_argument("--dump-scenario", type=Path, metavar="FILE",
-                     help="write the segment table as TOML to FILE (a start for your own) and stop")
+    sim.add_argument(
+        "--no-disturbances", action="store_true", help="no transient magnetic disturbances"
+    )
+    sim.add_argument(
+        "--dump-scenario",
+        type=Path,
+        metavar="FILE",
+        help="write the segment table as TOML to FILE (a start for your own) and stop",
+    )
     sim.add_argument("--out", type=Path, help="output directory")
     sim.set_defaults(handler=_cmd_simulate, parser=sim)
 
-    scen = commands.add_parser("scenarios", help="list the named scenarios",
-                               description="List the simulator's named scenarios.")
+    scen = commands.add_parser(
+        "scenarios",
+        help="list the named scenarios",
+        description="List the simulator's named scenarios.",
+    )
     scen.set_defaults(handler=_cmd_scenarios)
 
     check = commands.add_parser(
-        "check", help="validate a log and summarise it",
+        "check",
+        help="validate a log and summarise it",
         description="Read a canonical log (directory or imu.csv), validate it and summarise it.",
     )
     check.add_argument("log", type=Path, help="directory with imu.csv, or the IMU table itself")
-    check.add_argument("--reference", type=Path, help="reference table (default: reference.csv beside it)")
-    check.add_argument("--acc-unit", default="m/s^2", help="accelerometer unit in the file: m/s^2 (default) or g")
-    check.add_argument("--gyr-unit", default="rad/s", help="gyro unit in the file: rad/s (default) or deg/s")
-    check.add_argument("--mag-unit", default="uT", help="magnetometer unit in the file: uT (default), gauss, mG, nT")
-    check.add_argument("--max-gap", type=float, default=5.0, metavar="PERIODS",
-                       help="largest allowed time step in sample periods (default 5)")
+    check.add_argument(
+        "--reference", type=Path, help="reference table (default: reference.csv beside it)"
+    )
+    check.add_argument(
+        "--acc-unit", default="m/s^2", help="accelerometer unit in the file: m/s^2 (default) or g"
+    )
+    check.add_argument(
+        "--gyr-unit", default="rad/s", help="gyro unit in the file: rad/s (default) or deg/s"
+    )
+    check.add_argument(
+        "--mag-unit",
+        default="uT",
+        help="magnetometer unit in the file: uT (default), gauss, mG, nT",
+    )
+    check.add_argument(
+        "--max-gap",
+        type=float,
+        default=5.0,
+        metavar="PERIODS",
+        help="largest allowed time step in sample periods (default 5)",
+    )
     check.set_defaults(handler=_cmd_check)
 
     demo = commands.add_parser(
-        "demo", help="simulate a calibration drive and the paper's drive of one installation",
+        "demo",
+        help="simulate a calibration drive and the paper's drive of one installation",
         description=(
             "Simulate the calibration drive and the paper's test drive with one installation "
             "(sensor seed 0) and summarise them."
         ),
     )
-    demo.add_argument("--out", type=Path, default=Path("fuzzynav-demo"), help="output directory (default ./fuzzynav-demo)")
+    demo.add_argument(
+        "--out",
+        type=Path,
+        default=Path("fuzzynav-demo"),
+        help="output directory (default ./fuzzynav-demo)",
+    )
     demo.set_defaults(handler=_cmd_demo)
     return parser
 
@@ -120,7 +171,9 @@ def _cmd_simulate(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.sim import SimulationSettings, load_scenario, named_scenario, simulate
     from fuzzynav.sim.segments import scenario_to_dict
 
-    scenario = load_scenario(args.segments) if args.segments else named_scenario(args.scenario or "paper")
+    scenario = (
+        load_scenario(args.segments) if args.segments else named_scenario(args.scenario or "paper")
+    )
     if args.dump_scenario:
         import tomli_w
 
@@ -149,7 +202,7 @@ def _cmd_simulate(args: argparse.Namespace, console: Console) -> int:
     return 0
 
 
-def _drive_summary(drive) -> str:  # noqa: ANN001 - SimulatedDrive, imported lazily
+def _drive_summary(drive) -> str:
     stops = drive.stops
     t_end = float(drive.kinematics.t[-1])
     inner = [s for s in stops if s[0] > 0.0 and s[1] < t_end]

@@ -2,8 +2,8 @@
 
 Frames
 ------
-Body frame b: x forward, y right, z down (FRD). Navigation frame n: local tangent plane, north, east,
-down (NED), origin at the first reference fix or the first sample.
+Body frame b: x forward, y right, z down (FRD). Navigation frame n: local tangent plane,
+north, east, down (NED), origin at the first reference fix or the first sample.
 
 Attitude
 --------

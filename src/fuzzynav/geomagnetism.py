@@ -1,4 +1,4 @@
-"""Earth's magnetic field from the World Magnetic Model (via the maintained ``pygeomag`` package)."""
+"""Earth's magnetic field from the World Magnetic Model (via the maintained ``pygeomag``)."""
 
 from __future__ import annotations
 

@@ -78,11 +78,3 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     a = np.asarray(angle, float)
     wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
     return wrapped
-
-
-def dcm_from_axis_angle(axis: ArrayLike, angle: float) -> NDArray[np.float64]:
-    """Rotation matrix of a right-handed rotation by ``angle`` (rad) about a unit ``axis``."""
-    k = np.asarray(axis, float)
-    k = k / np.linalg.norm(k)
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * kx + (1.0 - np.cos(angle)) * kx @ kx

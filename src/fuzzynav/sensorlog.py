@@ -168,8 +168,13 @@ class SensorLog:
 
     def __repr__(self) -> str:
         mag = "with magnetometer" if self.has_magnetometer else "no magnetometer"
-        ref = f"{len(self.reference)} reference fixes" if self.reference is not None else "no reference"
+        ref = (
+            f"{len(self.reference)} reference fixes"
+            if self.reference is not None
+            else "no reference"
+        )
         return (
-            f"SensorLog({len(self)} samples, {self.duration:.1f} s at {self.metadata.rate_hz:.4g} Hz, "
+            f"SensorLog({len(self)} samples, {self.duration:.1f} s at "
+            f"{self.metadata.rate_hz:.4g} Hz, "
             f"{mag}, {ref}, source={self.metadata.source!r})"
         )

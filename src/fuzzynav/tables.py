@@ -87,6 +87,16 @@ def write_table(frame: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
                     f"{path}: writing Parquet needs pyarrow; pip install 'fuzzynav[parquet]'"
                 ) from None
             pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), tmp)
+        elif all(pd.api.types.is_numeric_dtype(dtype) for dtype in frame.dtypes):
+            # numpy formats numeric tables about 3x faster than pandas' float_format
+            np.savetxt(
+                tmp,
+                frame.to_numpy(dtype=float),
+                fmt=CSV_FLOAT_FORMAT,
+                delimiter=",",
+                header=",".join(map(str, frame.columns)),
+                comments="",
+            )
         else:
             frame.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
     return path
@@ -182,9 +192,7 @@ def read_log(
     )
 
 
-def write_log(
-    log: SensorLog, directory: str | os.PathLike[str], *, fmt: str = "csv"
-) -> list[Path]:
+def write_log(log: SensorLog, directory: str | os.PathLike[str], *, fmt: str = "csv") -> list[Path]:
     """Write ``imu``, ``reference`` (if any) and ``log.toml`` into ``directory``, each atomically.
 
     Parameters

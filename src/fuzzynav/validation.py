@@ -16,7 +16,7 @@ import pandas as pd
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, IMU_REQUIRED, MAG_COLUMNS
 from fuzzynav.errors import LogFormatError
 
-#: A gap is a time step longer than this many median sample periods (default of ``max_gap_periods``).
+#: A gap is a time step longer than this many median sample periods (``max_gap_periods``).
 DEFAULT_MAX_GAP_PERIODS = 5.0
 
 # Unit plausibility limits (see docs/data.md). Specific force of a land vehicle has a median
@@ -64,7 +64,8 @@ def require_columns(
         close = difflib.get_close_matches(name, list(lowered), n=1, cutoff=0.6)
         hint = f"rename column {lowered[close[0]]!r} to {name!r}" if close else f"add {name!r}"
         raise LogFormatError(
-            f"{origin.name}: {what} column {name!r} is missing (found: {', '.join(present) or 'none'}); "
+            f"{origin.name}: {what} column {name!r} is missing "
+            f"(found: {', '.join(present) or 'none'}); "
             f"{hint} (canonical columns: {', '.join(required)})"
         )
 
@@ -138,6 +139,16 @@ def require_increasing_time(
         )
 
 
+def _looks_like(
+    origin: Origin, columns: Sequence[str], observed: str, unit: str, option: str
+) -> LogFormatError:
+    flag = "--" + option.replace("_", "-")
+    return LogFormatError(
+        f"{origin.name}: columns {'/'.join(columns)}: {observed} looks like {unit}; "
+        f"convert with {option}='{unit}' (CLI: {flag} {unit})"
+    )
+
+
 def check_imu_units(
     t: np.ndarray, acc: np.ndarray, gyr: np.ndarray, mag: np.ndarray | None, origin: Origin
 ) -> None:
@@ -153,52 +164,39 @@ def check_imu_units(
     mag : ndarray, shape (n, 3) or None
         Magnetic field (expected µT).
     """
-    acc_norm = np.linalg.norm(acc, axis=1)
-    median = float(np.median(acc_norm))
+    median = float(np.median(np.linalg.norm(acc, axis=1)))
     if _ACC_IN_G_RANGE[0] <= median <= _ACC_IN_G_RANGE[1]:
-        raise LogFormatError(
-            f"{origin.name}: columns {'/'.join(ACC_COLUMNS)}: median magnitude {median:.3f} looks "
-            f"like g, not m/s²; convert with acc_unit='g' (CLI: --acc-unit g)"
-        )
+        raise _looks_like(origin, ACC_COLUMNS, f"median magnitude {median:.3f}", "g", "acc_unit")
     if not _ACC_MEDIAN_RANGE[0] <= median <= _ACC_MEDIAN_RANGE[1]:
         hint = (
-            "gravity seems removed (a 'user acceleration'); fuzzynav needs specific force with gravity"
+            "gravity seems removed (a 'user acceleration'); "
+            "fuzzynav needs specific force with gravity"
             if median < 2.0
             else "check the accelerometer's unit"
         )
         raise LogFormatError(
-            f"{origin.name}: columns {'/'.join(ACC_COLUMNS)}: median magnitude {median:.3f} m/s² is "
-            f"not near g (9.81 m/s²); {hint}"
+            f"{origin.name}: columns {'/'.join(ACC_COLUMNS)}: median magnitude "
+            f"{median:.3f} m/s² is not near g (9.81 m/s²); {hint}"
         )
     gyr_norm = np.linalg.norm(gyr, axis=1)
     rest = _rest_mask(t, acc)
     if rest.any():
         at_rest = float(np.median(gyr_norm[rest]))
         if at_rest > _GYR_REST_MAX:
-            raise LogFormatError(
-                f"{origin.name}: columns {'/'.join(GYR_COLUMNS)}: median magnitude at rest "
-                f"{at_rest:.3f} is far above any MEMS gyro bias in rad/s; looks like deg/s: "
-                f"convert with gyr_unit='deg/s' (CLI: --gyr-unit deg/s)"
-            )
+            observed = f"median magnitude at rest {at_rest:.3f}, far above any MEMS gyro bias,"
+            raise _looks_like(origin, GYR_COLUMNS, observed, "deg/s", "gyr_unit")
     p99 = float(np.percentile(gyr_norm, 99.0))
     if p99 > _GYR_P99_MAX:
-        raise LogFormatError(
-            f"{origin.name}: columns {'/'.join(GYR_COLUMNS)}: 99th-percentile magnitude {p99:.2f} "
-            f"is no land vehicle's rate in rad/s; looks like deg/s: convert with gyr_unit='deg/s' "
-            f"(CLI: --gyr-unit deg/s)"
-        )
+        observed = f"99th-percentile magnitude {p99:.2f}, no land vehicle's rate in rad/s,"
+        raise _looks_like(origin, GYR_COLUMNS, observed, "deg/s", "gyr_unit")
     if mag is not None:
         field = float(np.median(np.linalg.norm(mag, axis=1)))
         if field < _MAG_GAUSS_MAX:
-            raise LogFormatError(
-                f"{origin.name}: columns {'/'.join(MAG_COLUMNS)}: median magnitude {field:.3f} looks "
-                f"like gauss, not µT; convert with mag_unit='gauss' (CLI: --mag-unit gauss)"
-            )
+            observed = f"median magnitude {field:.3f} (Earth: 25-65 µT)"
+            raise _looks_like(origin, MAG_COLUMNS, observed, "gauss", "mag_unit")
         if field > _MAG_NT_MIN:
-            raise LogFormatError(
-                f"{origin.name}: columns {'/'.join(MAG_COLUMNS)}: median magnitude {field:.0f} looks "
-                f"like nT, not µT; convert with mag_unit='nT' (CLI: --mag-unit nT)"
-            )
+            observed = f"median magnitude {field:.0f} (Earth: 25-65 µT)"
+            raise _looks_like(origin, MAG_COLUMNS, observed, "nT", "mag_unit")
 
 
 def _rest_mask(t: np.ndarray, acc: np.ndarray, window_s: float = 1.0) -> np.ndarray:
@@ -265,7 +263,11 @@ def validate_reference_frame(frame: pd.DataFrame, origin: Origin) -> pd.DataFram
         _require_range(out, "speed", 0.0, np.inf, origin, "a non-negative speed in m/s")
     if "course" in out:
         _require_range(
-            out, "course", -2 * np.pi - 1e-9, 2 * np.pi + 1e-9, origin,
+            out,
+            "course",
+            -2 * np.pi - 1e-9,
+            2 * np.pi + 1e-9,
+            origin,
             "radians (a course in degrees must be converted: multiply by π/180)",
         )
     return out

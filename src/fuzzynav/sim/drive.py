@@ -180,7 +180,7 @@ class SimulatedDrive:
         return out
 
     def write(self, directory: str | os.PathLike[str]) -> list[Path]:
-        """Write ``imu.csv``, ``reference.csv``, ``log.toml``, ``truth.csv`` and ``scenario.toml``."""
+        """Write ``imu.csv``, ``reference.csv``, ``log.toml``, ``truth.csv``, ``scenario.toml``."""
         directory = Path(directory)
         description = tomli_w.dumps(self.describe())
         written = write_log(self.log, directory)
@@ -252,7 +252,12 @@ def simulate(
     force_b, rate_b = kin.specific_force_b, kin.rate_b
     if settings.vibration:
         vib_acc, vib_gyr = vibration(
-            settings.vibration_model, vib_rng, settings.rate_hz, kin.speed, kin.engine_on, kin.roughness
+            settings.vibration_model,
+            vib_rng,
+            settings.rate_hz,
+            kin.speed,
+            kin.engine_on,
+            kin.roughness,
         )
         force_b, rate_b = force_b + vib_acc, rate_b + vib_gyr
     rate_hz = settings.rate_hz
@@ -260,7 +265,12 @@ def simulate(
         rate_b, installation.gyro_matrix, installation.c_bs, sensor_grade.gyro, rate_hz, gyro_rng
     )
     acc, accel_errors = measure_triad(
-        force_b, installation.accel_matrix, installation.c_bs, sensor_grade.accel, rate_hz, accel_rng
+        force_b,
+        installation.accel_matrix,
+        installation.c_bs,
+        sensor_grade.accel,
+        rate_hz,
+        accel_rng,
     )
     place = scenario.place
     earth = earth_field(place.lat_deg, place.lon_deg, place.alt_m, scenario.date)

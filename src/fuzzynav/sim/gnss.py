@@ -71,7 +71,9 @@ def simulate_gnss(
     import pymap3d
 
     period = 1.0 / model.rate_hz
-    t_ref = np.arange(math.ceil(t[0] / period - 1e-9), math.floor(t[-1] / period + 1e-9) + 1) * period
+    t_ref = (
+        np.arange(math.ceil(t[0] / period - 1e-9), math.floor(t[-1] / period + 1e-9) + 1) * period
+    )
     spline = CubicHermiteSpline(t, position_n, vel_n, axis=0)
     pos = spline(t_ref)
     vel = np.stack([np.interp(t_ref, t, vel_n[:, k]) for k in range(3)], axis=1)

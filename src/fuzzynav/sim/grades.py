@@ -89,14 +89,16 @@ GRADES: dict[str, SensorGrade] = {
     ),
     "phone": SensorGrade(
         "phone",
-        "a modern phone; scale factor, misalignment, accelerometer in-run bias and soft iron (ours) as mt9",
+        "a modern phone; scale factor, misalignment, accelerometer in-run bias and soft iron "
+        "(ours) as mt9",
         InertialSpec(0.007 * _DEG, 0.7 * _DEG, 0.01 * _DEG, 300.0, 0.005, 0.2 * _DEG),
         InertialSpec(0.002, 0.05, 0.002, 300.0, 0.003, 0.2 * _DEG),
         MagnetometerSpec(0.5, 50.0, 0.05, 0.02),
     ),
     "tactical": SensorGrade(
         "tactical",
-        "a tactical-grade IMU; in-run biases, scale factors, misalignments (ours) and magnetometer (mt9)",
+        "a tactical-grade IMU; in-run biases, scale factors, misalignments (ours) and "
+        "magnetometer (mt9)",
         InertialSpec(0.002 * _DEG, 0.003 * _DEG, 0.001 * _DEG, 300.0, 1e-4, 0.01 * _DEG),
         InertialSpec(0.0005, 0.001, 0.0002, 300.0, 1e-4, 0.01 * _DEG),
         _MT9_MAG,
@@ -109,4 +111,6 @@ def grade(name: str) -> SensorGrade:
     try:
         return GRADES[name]
     except KeyError:
-        raise ScenarioError(f"unknown sensor grade {name!r}; choose one of {', '.join(GRADES)}") from None
+        raise ScenarioError(
+            f"unknown sensor grade {name!r}; choose one of {', '.join(GRADES)}"
+        ) from None

@@ -68,11 +68,17 @@ def draw_disturbances(
     return tuple(sorted(events, key=lambda e: e.t_center))
 
 
-def disturbance_field(t: NDArray[np.float64], events: tuple[Disturbance, ...]) -> NDArray[np.float64]:
+def disturbance_field(
+    t: NDArray[np.float64], events: tuple[Disturbance, ...]
+) -> NDArray[np.float64]:
     """Sum of the disturbances' fields (µT, NED) at times ``t``, shape (n, 3)."""
     field = np.zeros((t.size, 3))
     for event in events:
-        lo, hi = np.searchsorted(t, [event.t_center - 6 * event.width, event.t_center + 6 * event.width])
+        lo, hi = np.searchsorted(
+            t, [event.t_center - 6 * event.width, event.t_center + 6 * event.width]
+        )
         z = (t[lo:hi] - event.t_center) / event.width
-        field[lo:hi] += event.amplitude * np.exp(-0.5 * z * z)[:, None] * np.asarray(event.direction_n)
+        field[lo:hi] += (
+            event.amplitude * np.exp(-0.5 * z * z)[:, None] * np.asarray(event.direction_n)
+        )
     return field

@@ -28,7 +28,9 @@ def _cruise(duration: float) -> Segment:
     return Segment("cruise", duration=duration)
 
 
-def _turn(direction: str, angle: float = 90.0, radius: float = 15.0, bank: float | None = None) -> Segment:
+def _turn(
+    direction: str, angle: float = 90.0, radius: float = 15.0, bank: float | None = None
+) -> Segment:
     return Segment("turn", direction=direction, angle=angle, radius=radius, bank=bank)
 
 
@@ -36,17 +38,38 @@ def paper() -> Scenario:
     """The paper's test: a van in a parking lot, about 6 minutes, 4 stops during the drive."""
     segments = (
         _stop(30.0),  # alignment at the start, engine idling
-        _go(6.0, 1.2), _cruise(12.0), _turn("right", 90, 15), _cruise(8.0), _brake(accel=1.5),
+        _go(6.0, 1.2),
+        _cruise(12.0),
+        _turn("right", 90, 15),
+        _cruise(8.0),
+        _brake(accel=1.5),
         _stop(20.0),  # stop 1
-        _go(8.0, 1.5), _cruise(10.0), _turn("left", 90, 20), _cruise(12.0),
-        _turn("left", 90, 15), _cruise(4.0), _brake(accel=1.8),
+        _go(8.0, 1.5),
+        _cruise(10.0),
+        _turn("left", 90, 20),
+        _cruise(12.0),
+        _turn("left", 90, 15),
+        _cruise(4.0),
+        _brake(accel=1.8),
         _stop(15.0),  # stop 2
-        _go(7.0, 1.3), _cruise(6.0), _turn("right", 180, 18), _cruise(14.0), _brake(accel=1.6),
+        _go(7.0, 1.3),
+        _cruise(6.0),
+        _turn("right", 180, 18),
+        _cruise(14.0),
+        _brake(accel=1.6),
         _stop(25.0),  # stop 3
-        _go(6.0, 1.2), _turn("right", 90, 12), _cruise(8.0), _turn("left", 90, 12),
-        _cruise(10.0), _brake(accel=1.5),
+        _go(6.0, 1.2),
+        _turn("right", 90, 12),
+        _cruise(8.0),
+        _turn("left", 90, 12),
+        _cruise(10.0),
+        _brake(accel=1.5),
         _stop(12.0),  # stop 4
-        _go(5.0, 1.0), _cruise(8.0), _turn("right", 90, 10), _cruise(5.0), _brake(accel=1.2),
+        _go(5.0, 1.0),
+        _cruise(8.0),
+        _turn("right", 90, 10),
+        _cruise(5.0),
+        _brake(accel=1.2),
         _stop(20.0, engine="off"),  # parked at the end
     )
     return Scenario(
@@ -90,17 +113,26 @@ def highway() -> Scenario:
     """10 minutes of smooth cruising with lane changes and no stop after the start."""
     segments: list[Segment] = [
         _stop(20.0),
-        _go(15.0, 2.0), Segment("turn", direction="right", angle=40, radius=120),
-        _go(30.0, 1.5), Segment("cruise", duration=30.0, roughness=0.6),
+        _go(15.0, 2.0),
+        Segment("turn", direction="right", angle=40, radius=120),
+        _go(30.0, 1.5),
+        Segment("cruise", duration=30.0, roughness=0.6),
     ]
     pattern = (
-        Segment("lane_change", direction="left", width=3.5, duration=6.0), _cruise(35.0),
-        Segment("turn", direction="right", angle=12, radius=1200), _cruise(30.0),
-        Segment("lane_change", direction="right", width=3.5, duration=5.0), _cruise(40.0),
-        Segment("accelerate", speed=33.0, accel=0.5), _cruise(25.0),
-        Segment("turn", direction="left", angle=15, radius=1500), _cruise(30.0),
-        Segment("brake", speed=28.0, accel=0.6), _cruise(30.0),
-        Segment("lane_change", direction="left", width=3.5, duration=6.0), _cruise(20.0),
+        Segment("lane_change", direction="left", width=3.5, duration=6.0),
+        _cruise(35.0),
+        Segment("turn", direction="right", angle=12, radius=1200),
+        _cruise(30.0),
+        Segment("lane_change", direction="right", width=3.5, duration=5.0),
+        _cruise(40.0),
+        Segment("accelerate", speed=33.0, accel=0.5),
+        _cruise(25.0),
+        Segment("turn", direction="left", angle=15, radius=1500),
+        _cruise(30.0),
+        Segment("brake", speed=28.0, accel=0.6),
+        _cruise(30.0),
+        Segment("lane_change", direction="left", width=3.5, duration=6.0),
+        _cruise(20.0),
         Segment("accelerate", speed=30.0, accel=0.4),
     )
     segments += list(pattern) + list(pattern[:9])
@@ -122,21 +154,40 @@ def hilly() -> Scenario:
     g = Segment
     segments = (
         _stop(20.0),
-        _go(10.0), g("grade", grade=6.0, distance=60.0), _cruise(15.0),
-        g("grade", grade=10.0, distance=50.0), _cruise(8.0), _brake(accel=1.5),
+        _go(10.0),
+        g("grade", grade=6.0, distance=60.0),
+        _cruise(15.0),
+        g("grade", grade=10.0, distance=50.0),
+        _cruise(8.0),
+        _brake(accel=1.5),
         _stop(20.0),  # stopped on a 10 % climb
-        _go(9.0, 1.2), g("grade", grade=2.0, distance=60.0),
-        _turn("right", 90, 40, bank=5.0), g("bank", bank=3.0, duration=4.0), _cruise(10.0),
-        g("bank", bank=0.0, duration=4.0), g("grade", grade=-8.0, distance=70.0), _cruise(12.0),
+        _go(9.0, 1.2),
+        g("grade", grade=2.0, distance=60.0),
+        _turn("right", 90, 40, bank=5.0),
+        g("bank", bank=3.0, duration=4.0),
+        _cruise(10.0),
+        g("bank", bank=0.0, duration=4.0),
+        g("grade", grade=-8.0, distance=70.0),
+        _cruise(12.0),
         _brake(accel=1.5),
         _stop(15.0),  # stopped on an 8 % descent
-        _go(11.0), _turn("left", 120, 45, bank=6.0), g("grade", grade=-3.0, distance=50.0),
-        _cruise(10.0), g("grade", grade=7.0, distance=80.0), _turn("right", 60, 50, bank=4.0),
-        _cruise(10.0), _brake(accel=1.8),
+        _go(11.0),
+        _turn("left", 120, 45, bank=6.0),
+        g("grade", grade=-3.0, distance=50.0),
+        _cruise(10.0),
+        g("grade", grade=7.0, distance=80.0),
+        _turn("right", 60, 50, bank=4.0),
+        _cruise(10.0),
+        _brake(accel=1.8),
         _stop(18.0),  # stopped on a 7 % climb
-        _go(10.0), g("grade", grade=0.0, distance=60.0), _turn("left", 90, 35, bank=5.0),
-        g("grade", grade=-10.0, distance=60.0), _cruise(8.0), g("grade", grade=0.0, distance=60.0),
-        _cruise(10.0), _brake(accel=1.5),
+        _go(10.0),
+        g("grade", grade=0.0, distance=60.0),
+        _turn("left", 90, 35, bank=5.0),
+        g("grade", grade=-10.0, distance=60.0),
+        _cruise(8.0),
+        g("grade", grade=0.0, distance=60.0),
+        _cruise(10.0),
+        _brake(accel=1.5),
         _stop(15.0, engine="off"),
     )
     return Scenario(
@@ -152,21 +203,35 @@ def hilly() -> Scenario:
 
 
 def calibration() -> Scenario:
-    """Two full circles each way and a figure-eight with stops, for magnetometer/mounting calibration."""
+    """Two full circles each way and a figure-eight with stops (magnetometer, mounting)."""
     segments = (
         _stop(20.0),
-        _go(4.0, 1.0), _turn("right", 720, 12), _brake(accel=1.0), _stop(10.0),
-        _go(4.0, 1.0), _turn("left", 720, 12), _brake(accel=1.0), _stop(10.0),
-        _go(4.0, 1.0), _turn("right", 360, 10), _turn("left", 360, 10), _brake(accel=1.0),
-        _stop(10.0), _go(4.0, 1.0), _turn("right", 360, 10), _turn("left", 360, 10),
-        _brake(accel=1.0), _stop(15.0, engine="off"),
+        _go(4.0, 1.0),
+        _turn("right", 720, 12),
+        _brake(accel=1.0),
+        _stop(10.0),
+        _go(4.0, 1.0),
+        _turn("left", 720, 12),
+        _brake(accel=1.0),
+        _stop(10.0),
+        _go(4.0, 1.0),
+        _turn("right", 360, 10),
+        _turn("left", 360, 10),
+        _brake(accel=1.0),
+        _stop(10.0),
+        _go(4.0, 1.0),
+        _turn("right", 360, 10),
+        _turn("left", 360, 10),
+        _brake(accel=1.0),
+        _stop(15.0, engine="off"),
     )
     return Scenario(
         name="calibration",
         description=(
             "The once-per-installation calibration drive in an empty parking lot at 4 m/s: two "
             "full circles to the right, two to the left (radius 12 m), then a figure-eight twice "
-            "(radius 10 m), with stops between; heading diversity for hard/soft-iron and mounting fits."
+            "(radius 10 m), with stops between; heading diversity for hard/soft-iron and "
+            "mounting fits."
         ),
         segments=segments,
         disturbances_per_hour=0.0,
@@ -199,5 +264,6 @@ def named_scenario(name: str) -> Scenario:
         return SCENARIOS[name]()
     except KeyError:
         raise ScenarioError(
-            f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)} or pass a segment table"
+            f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)} "
+            "or pass a segment table"
         ) from None

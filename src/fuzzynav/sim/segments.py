@@ -29,7 +29,8 @@ SEGMENT_KINDS: dict[str, str] = {
     "brake": "slow down to `speed` m/s (default 0) with peak deceleration `accel` m/s² (default 2)",
     "turn": "turn `direction` left/right by `angle` deg (default 90) with minimum radius `radius` m"
     " (default 15) or over `duration` s; optional peak `bank` deg of a banked curve",
-    "lane_change": "move sideways by `width` m (default 3.5) to `direction` over `duration` s (default 5)",
+    "lane_change": "move sideways by `width` m (default 3.5) to `direction` over `duration` s"
+    " (default 5)",
     "grade": "climb/descend: change the road grade to `grade` % over `distance` m or `duration` s",
     "bank": "change the road's bank (cross slope) to `bank` deg over `distance` m or `duration` s",
 }
@@ -37,7 +38,14 @@ SEGMENT_KINDS: dict[str, str] = {
 #: Tables of a simulator's ``scenario.toml`` that describe a run, ignored when reading it back as
 #: a segment table (so ``--segments OUT/scenario.toml`` reproduces the drive).
 SIMULATION_OUTPUT_TABLES = (
-    "simulation", "earth_field", "grade", "installation", "run", "disturbance", "vibration", "gnss",
+    "simulation",
+    "earth_field",
+    "grade",
+    "installation",
+    "run",
+    "disturbance",
+    "vibration",
+    "gnss",
 )
 
 _DEFAULT_PLACE = Place(lat_deg=51.0794, lon_deg=-114.1337, alt_m=1110.0)  # U of Calgary lots
@@ -95,7 +103,9 @@ class Segment:
     roughness: float | None = None
 
 
-_FLOAT_FIELDS = tuple(f.name for f in fields(Segment) if f.name not in ("kind", "direction", "engine"))
+_FLOAT_FIELDS = tuple(
+    f.name for f in fields(Segment) if f.name not in ("kind", "direction", "engine")
+)
 _FIELD_NAMES = tuple(f.name for f in fields(Segment))
 
 
@@ -148,7 +158,7 @@ def _unknown(key: str, known: tuple[str, ...], where: str) -> ScenarioError:
 
 
 def make_segment(row: dict[str, Any], where: str) -> Segment:
-    """Build a :class:`Segment` from a mapping (a TOML table or a CSV row), checking keys and types."""
+    """A :class:`Segment` from a mapping (a TOML table or a CSV row), checking keys and types."""
     values: dict[str, Any] = {}
     for key, value in row.items():
         key = str(key).strip()
@@ -208,9 +218,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(f"{path}: no segments; add [[segment]] tables (TOML) or rows (CSV)")
     line0 = 2 if suffix == ".csv" else None
     segments = tuple(
-        make_segment(
-            row, f"{path}: " + (f"line {line0 + i}" if line0 else f"segment {i + 1}")
-        )
+        make_segment(row, f"{path}: " + (f"line {line0 + i}" if line0 else f"segment {i + 1}"))
         for i, row in enumerate(rows)
     )
     return _scenario_from_settings(settings, segments, str(path), default_name=path.stem)

@@ -100,7 +100,7 @@ def draw_installation(
 
 @dataclass(frozen=True)
 class TriadRun:
-    """One run's errors of a triad: the turn-on bias drawn and the error-free and measured output."""
+    """One run's errors of a triad: the turn-on bias, in-run bias and white noise added."""
 
     turn_on_bias: NDArray[np.float64]
     in_run_bias: NDArray[np.float64]

@@ -179,7 +179,9 @@ def _moving_length(segment: Segment, speed: float, where: str) -> float:
 
 def _side(segment: Segment, where: str) -> float:
     if segment.direction not in ("left", "right"):
-        raise ScenarioError(f"{where}: direction must be 'left' or 'right' (got {segment.direction!r})")
+        raise ScenarioError(
+            f"{where}: direction must be 'left' or 'right' (got {segment.direction!r})"
+        )
     return 1.0 if segment.direction == "right" else -1.0
 
 
@@ -194,7 +196,8 @@ def _segment_transition(
     if kind == "stop":
         if speed > 0:
             raise ScenarioError(
-                f"{where}: the vehicle is moving at {speed:.1f} m/s; put a 'brake' segment before it"
+                f"{where}: the vehicle is moving at {speed:.1f} m/s; "
+                "put a 'brake' segment before it"
             )
         engine = segment.engine or "idle"
         if engine not in ("idle", "off"):
@@ -215,8 +218,10 @@ def _segment_transition(
             raise ScenarioError(
                 f"{where}: target speed {target:g} m/s is not below the current {speed:g} m/s"
             )
-        peak = segment.accel if segment.accel is not None else (
-            DEFAULT_ACCEL if accelerating else DEFAULT_DECEL
+        peak = (
+            segment.accel
+            if segment.accel is not None
+            else (DEFAULT_ACCEL if accelerating else DEFAULT_DECEL)
         )
         if not 0.0 < peak <= MAX_ACCEL:
             raise ScenarioError(f"{where}: accel {peak:g} m/s² is outside (0, {MAX_ACCEL:g}]")
@@ -225,7 +230,9 @@ def _segment_transition(
         delta[SPEED], shape[SPEED] = change, STEP
         return duration, delta, shape, True
     if speed <= 0:
-        raise ScenarioError(f"{where}: the vehicle is stopped; put an 'accelerate' segment before it")
+        raise ScenarioError(
+            f"{where}: the vehicle is stopped; put an 'accelerate' segment before it"
+        )
     if kind == "cruise":
         return _moving_length(segment, speed, where), delta, shape, True
     if kind == "turn":
@@ -245,7 +252,8 @@ def _segment_transition(
         if lateral > MAX_LATERAL_ACCEL:
             raise ScenarioError(
                 f"{where}: {lateral:.1f} m/s² lateral acceleration at {speed:.1f} m/s on a "
-                f"{radius:.1f} m radius exceeds {MAX_LATERAL_ACCEL:g} m/s²; widen the turn or slow down"
+                f"{radius:.1f} m radius exceeds {MAX_LATERAL_ACCEL:g} m/s²; "
+                "widen the turn or slow down"
             )
         delta[YAW], shape[YAW] = side * angle, STEP
         if segment.bank is not None:
@@ -299,7 +307,9 @@ def _velocity(values: NDArray[np.float64]) -> NDArray[np.float64]:
     return v[:, None] * np.stack([ct * np.cos(psi), ct * np.sin(psi), -np.sin(theta)], axis=1)
 
 
-def evaluate(plan: Plan, t: NDArray[np.float64], *, gravity: float = STANDARD_GRAVITY) -> Kinematics:
+def evaluate(
+    plan: Plan, t: NDArray[np.float64], *, gravity: float = STANDARD_GRAVITY
+) -> Kinematics:
     """Error-free kinematics of the plan at times ``t`` (s), in closed form."""
     t = np.asarray(t, float)
     values, rates, index = _channels(plan, t)
@@ -339,7 +349,7 @@ _GL_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
 def integrate_position(plan: Plan, t: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Position in NED (m) at times ``t``, zero at ``t[0]``: ∫ v_n dt by Gauss-Legendre quadrature."""
+    """Position in NED (m) at times ``t``, zero at ``t[0]``: ∫ v_n dt by Gauss-Legendre."""
     t = np.asarray(t, float)
     h = np.diff(t)
     increments = np.zeros((h.size, 3))
@@ -356,7 +366,7 @@ def sample_times(plan: Plan, rate_hz: float) -> NDArray[np.float64]:
     """Sample times ``k / rate_hz`` covering the whole plan (s)."""
     if not rate_hz > 0:
         raise ScenarioError(f"rate must be > 0 Hz (got {rate_hz:g})")
-    count = int(math.floor(plan.total_duration * rate_hz + 1e-9)) + 1
+    count = math.floor(plan.total_duration * rate_hz + 1e-9) + 1
     return np.arange(count) / rate_hz
 
 

@@ -58,12 +58,17 @@ class VibrationModel:
     correlation_time: float = 0.05
 
     def levels(
-        self, speed: NDArray[np.float64], engine_on: NDArray[np.bool_], roughness: NDArray[np.float64]
+        self,
+        speed: NDArray[np.float64],
+        engine_on: NDArray[np.bool_],
+        roughness: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Standard deviations (n, 3) of the specific-force (m/s²) and rate (rad/s) vibration."""
         ramp = np.minimum(1.0, speed / 1.0)
-        scale = ramp * roughness * (
-            self.speed_floor + (1.0 - self.speed_floor) * speed / self.reference_speed
+        scale = (
+            ramp
+            * roughness
+            * (self.speed_floor + (1.0 - self.speed_floor) * speed / self.reference_speed)
         )
         on = engine_on.astype(float)[:, None]
         acc = np.hypot(on * np.asarray(self.idle_acc), scale[:, None] * np.asarray(self.drive_acc))

@@ -1,0 +1,157 @@
+"""The command line: what a user types, what they get back."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tomllib
+
+import pandas as pd
+import pytest
+
+from fuzzynav.cli import main
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "fuzzynav", *args], capture_output=True, text=True, check=False
+    )
+
+
+def test_help_imports_no_heavy_module() -> None:
+    """``fuzzynav --help`` must answer at once: numpy, pandas and scipy are imported lazily."""
+    code = (
+        "import sys, contextlib, io\n"
+        "from fuzzynav.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try: main(['--help'])\n"
+        "    except SystemExit: pass\n"
+        "heavy = ('numpy', 'pandas', 'scipy', 'pygeomag', 'pymap3d')\n"
+        "heavy = [m for m in heavy if m in sys.modules]\n"
+        "print(','.join(heavy))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_simulate_writes_the_five_files(tmp_path, capsys) -> None:
+    out = tmp_path / "drive"
+    status = main(["-q", "simulate", "--scenario", "paper", "--seed", "1", "--out", str(out)])
+    assert status == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["imu.csv", "log.toml", "reference.csv", "scenario.toml", "truth.csv"]
+    imu = pd.read_csv(out / "imu.csv")
+    assert list(imu.columns) == [
+        "t",
+        "acc_x",
+        "acc_y",
+        "acc_z",
+        "gyr_x",
+        "gyr_y",
+        "gyr_z",
+        "mag_x",
+        "mag_y",
+        "mag_z",
+    ]
+    reference = pd.read_csv(out / "reference.csv")
+    assert list(reference.columns) == ["t", "lat", "lon", "north", "east", "alt", "speed", "course"]
+    assert reference["t"].diff().dropna().eq(1.0).all()
+    description = tomllib.loads((out / "scenario.toml").read_text())
+    assert description["simulation"]["seed"] == 1 and description["simulation"]["sensor_seed"] == 0
+    assert len(description["installation"]["mag_hard_iron_uT"]) == 3
+    assert description["earth_field"]["model"] == "WMM-2025"
+    assert "4 stops during the drive" in capsys.readouterr().out
+
+
+def test_simulate_options_reach_the_simulator(tmp_path) -> None:
+    out = tmp_path / "d"
+    main(
+        [
+            "-q",
+            "simulate",
+            "--scenario",
+            "highway",
+            "--rate",
+            "50",
+            "--grade",
+            "tactical",
+            "--seed",
+            "4",
+            "--sensor-seed",
+            "9",
+            "--mounting",
+            "1,2,3",
+            "--no-vibration",
+            "--no-disturbances",
+            "--out",
+            str(out),
+        ]
+    )
+    description = tomllib.loads((out / "scenario.toml").read_text())
+    sim = description["simulation"]
+    assert (sim["rate_hz"], sim["grade"], sim["seed"], sim["sensor_seed"]) == (
+        50.0,
+        "tactical",
+        4,
+        9,
+    )
+    assert sim["vibration"] is False and description["disturbance"] == []
+    assert description["installation"]["mounting_deg"] == [1.0, 2.0, 3.0]
+    assert pd.read_csv(out / "imu.csv")["t"].diff().iloc[1] == pytest.approx(0.02)
+
+
+def test_dump_scenario_then_simulate_it(tmp_path) -> None:
+    table = tmp_path / "mine.toml"
+    assert main(["-q", "simulate", "--scenario", "urban", "--dump-scenario", str(table)]) == 0
+    assert main(["-q", "simulate", "--segments", str(table), "--out", str(tmp_path / "a")]) == 0
+    assert main(["-q", "simulate", "--scenario", "urban", "--out", str(tmp_path / "b")]) == 0
+    assert (tmp_path / "a" / "imu.csv").read_bytes() == (tmp_path / "b" / "imu.csv").read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["simulate", "--scenario", "papr", "--out", "x"], "unknown scenario 'papr'"),
+        (["simulate", "--grade", "consumer", "--out", "x"], "unknown sensor grade"),
+        (["simulate", "--rate", "0.1", "--out", "x"], "outside 1-2000 Hz"),
+        (["check", "does-not-exist"], "no such file"),
+    ],
+)
+def test_errors_are_one_line_without_traceback(args, fragment) -> None:
+    result = run_cli(*args)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fuzzynav: error: ") and fragment in lines[0]
+    assert "Traceback" not in result.stderr
+
+
+def test_simulate_without_out_is_a_usage_error() -> None:
+    result = run_cli("simulate")
+    assert result.returncode == 2 and "needs --out" in result.stderr
+
+
+def test_check_reports_a_good_log_and_units_fix(tmp_path) -> None:
+    main(["-q", "simulate", "--out", str(tmp_path)])
+    result = run_cli("check", str(tmp_path))
+    assert result.returncode == 0 and "OK" in result.stdout and "20 Hz" in result.stdout
+    imu = pd.read_csv(tmp_path / "imu.csv")
+    imu[["acc_x", "acc_y", "acc_z"]] /= 9.80665
+    imu.to_csv(tmp_path / "imu.csv", index=False)
+    result = run_cli("check", str(tmp_path))
+    assert result.returncode == 2 and "--acc-unit g" in result.stderr
+    assert run_cli("check", str(tmp_path), "--acc-unit", "g").returncode == 0
+
+
+def test_scenarios_lists_every_named_scenario(capsys) -> None:
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    for name in ("paper", "urban", "highway", "hilly", "calibration", "static"):
+        assert name in out
+
+
+def test_demo_simulates_one_installation_twice(tmp_path, capsys) -> None:
+    assert main(["-q", "demo", "--out", str(tmp_path)]) == 0
+    cal = tomllib.loads((tmp_path / "calibration" / "scenario.toml").read_text())
+    paper = tomllib.loads((tmp_path / "paper" / "scenario.toml").read_text())
+    assert cal["installation"] == paper["installation"]
+    assert cal["simulation"]["seed"] != paper["simulation"]["seed"]
