@@ -71,3 +71,26 @@ def test_csv_is_written_with_enough_digits(tmp_path) -> None:
     back = pd.read_csv(path)
     assert back["t"].iloc[0] == 3599.99
     assert back["gyr_x"].iloc[0] == pytest.approx(1.234567890123e-5, rel=1e-9)
+
+
+def test_parquet_without_pyarrow_says_how_to_get_it(tmp_path, monkeypatch, drive) -> None:
+    import sys
+
+    from fuzzynav.errors import LogFormatError
+
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    with pytest.raises(LogFormatError, match=r"writing Parquet needs pyarrow.*fuzzynav\[parquet\]"):
+        write_log(drive.log, tmp_path, fmt="parquet")
+    (tmp_path / "imu.parquet").write_bytes(b"PAR1")
+    with pytest.raises(LogFormatError, match="reading Parquet needs pyarrow"):
+        read_log(tmp_path / "imu.parquet")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["imu.parquet"]
+
+
+def test_corrupt_parquet_is_one_line(tmp_path) -> None:
+    from fuzzynav.errors import LogFormatError
+
+    (tmp_path / "imu.parquet").write_bytes(b"not parquet at all")
+    with pytest.raises(LogFormatError, match="not a readable Parquet file") as info:
+        read_log(tmp_path)
+    assert "\n" not in str(info.value)

@@ -46,12 +46,7 @@ def read_table(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, Origin]:
     if not path.is_file():
         raise LogFormatError(f"{path}: no such file")
     if path.suffix.lower() == ".parquet":
-        try:
-            import pyarrow.parquet as pq
-        except ImportError:
-            raise LogFormatError(
-                f"{path}: reading Parquet needs pyarrow; pip install 'fuzzynav[parquet]'"
-            ) from None
+        pq = _parquet(path, "reading")
         try:
             return pq.read_table(path).to_pandas(), Origin(str(path))
         except Exception as exc:  # pyarrow raises several types for corrupt files
@@ -70,6 +65,17 @@ def read_table(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, Origin]:
     return frame, Origin(str(path), first_line=2)
 
 
+def _parquet(path: Path, verb: str) -> Any:
+    """The ``pyarrow.parquet`` module, or a one-line error saying how to get it."""
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise LogFormatError(
+            f"{path}: {verb} Parquet needs pyarrow; pip install 'fuzzynav[parquet]'"
+        ) from None
+    return pq
+
+
 def _first_line(exc: Exception) -> str:
     return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
 
@@ -79,13 +85,9 @@ def write_table(frame: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     path = Path(path)
     with atomic_path(path) as tmp:
         if path.suffix.lower() == ".parquet":
-            try:
-                import pyarrow as pa
-                import pyarrow.parquet as pq
-            except ImportError:
-                raise LogFormatError(
-                    f"{path}: writing Parquet needs pyarrow; pip install 'fuzzynav[parquet]'"
-                ) from None
+            pq = _parquet(path, "writing")
+            import pyarrow as pa
+
             pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), tmp)
         elif all(pd.api.types.is_numeric_dtype(dtype) for dtype in frame.dtypes):
             # numpy formats numeric tables about 3x faster than pandas' float_format
