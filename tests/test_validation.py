@@ -58,7 +58,7 @@ def test_log_without_magnetometer_is_fine(tmp_path, good_imu) -> None:
     assert not log.has_magnetometer and log.mag is None
 
 
-@pytest.mark.parametrize(("value", "kind"), [(np.nan, "empty"), (np.inf, "not a finite number")])
+@pytest.mark.parametrize(("value", "kind"), [(np.nan, "empty or NaN"), (np.inf, "not a finite number")])
 def test_nan_and_inf_name_the_line_and_column(tmp_path, good_imu, value, kind) -> None:
     frame = good_imu.copy()
     frame.loc[100, "acc_y"] = value
@@ -67,9 +67,11 @@ def test_nan_and_inf_name_the_line_and_column(tmp_path, good_imu, value, kind) -
 
 def test_non_numeric_cell(tmp_path, good_imu) -> None:
     frame = good_imu.astype({"gyr_z": object})
-    frame.loc[7, "gyr_z"] = "n/a"
-    frame.loc[9, "gyr_z"] = "n/a"
-    expect_error(write(tmp_path, frame), "line 9", "'gyr_z'", "1 more rows like it")
+    frame.loc[7, "gyr_z"] = "0.01x"
+    frame.loc[9, "gyr_z"] = "--"
+    path = write(tmp_path, frame)
+    expect_error(path, "line 9", "'gyr_z'", "'0.01x'", "1 more rows like it")
+    expect_error(path, "line 9", "'gyr_z'", "'0.01x'", gyr_unit="deg/s")
 
 
 def test_duplicate_timestamp(tmp_path, good_imu) -> None:

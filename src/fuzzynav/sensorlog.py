@@ -17,7 +17,8 @@ from fuzzynav.validation import (
     validate_reference_frame,
 )
 
-_IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+#: ``C_bs`` of a sensor whose axes already are the body axes.
+IDENTITY_MOUNTING = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ class LogMetadata:
     units: dict[str, str] = field(
         default_factory=lambda: {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT"}
     )
-    mounting: tuple[tuple[float, float, float], ...] = _IDENTITY
+    mounting: tuple[tuple[float, float, float], ...] = IDENTITY_MOUNTING
     place: Place | None = None
     date: _dt.date | None = None
     description: str = ""
@@ -70,8 +71,8 @@ class SensorLog:
     ``imu`` holds DESIGN.md's canonical columns ``t acc_x acc_y acc_z gyr_x gyr_y gyr_z`` and,
     optionally, ``mag_x mag_y mag_z`` (s, m/s², rad/s, µT); ``reference`` holds ``t`` and
     ``lat lon`` and/or ``north east`` and optionally ``alt speed course`` (s, deg, m, m/s, rad).
-    Both are validated on construction; build from arrays with :meth:`from_arrays` or read files
-    with :func:`fuzzynav.read_log`.
+    Build it with :meth:`from_frames` or :meth:`from_arrays`, or read files with
+    :func:`fuzzynav.read_log`: those validate the tables (the constructor itself does not).
     """
 
     imu: pd.DataFrame

@@ -23,7 +23,7 @@ import tomli_w
 from fuzzynav.atomic import atomic_path, write_text_atomic
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
 from fuzzynav.errors import LogFormatError
-from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
+from fuzzynav.sensorlog import IDENTITY_MOUNTING, LogMetadata, Place, SensorLog
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
 
 #: Accepted source units and their factor to SI (m/s², rad/s, µT).
@@ -124,7 +124,9 @@ def convert_units(
             continue
         for name in _UNIT_COLUMNS[group]:
             if name in out.columns:
-                out[name] = pd.to_numeric(out[name], errors="coerce") * factors[unit]
+                numeric = pd.to_numeric(out[name], errors="coerce")
+                # keep unparsable cells as they are, so validation can quote them
+                out[name] = (numeric * factors[unit]).where(numeric.notna(), out[name])
     return out
 
 
@@ -266,7 +268,7 @@ def read_metadata(path: Path, *, default_source: str) -> LogMetadata:
             units=dict(table.get("units", {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT"})),
             mounting=tuple(tuple(float(v) for v in row) for row in np.asarray(mounting, float))
             if mounting is not None
-            else LogMetadata(rate_hz=0.0).mounting,
+            else IDENTITY_MOUNTING,
             place=Place(**place) if place else None,
             date=date,
         )

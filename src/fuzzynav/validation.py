@@ -80,7 +80,7 @@ def require_numeric_finite(frame: pd.DataFrame, columns: Sequence[str], origin: 
             continue
         row = int(np.flatnonzero(bad)[0])
         cell = raw.iloc[row]
-        kind = "empty" if pd.isna(cell) else f"not a finite number ({cell!r})"
+        kind = "empty or NaN" if pd.isna(cell) else f"not a finite number ({cell!r})"
         raise LogFormatError(
             f"{origin.name}: {origin.at(row)}, column {name!r} is {kind}"
             f"{_count_others(int(bad.sum()))}; remove or fill those rows"
