@@ -58,7 +58,9 @@ def test_log_without_magnetometer_is_fine(tmp_path, good_imu) -> None:
     assert not log.has_magnetometer and log.mag is None
 
 
-@pytest.mark.parametrize(("value", "kind"), [(np.nan, "empty or NaN"), (np.inf, "not a finite number")])
+@pytest.mark.parametrize(
+    ("value", "kind"), [(np.nan, "empty or NaN"), (np.inf, "not a finite number")]
+)
 def test_nan_and_inf_name_the_line_and_column(tmp_path, good_imu, value, kind) -> None:
     frame = good_imu.copy()
     frame.loc[100, "acc_y"] = value

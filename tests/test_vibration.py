@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from fuzzynav.sim import SimulationSettings, simulate
-from fuzzynav.sim.vibration import VibrationModel
+from fuzzynav.sim.vibration import VibrationModel, unit_oscillator_rate, vibration
 
 # DESIGN.md's real-drive figures: 1-s standard deviation per axis at 10 Hz, (low, high).
 ACC_STOPPED, ACC_MOVING = (0.03, 0.06), (0.32, 0.38)  # m/s²
@@ -62,14 +62,43 @@ def test_vibration_matches_design_figures_within_factor(simulated_stats, key, ba
 
 def test_vibration_grows_with_speed_and_roughness() -> None:
     model = VibrationModel()
-    speed = np.array([0.0, 3.0, 12.0, 25.0, 12.0])
-    rough = np.array([1.0, 1.0, 1.0, 1.0, 2.0])
-    acc, gyr = model.levels(speed, np.ones(5, bool), rough)
-    assert np.all(np.diff(acc[:4, 0]) > 0) and np.all(np.diff(gyr[:4, 1]) > 0)
-    assert acc[4, 0] > 1.8 * acc[2, 0]
-    np.testing.assert_allclose(acc[0], model.idle_acc)
-    off, _ = model.levels(np.zeros(1), np.zeros(1, bool), np.ones(1))
-    assert np.all(off == 0.0)
+    scale = model.drive_scale(np.array([0.0, 3.0, 12.0, 25.0, 12.0]), np.array([1, 1, 1, 1, 2.0]))
+    assert scale[0] == 0.0 and np.all(np.diff(scale[:4]) > 0)
+    assert scale[2] == pytest.approx(1.0) and scale[4] == pytest.approx(2.0)
+
+
+def test_engine_off_at_rest_is_still() -> None:
+    acc, gyr = vibration(
+        VibrationModel(),
+        np.random.default_rng(0),
+        20.0,
+        np.zeros(100),
+        np.zeros(100, bool),
+        np.ones(100),
+    )
+    assert np.all(acc == 0.0) and np.all(gyr == 0.0)
+
+
+@pytest.mark.parametrize("rate", [10.0, 20.0, 100.0])
+def test_integrated_vibration_is_bounded_at_every_rate(rate: float) -> None:
+    """Vibration shakes the vehicle about its mean: the integral (angle, velocity) does not drift.
+
+    The integral of the unit-variance ẋ is the displacement x, whose σ is σ_ẋ / ω₀ = 1/(2π·3 Hz)
+    = 0.0531 (var x = 1/(4ζω₀³), var ẋ = 1/(4ζω₀)), the same at every rate, not growing in time.
+    """
+    x = unit_oscillator_rate(np.random.default_rng(1), int(2000 * rate), rate, 3.0, 0.5, axes=4)
+    integral = np.cumsum(x, axis=0) / rate
+    first, second = integral[: integral.shape[0] // 2], integral[integral.shape[0] // 2 :]
+    spread = integral.std(axis=0)  # about each axis's own offset x(t_0)
+    np.testing.assert_allclose(spread, 1.0 / (2 * np.pi * 3.0), rtol=0.1)
+    np.testing.assert_allclose(second.std(axis=0), first.std(axis=0), rtol=0.15)
+
+
+def test_sampled_variance_approaches_the_continuous_one_at_high_rate() -> None:
+    fast = unit_oscillator_rate(np.random.default_rng(2), 400_000, 1000.0, 3.0, 0.5, axes=2)
+    slow = unit_oscillator_rate(np.random.default_rng(2), 40_000, 10.0, 3.0, 0.5, axes=2)
+    assert fast.std() == pytest.approx(1.0, rel=0.03)
+    assert 0.5 < slow.std() < 0.8  # the sample-period average filters a 3 Hz resonance at 10 Hz
 
 
 def _real_drive(folder: Path):

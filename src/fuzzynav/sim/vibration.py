@@ -1,79 +1,136 @@
 """Vehicle vibration: what the engine and the road add to the sensed specific force and rates.
 
-The vibration is a continuous-time Ornstein-Uhlenbeck process per body axis (correlation time
-``correlation_time``), sampled exactly at the IMU times, so logs at 10, 20 or 100 Hz see the same
-physical signal. Its standard deviation follows the vehicle state:
+Vibration is an oscillation: the body shakes about its mean attitude and velocity, it does not
+drift. Each component is therefore the rate of a damped oscillator driven by white noise,
 
-* engine off and stopped: none;
-* engine idling and stopped: the ``idle_*`` levels;
-* driving: ``√(idle² + (w · roughness · drive · (floor + (1 - floor) v / v_ref))²)`` with
-  ``w = min(1, v / 1 m/s)``, so it grows with speed and road roughness.
+    ẍ + 2ζω₀ẋ + ω₀²x = w(t),   vibration ∝ ẋ,
+
+a band-pass process (transfer s / (s² + 2ζω₀s + ω₀²)) with no power at DC: its integral (the
+vibration angle, the vibration velocity) is a bounded stationary process, so integrating vibrating
+gyros or accelerometers does not random-walk. The oscillator is discretised exactly (Van Loan) and
+each sample is the mean over its period, as an IMU reports it, so logs at 10, 20 or 100 Hz see the
+same physical signal through their own sample-period average.
+
+Two independent components per body axis: engine shake while the engine runs (``idle_*``) and road
+excitation while driving (``drive_*``), the latter scaled by
+``w · roughness · (floor + (1 - floor) v / v_ref)`` with ``w = min(1, v / 1 m/s)``, so it grows
+with speed and road roughness.
 
 The defaults reproduce the 1-s statistics of the real drive in ``../shared/data/cloudpose_dataset1``
 (10 Hz, phone on the dashboard, median speed about 12 m/s): accelerometer 0.03-0.06 m/s² stopped and
 0.32-0.38 m/s² moving, gyro 0.002-0.005 rad/s stopped and 0.011-0.038 rad/s moving, with the
-speed dependence seen there (about half the level at 3 m/s, 1.6 times at 22 m/s). The levels
-are the process's σ; the standard deviation of 10 samples in a second reads about 0.85 of it, which
-is what the real-drive figures are. See docs/simulator.md.
+speed dependence seen there (about half the level at 3 m/s, 1.6 times at 22 m/s). See
+docs/simulator.md.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-
-from fuzzynav.sim.noise import gauss_markov
+from scipy.linalg import expm, solve_continuous_lyapunov
+from scipy.signal import lfilter
 
 
 @dataclass(frozen=True)
 class VibrationModel:
-    """Levels (1σ per body axis x, y, z) and spectrum of the vibration.
+    """Levels (1σ per body axis x, y, z) and spectra of the vibration.
 
     Parameters
     ----------
     idle_acc : tuple of float
-        Specific-force vibration, stopped with the engine idling (m/s²).
+        Specific-force vibration of the running engine (m/s²).
     idle_gyr : tuple of float
-        Rate vibration, stopped with the engine idling (rad/s).
+        Rate vibration of the running engine (rad/s).
     drive_acc : tuple of float
-        Specific-force vibration driving at ``reference_speed`` on roughness 1 (m/s²).
+        Specific-force vibration from the road at ``reference_speed``, roughness 1 (m/s²).
     drive_gyr : tuple of float
-        Rate vibration driving at ``reference_speed`` on roughness 1 (rad/s).
+        Rate vibration from the road at ``reference_speed``, roughness 1 (rad/s).
     reference_speed : float
         Speed at which the driving levels apply (m/s).
     speed_floor : float
         Fraction of the driving level that does not scale with speed.
-    correlation_time : float
-        Correlation time of the vibration process (s).
+    idle_frequency, drive_frequency : float
+        Resonance frequencies of the engine and road components (Hz).
+    idle_damping, drive_damping : float
+        Damping ratios ζ of the two components.
     """
 
-    idle_acc: tuple[float, float, float] = (0.060, 0.033, 0.062)
-    idle_gyr: tuple[float, float, float] = (0.0022, 0.0054, 0.0022)
-    drive_acc: tuple[float, float, float] = (0.43, 0.38, 0.42)
-    drive_gyr: tuple[float, float, float] = (0.022, 0.050, 0.012)
+    idle_acc: tuple[float, float, float] = (0.100, 0.048, 0.098)
+    idle_gyr: tuple[float, float, float] = (0.0030, 0.0080, 0.0032)
+    drive_acc: tuple[float, float, float] = (0.67, 0.58, 0.65)
+    drive_gyr: tuple[float, float, float] = (0.032, 0.072, 0.019)
     reference_speed: float = 12.0
     speed_floor: float = 0.35
-    correlation_time: float = 0.05
+    idle_frequency: float = 4.0
+    idle_damping: float = 0.3
+    drive_frequency: float = 3.0
+    drive_damping: float = 0.5
 
-    def levels(
-        self,
-        speed: NDArray[np.float64],
-        engine_on: NDArray[np.bool_],
-        roughness: NDArray[np.float64],
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Standard deviations (n, 3) of the specific-force (m/s²) and rate (rad/s) vibration."""
+    def drive_scale(
+        self, speed: NDArray[np.float64], roughness: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Multiplier (n,) of the road levels: 0 at rest, 1 at ``reference_speed``, roughness 1."""
         ramp = np.minimum(1.0, speed / 1.0)
-        scale = (
+        return (
             ramp
             * roughness
             * (self.speed_floor + (1.0 - self.speed_floor) * speed / self.reference_speed)
         )
-        on = engine_on.astype(float)[:, None]
-        acc = np.hypot(on * np.asarray(self.idle_acc), scale[:, None] * np.asarray(self.drive_acc))
-        gyr = np.hypot(on * np.asarray(self.idle_gyr), scale[:, None] * np.asarray(self.drive_gyr))
-        return acc, gyr
+
+
+def unit_oscillator_rate(
+    rng: np.random.Generator,
+    count: int,
+    rate_hz: float,
+    frequency: float,
+    damping: float,
+    axes: int = 3,
+) -> NDArray[np.float64]:
+    """Band-pass vibration (count, axes) as an IMU samples it: the mean of ẋ over each period.
+
+    ẋ is the rate of a white-noise-driven damped oscillator, scaled to unit variance in continuous
+    time. An IMU reports the average over its sample period (integrated increments), so each
+    sample is (x(t_k) - x(t_k-1)) / Δt: the sum of the samples times Δt is exactly x(t_n) - x(t_0),
+    bounded, at any rate; the averaging is the IMU's own anti-alias filter, so the sampled
+    variance is below 1 and lower at low rates.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    count : int
+        Number of samples.
+    rate_hz : float
+        Sample rate (Hz).
+    frequency : float
+        Natural frequency f₀ = ω₀ / 2π (Hz).
+    damping : float
+        Damping ratio ζ (0 < ζ).
+    axes : int
+        Independent components.
+    """
+    omega = 2.0 * math.pi * frequency
+    a = np.array([[0.0, 1.0], [-(omega**2), -2.0 * damping * omega]])
+    b = np.array([[0.0], [1.0]])
+    dt = 1.0 / rate_hz
+    # Van Loan: transition Φ and the covariance Q of the noise accumulated over one period.
+    van_loan = expm(np.block([[-a, b @ b.T], [np.zeros((2, 2)), a.T]]) * dt)
+    phi = van_loan[2:, 2:].T
+    q = phi @ van_loan[:2, 2:]
+    chol = np.linalg.cholesky(0.5 * (q + q.T))
+    scale = 1.0 / math.sqrt(solve_continuous_lyapunov(a, -b @ b.T)[1, 1])
+    # State x = [x, ẋ]; the displacement x = [1 0] x as two scalar filters of the two
+    # independent driving sequences; started from rest and run past a warm-up of 10 time constants.
+    denominator = [1.0, -np.trace(phi), np.linalg.det(phi)]
+    warm_up = math.ceil(10.0 / (damping * omega) * rate_hz)
+    noise = rng.standard_normal((warm_up + count + 1, 2, axes))
+    displacement = np.zeros((warm_up + count + 1, axes))
+    for j in range(2):
+        numerator = [0.0, chol[0, j], phi[0, 1] * chol[1, j] - phi[1, 1] * chol[0, j]]
+        displacement += lfilter(numerator, denominator, noise[:, j, :], axis=0)
+    return np.diff(displacement, axis=0)[warm_up:] * (scale / dt)
 
 
 def vibration(
@@ -85,9 +142,17 @@ def vibration(
     roughness: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Specific-force (m/s²) and rate (rad/s) vibration in body axes, each (n, 3)."""
-    acc_level, gyr_level = model.levels(speed, engine_on, roughness)
     count = speed.size
-    dt, tau = 1.0 / rate_hz, model.correlation_time
-    acc = gauss_markov(rng, count, dt, 1.0, tau) * acc_level
-    gyr = gauss_markov(rng, count, dt, 1.0, tau) * gyr_level
-    return acc, gyr
+    engine = engine_on.astype(float)[:, None]
+    road = model.drive_scale(speed, roughness)[:, None]
+    out = []
+    for idle_level, drive_level in (
+        (model.idle_acc, model.drive_acc),
+        (model.idle_gyr, model.drive_gyr),
+    ):
+        idle = unit_oscillator_rate(rng, count, rate_hz, model.idle_frequency, model.idle_damping)
+        drive = unit_oscillator_rate(
+            rng, count, rate_hz, model.drive_frequency, model.drive_damping
+        )
+        out.append(idle * engine * np.asarray(idle_level) + drive * road * np.asarray(drive_level))
+    return out[0], out[1]
