@@ -1,0 +1,185 @@
+"""The Mamdani engine against scikit-fuzzy, hand-computed values and properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator.fuzzy import TABLE_1, FuzzyEngine, FuzzySettings, Rule, Trapezoid
+
+ENGINE = FuzzyEngine()
+
+
+def _skfuzzy_rating(samples: np.ndarray, fuzzy: FuzzySettings) -> np.ndarray:
+    """scikit-fuzzy's Mamdani result (control API, min AND, max aggregation, centroid)."""
+    skfuzzy = pytest.importorskip("skfuzzy")
+    from skfuzzy import control as ctrl
+
+    top = 12.0  # input universe end: beyond every breakpoint and every sample
+    universe = np.linspace(0.0, top, 4801)
+    antecedents = []
+    for variable in fuzzy.inputs:
+        antecedent = ctrl.Antecedent(universe, variable.name)
+        for name, mf in variable.terms:
+            points = [min(p, top) for p in mf.as_list()]
+            antecedent[name] = skfuzzy.trapmf(universe, points)
+        antecedents.append(antecedent)
+    rating = ctrl.Consequent(np.linspace(0.0, 1.0, 2001), "rating", defuzzify_method="centroid")
+    for name, mf in fuzzy.output.terms:
+        rating[name] = skfuzzy.trapmf(rating.universe, mf.as_list())
+    rules = []
+    for rule in fuzzy.rules:
+        terms = [a[t] for a, t in zip(antecedents, rule.when, strict=True) if t is not None]
+        condition = terms[0]
+        for term in terms[1:]:
+            condition = condition & term
+        rules.append(ctrl.Rule(condition, rating[rule.then]))
+    simulation = ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+    for antecedent, column in zip(antecedents, samples.T, strict=True):
+        simulation.input[antecedent.label] = column
+    simulation.compute()
+    return np.asarray(simulation.output["rating"])
+
+
+def test_agrees_with_scikit_fuzzy_on_ten_thousand_random_triples() -> None:
+    """Acceptance: within 1e-3 of scikit-fuzzy's Mamdani result on 10,000 random AJ triples."""
+    rng = np.random.default_rng(2024)
+    samples = np.concatenate(
+        [rng.uniform(0.0, 5.0, (8000, 3)), rng.uniform(0.0, 1.5, (2000, 3)) * [2.0, 1.0, 2.0]]
+    )
+    ours = ENGINE.evaluate(samples).rating
+    reference = _skfuzzy_rating(samples, ENGINE.settings)
+    assert np.abs(ours - reference).max() < 1e-3
+
+
+def test_agrees_with_scikit_fuzzy_for_user_membership_functions() -> None:
+    """Membership functions are data: a user's trapezoids and rules are honoured the same way."""
+    default = FuzzySettings()
+    custom = FuzzySettings.from_dict(
+        {
+            "inputs": {
+                name: {
+                    "Low": [0, 0, 0.5, 1.5],
+                    "Medium": [0.5, 1.5, 2.0, 3.0],
+                    "High": [2.0, 3.0, float("inf"), float("inf")],
+                }
+                for name in ("AJx", "AJy", "AJz")
+            },
+            "output": {
+                "Stop": [0, 0.05, 0.05, 0.1],
+                "Uncertainty": [0.05, 0.3, 0.7, 0.95],
+                "Move": [0.9, 0.95, 0.95, 1.0],
+            },
+        }
+    )
+    assert custom.rules == default.rules
+    samples = np.random.default_rng(7).uniform(0.0, 4.0, (3000, 3))
+    ours = FuzzyEngine(custom).evaluate(samples).rating
+    assert np.abs(ours - _skfuzzy_rating(samples, custom)).max() < 1e-3
+
+
+def test_table_1_is_exactly_the_papers_rules() -> None:
+    assert len(TABLE_1) == 11
+    expected = [
+        (("High", None, None), "Move"),
+        ((None, "High", None), "Move"),
+        ((None, None, "High"), "Move"),
+        (("Medium",) * 3, "Move"),
+        (("Medium", "Medium", "Low"), "Uncertainty"),
+        (("Medium", "Low", "Medium"), "Uncertainty"),
+        (("Medium", "Low", "Low"), "Uncertainty"),
+        (("Low", "Medium", "Medium"), "Uncertainty"),
+        (("Low", "Medium", "Low"), "Uncertainty"),
+        (("Low", "Low", "Medium"), "Uncertainty"),
+        (("Low",) * 3, "Stop"),
+    ]
+    assert [(r.when, r.then) for r in TABLE_1] == expected
+
+
+def test_pure_stop_and_pure_move_give_exactly_the_bounds() -> None:
+    out = ENGINE.evaluate(
+        np.array([[0.0, 0.0, 0.0], [1.0, 0.5, 1.7], [9.0, 0.0, 0.0], [0.0, 0.0, 5.0]])
+    )
+    np.testing.assert_allclose(out.rating, [0.05, 0.05, 0.95, 0.95], atol=1e-12)
+    assert out.rule_strength[0, 10] == 1.0 and out.rule_strength[2, 0] == 1.0
+
+
+def test_hand_computed_mixture_of_stop_and_uncertainty() -> None:
+    """AJx half-way down Low (μ_L = 0.5, μ_M = 1), y and z fully Low: rule 7 (Uncertainty) fires
+    at 1 and rule 11 (Stop) at 0.5.
+
+    The union of Stop (0, .05, .1) clipped at 0.5 and the whole Uncertainty (.05, .5, .95):
+    Uncertainty alone has its centroid at 0.5 and area 0.45; Stop adds the part of its clipped
+    trapezoid above Uncertainty's left side, pulling the centroid a little below 0.5. Checked
+    against a 2-million-point numerical integral of the same union.
+    """
+    x = np.array([[2.4, 0.0, 0.0]])  # Low falls over [2.2, 2.6]: μ_L = 0.5, μ_M = 1
+    out = ENGINE.evaluate(x)
+    np.testing.assert_allclose(out.set_strength, [[0.5, 1.0, 0.0]])
+    grid = np.linspace(0.0, 1.0, 2_000_001)
+    stop = np.minimum(0.5, Trapezoid(0.0, 0.05, 0.05, 0.1)(grid))
+    unc = Trapezoid(0.05, 0.5, 0.5, 0.95)(grid)
+    mu = np.maximum(stop, unc)
+    expected = np.trapezoid(grid * mu, grid) / np.trapezoid(mu, grid)
+    assert out.rating[0] == pytest.approx(expected, abs=1e-9)
+    assert 0.45 < out.rating[0] < 0.5
+
+
+def test_nan_inputs_give_nan() -> None:
+    out = ENGINE.evaluate(np.array([[np.nan, 1.0, 1.0]]))
+    assert np.isnan(out.rating[0]) and np.isnan(out.set_strength).all()
+
+
+aj = st.floats(min_value=0.0, max_value=8.0, allow_nan=False)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.tuples(aj, aj, aj))
+def test_rating_stays_within_bounds(triple) -> None:
+    rating = ENGINE.evaluate(np.array([triple])).rating[0]
+    assert 0.05 - 1e-12 <= rating <= 0.95 + 1e-12
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.tuples(aj, aj, aj), st.integers(0, 2), st.floats(0.0, 3.0))
+def test_rating_never_lower_when_an_accumulated_jerk_grows(triple, axis, growth) -> None:
+    before = np.array([triple])
+    after = before.copy()
+    after[0, axis] += growth
+    ratings = ENGINE.evaluate(np.concatenate([before, after])).rating
+    assert ratings[1] >= ratings[0] - 1e-9
+
+
+def test_dense_sweep_is_monotonic_along_each_axis() -> None:
+    rng = np.random.default_rng(3)
+    base = rng.uniform(0.0, 5.0, (300, 3))
+    steps = np.linspace(0.0, 4.0, 81)
+    for axis in range(3):
+        grid = np.repeat(base, steps.size, axis=0)
+        grid[:, axis] += np.tile(steps, base.shape[0])
+        ratings = ENGINE.evaluate(grid).rating.reshape(base.shape[0], steps.size)
+        assert np.all(np.diff(ratings, axis=1) >= -1e-9)
+
+
+def test_settings_round_trip_and_bad_settings() -> None:
+    default = FuzzySettings()
+    assert FuzzySettings.from_dict(default.to_dict()) == default
+    with pytest.raises(FuzzynavError, match="a <= b <= c <= d"):
+        Trapezoid(1.0, 0.5, 2.0, 3.0)
+    with pytest.raises(FuzzynavError, match="no term 'Huge'"):
+        FuzzySettings(rules=(Rule(("Huge", None, None), "Move"),))
+    with pytest.raises(FuzzynavError, match="within the universe"):
+        FuzzySettings.from_dict(
+            {
+                "output": {
+                    "Stop": [-0.1, 0.05, 0.05, 0.1],
+                    "Uncertainty": [0.05, 0.5, 0.5, 0.95],
+                    "Move": [0.9, 0.95, 0.95, 1.0],
+                }
+            }
+        )
+    with pytest.raises(FuzzynavError, match="shape"):
+        ENGINE.evaluate(np.zeros((4, 2)))
