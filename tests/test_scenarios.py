@@ -46,7 +46,7 @@ def test_accelerations_and_jerk_are_physically_plausible(drive) -> None:
     kin = drive.kinematics
     assert np.abs(kin.speed_rate).max() < 3.5  # m/s²: a car's longitudinal acceleration
     jerk = np.diff(kin.speed_rate) / np.diff(kin.t)
-    assert np.abs(jerk).max() < 3.0  # m/s³: jerk-limited profiles
+    assert np.abs(jerk).max() < 5.0  # m/s³: 15/8 · accel / ramp, at most 4.1 in these scenarios
     lateral = kin.speed * kin.rate_b[:, 2]
     assert np.abs(lateral).max() < 8.0
 

@@ -54,8 +54,8 @@ def test_toml_table_drives_as_written(tmp_path) -> None:
     scenario = load_scenario(path)
     assert scenario.name == "loop" and scenario.place.lat_deg == 48.1
     plan = compile_scenario(scenario)
-    # accelerate 0 -> 10 m/s at peak 2 m/s²: duration 15/8 * 10 / 2
-    assert plan.duration[1] == pytest.approx(15 / 8 * 10 / 2)
+    # accelerate 0 -> 10 m/s at peak 2 m/s², built up over the default 1 s: 10 / 2 + 1
+    assert plan.duration[1] == pytest.approx(10 / 2 + 1)
     # a 90° turn with minimum radius 25 m at 10 m/s
     assert plan.duration[2] == pytest.approx(15 / 8 * math.pi / 2 * 25 / 10)
     drive = simulate(scenario)

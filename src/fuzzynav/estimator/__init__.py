@@ -1,0 +1,18 @@
+"""The paper's fuzzy expert-rule estimator and the gyro-only baseline.
+
+One stage, one module: :mod:`.features` (eq. 10-12), :mod:`.fuzzy` (Table 1), :mod:`.motion`
+(Table 2), :mod:`.static` (eq. 4-6, 13), :mod:`.calibration` (hard/soft iron, eq. 6),
+:mod:`.attitude` (eq. 1-3), dead reckoning (eq. 7-9) in :mod:`.estimate`, the entry point.
+"""
+
+from fuzzynav.estimator.calibration import MagnetometerCalibration, calibrate_magnetometer
+from fuzzynav.estimator.estimate import Result, estimate
+from fuzzynav.estimator.settings import EstimatorSettings
+
+__all__ = [
+    "EstimatorSettings",
+    "MagnetometerCalibration",
+    "Result",
+    "calibrate_magnetometer",
+    "estimate",
+]

@@ -326,7 +326,7 @@ class FuzzyEngine:
 
     def evaluate(self, accumulated: NDArray[np.float64]) -> FuzzyOutput:
         """Rate ``accumulated`` (n, inputs) AJ values (m/s²)."""
-        from fuzzynav.estimator._centroid import infer
+        from fuzzynav.estimator._kernels import infer
 
         aj = np.ascontiguousarray(accumulated, dtype=float)
         if aj.ndim != 2 or aj.shape[1] != len(self.settings.inputs):

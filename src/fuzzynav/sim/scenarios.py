@@ -39,23 +39,23 @@ def paper() -> Scenario:
     segments = (
         _stop(30.0),  # alignment at the start, engine idling
         _go(6.0, 1.2),
-        _cruise(12.0),
+        _cruise(20.0),
         _turn("right", 90, 15),
-        _cruise(8.0),
+        _cruise(12.0),
         _brake(accel=1.5),
         _stop(20.0),  # stop 1
         _go(8.0, 1.5),
-        _cruise(10.0),
+        _cruise(14.0),
         _turn("left", 90, 20),
-        _cruise(12.0),
+        _cruise(16.0),
         _turn("left", 90, 15),
         _cruise(4.0),
         _brake(accel=1.8),
         _stop(15.0),  # stop 2
         _go(7.0, 1.3),
-        _cruise(6.0),
+        _cruise(10.0),
         _turn("right", 180, 18),
-        _cruise(14.0),
+        _cruise(16.0),
         _brake(accel=1.6),
         _stop(25.0),  # stop 3
         _go(6.0, 1.2),
@@ -89,7 +89,7 @@ def urban() -> Scenario:
     """15 minutes of stop-and-go: traffic-light stops of 5-60 s and right-angle turns."""
     stops = (35, 5, 60, 12, 45, 8, 25, 50, 15)
     turns = ("right", None, "left", "right", None, "left", "left", None, "right")
-    cruise = (22, 32, 17, 27, 29, 19, 22, 32, 19)
+    cruise = (35, 45, 30, 40, 42, 32, 35, 45, 32)
     segments: list[Segment] = [_stop(20.0)]
     for stop, turn, cruise_s in zip(stops, turns, cruise, strict=True):
         segments += [_go(13.9, 1.8), _cruise(cruise_s)]
@@ -135,7 +135,7 @@ def highway() -> Scenario:
         _cruise(20.0),
         Segment("accelerate", speed=30.0, accel=0.4),
     )
-    segments += list(pattern) + list(pattern[:9])
+    segments += list(pattern) + list(pattern[:9]) + [_cruise(45.0)]
     return Scenario(
         name="highway",
         description=(

@@ -24,9 +24,11 @@ from fuzzynav.sensorlog import Place
 #: Segment kinds and what each one does.
 SEGMENT_KINDS: dict[str, str] = {
     "stop": "stand still for `duration` s; `engine` 'idle' (default, vibrating) or 'off'",
-    "accelerate": "speed up to `speed` m/s with peak acceleration `accel` m/s² (default 1.5)",
+    "accelerate": "speed up to `speed` m/s with peak acceleration `accel` m/s² (default 1.5),"
+    " built up over `ramp` s (default 1)",
     "cruise": "hold speed and heading for `duration` s or `distance` m",
-    "brake": "slow down to `speed` m/s (default 0) with peak deceleration `accel` m/s² (default 2)",
+    "brake": "slow down to `speed` m/s (default 0) with peak deceleration `accel` m/s² (default 2),"
+    " built up over `ramp` s (default 1)",
     "turn": "turn `direction` left/right by `angle` deg (default 90) with minimum radius `radius` m"
     " (default 15) or over `duration` s; optional peak `bank` deg of a banked curve",
     "lane_change": "move sideways by `width` m (default 3.5) to `direction` over `duration` s"
@@ -86,6 +88,9 @@ class Segment:
     roughness : float, optional
         Road roughness multiplier of the driving vibration from this segment on (1 = the real
         reference drive, 0.6 = smooth highway, 2 = rough gravel).
+    ramp : float, optional
+        Time (s) an ``accelerate``/``brake`` takes to build up (and ease off) its acceleration
+        (default 1 s); the jerk peaks at 15/8 · accel / ramp.
     """
 
     kind: str
@@ -101,6 +106,7 @@ class Segment:
     width: float | None = None
     engine: str | None = None
     roughness: float | None = None
+    ramp: float | None = None
 
 
 _FLOAT_FIELDS = tuple(

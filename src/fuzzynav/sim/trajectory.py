@@ -29,6 +29,7 @@ from fuzzynav.sim.profiles import (
     HOLD,
     PULSE,
     PULSE_AREA,
+    RAMP,
     STEP,
     STEP_PEAK_SLOPE,
     shape_slope,
@@ -41,6 +42,7 @@ SPEED, YAW, PITCH, ROLL = range(4)
 #: Defaults of segment fields left empty.
 DEFAULT_ACCEL = 1.5  # m/s², accelerate
 DEFAULT_DECEL = 2.0  # m/s², brake
+DEFAULT_RAMP = 1.0  # s, time an acceleration takes to build up
 DEFAULT_TURN_ANGLE = 90.0  # deg
 DEFAULT_TURN_RADIUS = 15.0  # m
 DEFAULT_LANE_WIDTH = 3.5  # m
@@ -66,7 +68,9 @@ class Plan:
         Channel values at the segment start and the shape's amplitude (speed m/s, yaw/pitch/roll
         rad), channels ordered speed, yaw, pitch, roll.
     shape : ndarray of int8, shape (m, 4)
-        ``HOLD``, ``STEP`` or ``PULSE`` per channel.
+        ``HOLD``, ``STEP``, ``PULSE`` or ``RAMP`` per channel.
+    ramp : ndarray, shape (m,)
+        Ramp fraction of the segment's ``RAMP`` shape (speed changes), 0 otherwise.
     engine_on : ndarray of bool, shape (m,)
     roughness : ndarray, shape (m,)
     kinds : tuple of str
@@ -77,6 +81,7 @@ class Plan:
     base: NDArray[np.float64]
     delta: NDArray[np.float64]
     shape: NDArray[np.int8]
+    ramp: NDArray[np.float64]
     engine_on: NDArray[np.bool_]
     roughness: NDArray[np.float64]
     kinds: tuple[str, ...]
@@ -141,21 +146,24 @@ def compile_scenario(scenario: Scenario) -> Plan:
             if segment.roughness < 0:
                 raise ScenarioError(f"{where}: roughness must be >= 0")
             roughness = segment.roughness
-        duration, delta, shape, engine_on = _segment_transition(segment, state, where)
+        duration, delta, shape, engine_on, ramp = _segment_transition(segment, state, where)
         if not duration > 0:
             raise ScenarioError(f"{where}: duration must be > 0 s (got {duration:g})")
-        rows.append((t, duration, state.copy(), delta, shape, engine_on, roughness, segment.kind))
-        state = state + np.where(shape == STEP, delta, 0.0)
+        rows.append(
+            (t, duration, state.copy(), delta, shape, ramp, engine_on, roughness, segment.kind)
+        )
+        state = state + np.where((shape == STEP) | (shape == RAMP), delta, 0.0)
         if state[SPEED] < 1e-9:  # a brake to 0 ends exactly at rest
             state[SPEED] = 0.0
         t += duration
-    start, dur, base, dlt, shp, eng, rough, kinds = zip(*rows, strict=True)
+    start, dur, base, dlt, shp, rmp, eng, rough, kinds = zip(*rows, strict=True)
     return Plan(
         start=np.array(start),
         duration=np.array(dur),
         base=np.array(base),
         delta=np.array(dlt),
         shape=np.array(shp, dtype=np.int8),
+        ramp=np.array(rmp),
         engine_on=np.array(eng, dtype=bool),
         roughness=np.array(rough),
         kinds=tuple(kinds),
@@ -187,8 +195,8 @@ def _side(segment: Segment, where: str) -> float:
 
 def _segment_transition(
     segment: Segment, state: NDArray[np.float64], where: str
-) -> tuple[float, NDArray[np.float64], NDArray[np.int8], bool]:
-    """Duration (s), channel amplitudes, shapes and engine state of one segment."""
+) -> tuple[float, NDArray[np.float64], NDArray[np.int8], bool, float]:
+    """Duration (s), channel amplitudes, shapes, engine state and ramp fraction of a segment."""
     speed = float(state[SPEED])
     delta = np.zeros(4)
     shape = np.full(4, HOLD, dtype=np.int8)
@@ -202,7 +210,7 @@ def _segment_transition(
         engine = segment.engine or "idle"
         if engine not in ("idle", "off"):
             raise ScenarioError(f"{where}: engine must be 'idle' or 'off' (got {engine!r})")
-        return _need(segment, "duration", where), delta, shape, engine == "idle"
+        return _need(segment, "duration", where), delta, shape, engine == "idle", 0.0
     if kind in ("accelerate", "brake"):
         accelerating = kind == "accelerate"
         target = segment.speed if segment.speed is not None else (None if accelerating else 0.0)
@@ -226,15 +234,31 @@ def _segment_transition(
         if not 0.0 < peak <= MAX_ACCEL:
             raise ScenarioError(f"{where}: accel {peak:g} m/s² is outside (0, {MAX_ACCEL:g}]")
         change = target - speed
-        duration = segment.duration or STEP_PEAK_SLOPE * abs(change) / peak
-        delta[SPEED], shape[SPEED] = change, STEP
-        return duration, delta, shape, True
+        build_up = segment.ramp if segment.ramp is not None else DEFAULT_RAMP
+        if build_up < 0:
+            raise ScenarioError(f"{where}: ramp must be >= 0 s")
+        if segment.duration is not None:
+            duration = float(segment.duration)
+            fraction = min(0.5, build_up / duration)
+            peak = abs(change) / (duration * (1.0 - fraction))
+            if peak > MAX_ACCEL:
+                raise ScenarioError(
+                    f"{where}: {abs(change):g} m/s in {duration:g} s needs {peak:.1f} m/s², "
+                    f"above {MAX_ACCEL:g} m/s²; give it more time"
+                )
+        else:
+            duration = abs(change) / peak + build_up
+            if duration < 2.0 * build_up:  # too short to reach the peak: two ramps, no plateau
+                duration = 2.0 * abs(change) / peak
+            fraction = min(0.5, build_up / duration)
+        delta[SPEED], shape[SPEED] = change, RAMP
+        return duration, delta, shape, True, fraction
     if speed <= 0:
         raise ScenarioError(
             f"{where}: the vehicle is stopped; put an 'accelerate' segment before it"
         )
     if kind == "cruise":
-        return _moving_length(segment, speed, where), delta, shape, True
+        return _moving_length(segment, speed, where), delta, shape, True, 0.0
     if kind == "turn":
         side = _side(segment, where)
         angle = math.radians(segment.angle if segment.angle is not None else DEFAULT_TURN_ANGLE)
@@ -259,25 +283,25 @@ def _segment_transition(
         if segment.bank is not None:
             _check_bank(segment.bank, where)
             delta[ROLL], shape[ROLL] = side * math.radians(segment.bank), PULSE
-        return duration, delta, shape, True
+        return duration, delta, shape, True, 0.0
     if kind == "lane_change":
         side = _side(segment, where)
         width = segment.width if segment.width is not None else DEFAULT_LANE_WIDTH
         duration = segment.duration or DEFAULT_LANE_CHANGE_DURATION
         delta[YAW] = side * math.asin(min(1.0, width / (speed * duration * PULSE_AREA)))
         shape[YAW] = PULSE
-        return duration, delta, shape, True
+        return duration, delta, shape, True, 0.0
     if kind == "grade":
         grade = _need(segment, "grade", where)
         if abs(grade) > MAX_GRADE:
             raise ScenarioError(f"{where}: grade {grade:g} % exceeds ±{MAX_GRADE:g} %")
         delta[PITCH], shape[PITCH] = math.atan(grade / 100.0) - state[PITCH], STEP
-        return _moving_length(segment, speed, where), delta, shape, True
+        return _moving_length(segment, speed, where), delta, shape, True, 0.0
     if kind == "bank":
         bank = _need(segment, "bank", where)
         _check_bank(bank, where)
         delta[ROLL], shape[ROLL] = math.radians(bank) - state[ROLL], STEP
-        return _moving_length(segment, speed, where), delta, shape, True
+        return _moving_length(segment, speed, where), delta, shape, True, 0.0
     raise ScenarioError(f"{where}: unknown kind {kind!r}")  # pragma: no cover - checked on load
 
 
@@ -295,8 +319,9 @@ def _channels(
     tau = np.clip((t - plan.start[index]) / duration, 0.0, 1.0)[:, None]
     shape = plan.shape[index]
     delta = plan.delta[index]
-    values = plan.base[index] + delta * shape_value(shape, tau)
-    rates = delta * shape_slope(shape, tau) / duration[:, None]
+    ramp = plan.ramp[index][:, None]
+    values = plan.base[index] + delta * shape_value(shape, tau, ramp)
+    rates = delta * shape_slope(shape, tau, ramp) / duration[:, None]
     rates[np.broadcast_to(tau, rates.shape) >= 1.0] = 0.0
     return values, rates, index
 

@@ -1,4 +1,4 @@
-"""Compiled kernel of the Mamdani inference: memberships, rules, aggregation, exact centroid.
+"""Compiled kernels: Mamdani inference with an exact centroid, and Table 2's state machine.
 
 The aggregated output μ(y) = max_j min(α_j, T_j(y)) is piecewise linear; between the trapezoid
 vertices, the pairwise intersections of their sides (fixed) and the points where a side reaches
@@ -140,3 +140,93 @@ def infer(
             sets[i, k] = max(sets[i, k], strength)
         rating[i] = _centroid(sets[i], output_traps, static, lo, hi)
     return rating, rules, sets
+
+
+@numba.njit(cache=True)
+def decide(
+    t: np.ndarray,
+    rating: np.ndarray,
+    forward_jerk: np.ndarray,
+    move_level: float,
+    stop_level: float,
+    jerk_criterion: float,
+    hold: float,
+    arm: float,
+):
+    """Table 2: the motion state per sample and the rule that set it.
+
+    Rule 4 is armed once the vehicle has been stopped for ``arm`` seconds (the span of the
+    forward jerk's data, so the easing-off of the braking that ended the stop does not count) and
+    keeps the state moving against rule 2 for ``hold`` seconds after it fires (the time the
+    accumulated jerk needs to see the motion). Returns ``moving`` (int8: 1 moving, 0
+    stopped, -1 undetermined before the first decision) and ``rule`` (int8: 1-4 as Table 2, 0
+    undetermined).
+    """
+    n = rating.shape[0]
+    moving = np.empty(n, dtype=np.int8)
+    rule = np.zeros(n, dtype=np.int8)
+    state = -1
+    hold_until = -np.inf
+    stopped_since = -np.inf
+    for i in range(n):
+        r = rating[i]
+        jolt = abs(forward_jerk[i]) > jerk_criterion and t[i] - stopped_since >= arm
+        if state == 0 and jolt and not r >= move_level:
+            state = 1
+            rule[i] = 4
+            hold_until = t[i] + hold
+        elif r >= move_level:
+            state = 1
+            rule[i] = 1
+        elif r <= stop_level and t[i] >= hold_until:
+            if state != 0:
+                stopped_since = t[i]
+            state = 0
+            rule[i] = 2
+        elif state >= 0:
+            rule[i] = 3
+        moving[i] = state
+    return moving, rule
+
+
+@numba.njit(cache=True)
+def integrate_full(
+    t: np.ndarray,
+    gyr: np.ndarray,
+    error_rate: np.ndarray,
+    reset: np.ndarray,
+    reset_value: np.ndarray,
+    initial: np.ndarray,
+) -> np.ndarray:
+    """Integrate the full eq. 1-3 (Heun) from ``initial`` (roll, pitch, yaw; rad).
+
+    At samples with ``reset`` the attitude is set to ``reset_value`` (NaN components keep the
+    current value) and held; elsewhere the Euler rates minus ``error_rate`` (n, 3) are integrated.
+    """
+    n = t.shape[0]
+    out = np.empty((n, 3))
+    att = initial.copy()
+    for i in range(n):
+        if reset[i]:
+            for k in range(3):
+                if not np.isnan(reset_value[i, k]):
+                    att[k] = reset_value[i, k]
+        elif i > 0:
+            dt = t[i] - t[i - 1]
+            r0 = _full_rates(att, gyr[i - 1]) - error_rate[i]
+            guess = att + dt * r0
+            r1 = _full_rates(guess, gyr[i]) - error_rate[i]
+            att = att + 0.5 * dt * (r0 + r1)
+        out[i] = att
+    return out
+
+
+@numba.njit(cache=True, inline="always")
+def _full_rates(att: np.ndarray, w: np.ndarray) -> np.ndarray:
+    sf, cf = np.sin(att[0]), np.cos(att[0])
+    tt, ct = np.tan(att[1]), np.cos(att[1])
+    out = np.empty(3)
+    out[0] = w[0] + sf * tt * w[1] + cf * tt * w[2]
+    out[1] = cf * w[1] - sf * w[2]
+    out[2] = (sf * w[1] + cf * w[2]) / ct
+    return out

@@ -1,0 +1,153 @@
+"""Attitude while moving (the paper's eq. 1-3 with its simplifications), reset at every stop.
+
+Simplified form (default, as the paper): pitch integrates θ̇ = cos φ ω_y − [turning] sin φ ω_z,
+yaw integrates ψ̇ = cos φ / cos θ · ω_z, both compensated by the latest stop's attitude-error rate
+(eq. 13); roll is taken from the y accelerometer while not turning, φ = −asin(f_y / (g cos θ))
+(no lateral motion), smoothed, and across each turn interpolated between the values before and
+after it (batch) or held at the value before it (causal). Full form: eq. 1-3 integrated as
+written (compiled kernel). At each stop the attitude is reset to the stop's static solution
+(heading only where the magnetometer was usable) and held while stopped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator.euler import euler_rates
+from fuzzynav.estimator.motion import intervals
+
+
+@dataclass(frozen=True)
+class AttitudeSettings:
+    """How attitude is carried between stops.
+
+    Parameters
+    ----------
+    full_euler : bool
+        Integrate the full eq. 1-3 instead of the paper's simplified form.
+    turn_rate_threshold : float
+        The vehicle is turning while its compensated yaw rate, smoothed, exceeds this (rad/s);
+        default 3 °/s (docs/estimator.md).
+    turn_smoothing_s : float
+        Centred moving average applied to the yaw rate for the turning test (s).
+    roll_smoothing_s : float
+        Centred moving average applied to f_y before eq. 4 while moving (s): vibration averages out.
+    roll_during_turns : {"interpolate", "hold"}
+        Batch interpolation between the rolls before and after a turn (the paper), or holding the
+        roll from before the turn (causal).
+    centripetal_correction : bool
+        Beyond the paper: remove the centripetal acceleration ω_z·V from f_y before eq. 4
+        (f_y = ω_z V − g sin φ cos θ for motion along x), using the dead-reckoned speed of a
+        first pass. The turn tails the smoothing and the turning threshold let through otherwise
+        bias the rolls around a turn, and eq. 2's sin φ ω_z term turns a roll error δφ into a
+        pitch error δφ·Δψ over the turn. False is the paper exactly.
+    """
+
+    full_euler: bool = False
+    turn_rate_threshold: float = math.radians(3.0)
+    turn_smoothing_s: float = 0.5
+    roll_smoothing_s: float = 2.0
+    roll_during_turns: str = "interpolate"
+    centripetal_correction: bool = True
+
+    def __post_init__(self) -> None:
+        if self.roll_during_turns not in ("interpolate", "hold"):
+            raise FuzzynavError(
+                "roll_during_turns must be 'interpolate' or 'hold' "
+                f"(got {self.roll_during_turns!r})"
+            )
+
+
+def moving_average(values: NDArray[np.float64], length: int) -> NDArray[np.float64]:
+    """Centred moving average over ``length`` samples (shorter at the ends), along axis 0."""
+    if length <= 1:
+        return np.asarray(values, float).copy()
+    x = np.asarray(values, float)
+    cumulative = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
+    n = x.shape[0]
+    half = length // 2
+    lo = np.clip(np.arange(n) - half, 0, n)
+    hi = np.clip(np.arange(n) - half + length, 0, n)
+    count = (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
+    return (cumulative[hi] - cumulative[lo]) / count
+
+
+def _widen(mask: NDArray[np.bool_], margin: int) -> NDArray[np.bool_]:
+    """``mask`` with every run of True extended by ``margin`` samples on both sides."""
+    if margin <= 0 or not mask.any():
+        return mask.copy()
+    counts = np.convolve(mask.astype(np.int64), np.ones(2 * margin + 1, np.int64), mode="same")
+    return counts > 0
+
+
+def _integrate(
+    rates: NDArray[np.float64], t: NDArray[np.float64], start: float
+) -> NDArray[np.float64]:
+    """Trapezoidal integral of ``rates`` over ``t`` starting at ``start`` one sample before."""
+    increments = np.empty_like(rates)
+    increments[0] = 0.0
+    increments[1:] = 0.5 * (rates[1:] + rates[:-1]) * np.diff(t)
+    return start + np.cumsum(increments)
+
+
+def roll_from_lateral_force(
+    force_y: NDArray[np.float64], pitch: NDArray[np.float64], gravity: float
+) -> NDArray[np.float64]:
+    """Eq. 4 with cos θ: φ = −asin(f_y / (g cos θ)) (rad)."""
+    return -np.arcsin(np.clip(force_y / (gravity * np.cos(pitch)), -1.0, 1.0))
+
+
+def moving_segment(
+    t: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    start_attitude: tuple[float, float, float],
+    rate_error: tuple[float, float, float],
+    gravity: float,
+    settings: AttitudeSettings,
+    rate_hz: float,
+    speed: NDArray[np.float64] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Attitude (n, 3) over one moving segment and its turning flags, simplified form.
+
+    ``t``, ``acc``, ``gyr`` cover the segment plus the stop sample before it (index 0), whose
+    attitude is ``start_attitude``; ``speed`` (m/s), when given, is used for the centripetal
+    correction of f_y.
+    """
+    roll0, pitch0, yaw0 = start_attitude
+    error = np.asarray(rate_error)
+    n = t.size
+    lateral = acc[:, 1]
+    if speed is not None and settings.centripetal_correction:
+        lateral = lateral - (gyr[:, 2] - error[2]) * speed
+    smooth_fy = moving_average(lateral, max(1, round(settings.roll_smoothing_s * rate_hz)))
+    # turning from the compensated yaw rate at the start tilt (cos θ ≈ cos θ₀ within a segment)
+    yaw_rate = math.cos(roll0) / math.cos(pitch0) * gyr[:, 2] - error[2]
+    smooth_rate = moving_average(yaw_rate, max(1, round(settings.turn_smoothing_s * rate_hz)))
+    turning = np.abs(smooth_rate) > settings.turn_rate_threshold
+    turning[0] = False
+    roll = roll_from_lateral_force(smooth_fy, np.full(n, pitch0), gravity)
+    roll[0] = roll0
+    # the smoothed f_y feels a turn's centripetal force half a smoothing window before and after
+    # the smoothed yaw rate crosses the threshold: interpolate across the turn widened by that
+    margin = round(0.5 * (settings.roll_smoothing_s + settings.turn_smoothing_s) * rate_hz)
+    widened = _widen(turning, margin)
+    widened[0] = False
+    for a, b in intervals(widened):
+        before = roll[a - 1]
+        after = roll[b + 1] if b + 1 < n and settings.roll_during_turns == "interpolate" else before
+        roll[a : b + 1] = np.interp(t[a : b + 1], [t[a - 1], t[min(b + 1, n - 1)]], [before, after])
+    rates = euler_rates(roll, np.full(n, pitch0), gyr, full=False, turning=turning)
+    pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
+    roll[1:] = np.where(
+        widened[1:], roll[1:], roll_from_lateral_force(smooth_fy[1:], pitch[1:], gravity)
+    )
+    rates = euler_rates(roll, pitch, gyr, full=False, turning=turning)
+    pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
+    yaw = _integrate(rates[:, 2] - error[2], t, yaw0)
+    return np.stack([roll, pitch, yaw], axis=1), turning

@@ -1,0 +1,457 @@
+"""The estimator's entry point: :func:`estimate` runs the paper's pipeline on a :class:`SensorLog`.
+
+features (eq. 10-12) → fuzzy rating (Table 1) → stop/move (Table 2) → static solution per stop
+(eq. 4-6, 13) → attitude while moving (eq. 1-3) → dead reckoning (eq. 7-9); plus the paper's "no
+aid" baseline: the same log integrated from the gyros alone from the same initial attitude.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from fuzzynav.conventions import ESTIMATE_COLUMNS
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator.attitude import moving_average, moving_segment
+from fuzzynav.estimator.calibration import MagnetometerCalibration, expected_field_for
+from fuzzynav.estimator.euler import magnetic_heading, tilt_from_specific_force
+from fuzzynav.estimator.features import compute_features, jerk
+from fuzzynav.estimator.fuzzy import FuzzyEngine
+from fuzzynav.estimator.motion import decide_motion, intervals
+from fuzzynav.estimator.settings import EstimatorSettings
+from fuzzynav.estimator.static import StopSolution, solve_stop
+from fuzzynav.rotations import wrap_angle
+from fuzzynav.sensorlog import SensorLog
+from fuzzynav.tables import write_table
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """What :func:`estimate` returns.
+
+    Attributes
+    ----------
+    estimates : pandas.DataFrame
+        DESIGN.md's ``estimates.csv``: ``t roll pitch yaw speed north east rating moving``
+        (s, rad, rad, rad, m/s, m, m, 1, 0/1), one row per IMU sample.
+    baseline : pandas.DataFrame
+        The gyro-only ("no aid") solution, same columns (``rating`` NaN, ``moving`` 1).
+    stops : pandas.DataFrame
+        One row per detected stop: times, static tilt and heading, field, error rates, notes.
+    diagnostics : pandas.DataFrame
+        Per sample: AJx/AJy/AJz (m/s²), forward jerk (m/s³), each rule's firing strength, the
+        Stop/Uncertainty/Move strengths, the Table 2 rule that decided, turning.
+    notes : tuple of str
+        Limitations and choices a user should know (initial heading source, magnetometer state...).
+    settings : EstimatorSettings
+    """
+
+    estimates: pd.DataFrame
+    baseline: pd.DataFrame
+    stops: pd.DataFrame
+    diagnostics: pd.DataFrame
+    notes: tuple[str, ...]
+    settings: EstimatorSettings
+
+    def write(self, directory: str | os.PathLike[str]) -> list[Path]:
+        """Write ``estimates.csv``, ``baseline.csv``, ``stops.csv``, ``diagnostics.csv``."""
+        directory = Path(directory)
+        return [
+            write_table(self.estimates, directory / "estimates.csv"),
+            write_table(self.baseline, directory / "baseline.csv"),
+            write_table(self.stops, directory / "stops.csv"),
+            write_table(self.diagnostics, directory / "diagnostics.csv"),
+        ]
+
+
+def _first_course(log: SensorLog, min_speed: float = 2.0) -> float | None:
+    ref = log.reference
+    if ref is None or "course" not in ref:
+        return None
+    fast = ref[ref["speed"] >= min_speed] if "speed" in ref else ref
+    return float(fast["course"].iloc[0]) if len(fast) else None
+
+
+def _initial_attitude(
+    log: SensorLog,
+    first_stop: StopSolution | None,
+    calibration: MagnetometerCalibration | None,
+    declination: float,
+    expected: float | None,
+    settings: EstimatorSettings,
+) -> tuple[tuple[float, float, float], float, list[str]]:
+    """Start-up (part 7): attitude at the first sample, the gravity used, and what was chosen."""
+    notes = []
+    if first_stop is not None and first_stop.used and first_stop.start == 0:
+        roll, pitch = first_stop.roll, first_stop.pitch
+        tilt_note = "tilt from the initial stop"
+        heading = first_stop.heading
+        heading_note = first_stop.heading_note
+        force = log.acc[first_stop.start : first_stop.end + 1].mean(axis=0)
+    else:
+        second = log.t <= log.t[0] + 1.0
+        force = log.acc[second].mean(axis=0)
+        r, p = tilt_from_specific_force(force, settings.static.gravity)
+        roll, pitch = float(r[0]), float(p[0])
+        tilt_note = (
+            "the log starts moving: tilt from the accelerometers averaged over the first second"
+        )
+        heading = float("nan")
+        heading_note = ""
+        if log.has_magnetometer:
+            mag = log.mag[second]
+            calibrated = calibration.apply(mag) if calibration is not None else mag
+            field = float(np.linalg.norm(calibrated.mean(axis=0)))
+            reference = calibration.field_magnitude if calibration is not None else expected
+            if (
+                reference is not None
+                and abs(field / reference - 1.0) <= settings.static.field_tolerance
+            ):
+                psi = float(
+                    magnetic_heading(calibrated.mean(axis=0), np.array([roll]), np.array([pitch]))[
+                        0
+                    ]
+                )
+                psi += declination
+                heading = (
+                    float(calibration.correct_heading(psi))
+                    if calibration
+                    else float(wrap_angle(psi))
+                )
+                heading_note = "magnetometer over the first second"
+    if not math.isfinite(heading):
+        course = _first_course(log)
+        if course is not None:
+            heading, heading_note = course, "the reference course (first fix above 2 m/s)"
+        else:
+            heading, heading_note = 0.0, "zero (no usable magnetometer and no reference course)"
+    notes.append(f"initial attitude: {tilt_note}; heading from {heading_note}")
+    gravity = settings.static.gravity or float(np.linalg.norm(force))
+    return (roll, pitch, heading), gravity, notes
+
+
+def _dead_reckon(
+    t: NDArray[np.float64],
+    force_x: NDArray[np.float64],
+    pitch: NDArray[np.float64],
+    yaw: NDArray[np.float64],
+    gravity: NDArray[np.float64],
+    stopped: NDArray[np.bool_],
+    non_negative: bool,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Eq. 7-9: forward speed from V̇ = A_x − g sin θ, zero while stopped; north, east from it."""
+    accel = force_x - gravity * np.sin(pitch)
+    speed = np.zeros_like(t)
+    dt = np.diff(t)
+    for a, b in intervals(~stopped):
+        start = max(a - 1, 0)
+        inc = 0.5 * (accel[start + 1 : b + 1] + accel[start:b]) * dt[start:b]
+        # clamped as it integrates for a vehicle that does not reverse
+        v = _clamped_cumsum(inc) if non_negative else np.cumsum(inc)
+        speed[start + 1 : b + 1] = v
+    speed[stopped] = 0.0
+    ground = speed * np.cos(pitch)
+    north = np.concatenate(
+        [
+            [0.0],
+            np.cumsum(0.5 * (ground[1:] * np.cos(yaw[1:]) + ground[:-1] * np.cos(yaw[:-1])) * dt),
+        ]
+    )
+    east = np.concatenate(
+        [
+            [0.0],
+            np.cumsum(0.5 * (ground[1:] * np.sin(yaw[1:]) + ground[:-1] * np.sin(yaw[:-1])) * dt),
+        ]
+    )
+    return speed, north, east
+
+
+def _clamped_cumsum(increments: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Running sum that never goes below 0: v_k = max(0, v_{k-1} + Δ_k), vectorised."""
+    total = np.cumsum(increments)
+    return total - np.minimum(0.0, np.minimum.accumulate(np.minimum(total, 0.0)))
+
+
+def _frame(t, roll, pitch, yaw, speed, north, east, rating, moving) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "t": t,
+            "roll": roll,
+            "pitch": pitch,
+            "yaw": wrap_angle(yaw),
+            "speed": speed,
+            "north": north,
+            "east": east,
+            "rating": rating,
+            "moving": np.asarray(moving).astype(np.int8),
+        },
+        columns=list(ESTIMATE_COLUMNS),
+    )
+
+
+def estimate(
+    log: SensorLog,
+    settings: EstimatorSettings | None = None,
+    *,
+    calibration: MagnetometerCalibration | None = None,
+) -> Result:
+    """Run the paper's fuzzy expert-rule fusion and the gyro-only baseline on ``log``.
+
+    Parameters
+    ----------
+    log : SensorLog
+        IMU (and magnetometer) in body axes (x forward, y right, z down).
+    settings : EstimatorSettings, optional
+    calibration : MagnetometerCalibration, optional
+        Hard/soft iron and eq. 6, made on another drive of the same installation
+        (:func:`fuzzynav.estimator.calibration.calibrate_magnetometer`). Without it the raw
+        field is used where its magnitude is plausible.
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    FuzzynavError
+        A log too slow (below ``min_rate_hz``) or shorter than the accumulation window.
+    """
+    settings = settings or EstimatorSettings()
+    t, acc, gyr, mag = log.t, log.acc, log.gyr, log.mag
+    rate = log.metadata.rate_hz
+    source = log.metadata.source or "log"
+    if rate < settings.min_rate_hz:
+        raise FuzzynavError(
+            f"{source}: {rate:.3g} Hz is below {settings.min_rate_hz:g} Hz; vehicle jerk (the "
+            f"fuzzy system's input) is not observable at this rate; record faster"
+        )
+    window_s = settings.features.window_length(rate) / rate
+    if log.duration < window_s:
+        raise FuzzynavError(
+            f"{source}: the log lasts {log.duration:.2f} s, shorter than the {window_s:g} s "
+            f"accumulation window (features.window_s)"
+        )
+    notes: list[str] = []
+    features = compute_features(t, acc, settings.features)
+    fuzzy = FuzzyEngine(settings.fuzzy).evaluate(features.accumulated)
+    forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))
+    forward_jerk = jerk(t, acc[:, :1], forward_lag)[:, 0]
+    decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion)
+    stopped = ~decision.moving
+    if not decision.decided:
+        notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
+
+    wmm = expected_field_for(log)
+    declination = wmm[1] if wmm is not None else 0.0
+    expected = float(np.linalg.norm(wmm[0])) if wmm is not None else None
+    if calibration is not None and not calibration.declination_included:
+        declination = 0.0  # eq. 6's bias carries it
+    elif wmm is None:
+        notes.append(
+            "place/date unknown: no World Magnetic Model declination (heading is magnetic)"
+        )
+    if mag is None:
+        notes.append("no magnetometer: heading from the drift-compensated gyros only")
+
+    solutions = [
+        solve_stop(
+            t,
+            acc,
+            gyr,
+            mag,
+            a,
+            b,
+            settings=settings.static,
+            calibration=calibration,
+            expected_field=expected,
+            declination=declination,
+        )
+        for a, b in intervals(stopped)
+    ]
+    initial, gravity0, start_notes = _initial_attitude(
+        log, solutions[0] if solutions else None, calibration, declination, expected, settings
+    )
+    notes += start_notes
+    if not solutions:
+        notes.append("no stop detected: gyro drift is not compensated")
+    elif len(solutions) == 1 and solutions[0].start == 0 and solutions[0].end == len(t) - 1:
+        notes.append("the vehicle never moved")
+    unusable = [s for s in solutions if s.used and mag is not None and not math.isfinite(s.heading)]
+    if unusable:
+        notes.append(
+            f"magnetometer not used at {len(unusable)} of {sum(s.used for s in solutions)} stops "
+            f"({unusable[0].heading_note}); heading carried by the drift-compensated gyros"
+        )
+
+    passes = (
+        2 if settings.attitude.centripetal_correction and not settings.attitude.full_euler else 1
+    )
+    speed = None
+    for _ in range(passes):  # the second pass removes ω_z·V (first-pass speed) from f_y
+        attitude, turning, gravity = _fused_attitude(
+            t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
+        )
+        speed, north, east = _dead_reckon(
+            t,
+            acc[:, 0],
+            attitude[:, 1],
+            attitude[:, 2],
+            gravity,
+            stopped,
+            settings.dead_reckoning.non_negative_speed,
+        )
+    estimates = _frame(t, *attitude.T, speed, north, east, fuzzy.rating, decision.moving)
+
+    from fuzzynav.estimator._kernels import integrate_full
+
+    never = np.zeros(len(t), bool)
+    base_att = integrate_full(
+        t, gyr, np.zeros((len(t), 3)), never, np.zeros((len(t), 3)), np.array(initial)
+    )
+    b_speed, b_north, b_east = _dead_reckon(
+        t,
+        acc[:, 0],
+        base_att[:, 1],
+        base_att[:, 2],
+        np.full(len(t), gravity0),
+        never,
+        settings.dead_reckoning.non_negative_speed,
+    )
+    baseline = _frame(t, *base_att.T, b_speed, b_north, b_east, np.nan, np.ones(len(t)))
+
+    return Result(
+        estimates=estimates,
+        baseline=baseline,
+        stops=_stops_frame(solutions),
+        diagnostics=_diagnostics(features, forward_jerk, fuzzy, decision, turning, settings),
+        notes=tuple(notes),
+        settings=settings,
+    )
+
+
+def _fused_attitude(
+    t: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    stopped: NDArray[np.bool_],
+    solutions: list[StopSolution],
+    initial: tuple[float, float, float],
+    gravity0: float,
+    settings: EstimatorSettings,
+    rate: float,
+    speed: NDArray[np.float64] | None,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
+    """Attitude (n, 3), turning flags and the g of eq. 7 per sample, stop by stop."""
+    n = len(t)
+    attitude = np.empty((n, 3))
+    turning = np.zeros(n, bool)
+    gravity = np.full(n, gravity0)
+    state = np.array(initial, float)
+    error = (0.0, 0.0, 0.0)
+    g = gravity0
+    by_start = {s.start: s for s in solutions}
+    pieces = sorted(
+        [(a, b, False) for a, b in intervals(~stopped)]
+        + [(s.start, s.end, True) for s in solutions]
+    )
+    if settings.attitude.full_euler:
+        return _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings)
+    for a, b, is_stop in pieces:
+        if is_stop:
+            stop = by_start[a]
+            if stop.used:
+                heading = stop.heading if math.isfinite(stop.heading) else state[2]
+                state = np.array([stop.roll, stop.pitch, heading])
+                error = stop.error_rate
+                g = settings.static.gravity or float(np.linalg.norm(acc[a : b + 1].mean(axis=0)))
+            attitude[a : b + 1] = state
+            gravity[a : b + 1] = g
+            continue
+        lo = max(a - 1, 0)
+        segment, turns = moving_segment(
+            t[lo : b + 1],
+            acc[lo : b + 1],
+            gyr[lo : b + 1],
+            tuple(state),
+            error,
+            g,
+            settings.attitude,
+            rate,
+            None if speed is None else speed[lo : b + 1],
+        )
+        segment[0] = state  # the stop sample before (or the log's first sample) keeps its value
+        attitude[lo : b + 1] = segment
+        turning[lo : b + 1] = turns
+        gravity[a : b + 1] = g
+        state = attitude[b].copy()
+    return attitude, turning, gravity
+
+
+def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings):
+    """Full eq. 1-3 integration with resets at stops (compiled kernel)."""
+    from fuzzynav.estimator._kernels import integrate_full
+
+    n = len(t)
+    reset = stopped.copy()
+    values = np.full((n, 3), np.nan)
+    error = np.zeros((n, 3))
+    gravity = np.full(n, gravity0)
+    for stop in solutions:
+        span = slice(stop.start, stop.end + 1)
+        if stop.used:
+            values[span] = (stop.roll, stop.pitch, stop.heading)
+            error[stop.end + 1 :] = stop.error_rate
+            gravity[stop.start :] = settings.static.gravity or float(
+                np.linalg.norm(acc[span].mean(axis=0))
+            )
+    attitude = integrate_full(t, gyr, error, reset, values, np.array(initial, float))
+    rate_z = moving_average(
+        gyr[:, 2] - error[:, 2],
+        max(1, round(settings.attitude.turn_smoothing_s / np.median(np.diff(t)))),
+    )
+    return attitude, np.abs(rate_z) > settings.attitude.turn_rate_threshold, gravity
+
+
+def _stops_frame(solutions: list[StopSolution]) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "t_start": [s.t_start for s in solutions],
+            "t_end": [s.t_end for s in solutions],
+            "duration": [s.t_end - s.t_start for s in solutions],
+            "used": [int(s.used) for s in solutions],
+            "roll": [s.roll for s in solutions],
+            "pitch": [s.pitch for s in solutions],
+            "heading": [s.heading for s in solutions],
+            "magnetic_heading": [s.magnetic_heading for s in solutions],
+            "field_uT": [s.field for s in solutions],
+            "field_std_uT": [s.field_variation for s in solutions],
+            "roll_rate_error": [s.error_rate[0] for s in solutions],
+            "pitch_rate_error": [s.error_rate[1] for s in solutions],
+            "yaw_rate_error": [s.error_rate[2] for s in solutions],
+            "heading_source": [s.heading_note for s in solutions],
+        }
+    )
+
+
+def _diagnostics(features, forward_jerk, fuzzy, decision, turning, settings) -> pd.DataFrame:
+    columns = {
+        "AJx": features.accumulated[:, 0],
+        "AJy": features.accumulated[:, 1],
+        "AJz": features.accumulated[:, 2],
+        "forward_jerk": forward_jerk,
+        "rating": fuzzy.rating,
+    }
+    for k in range(fuzzy.rule_strength.shape[1]):
+        columns[f"rule_{k + 1}"] = fuzzy.rule_strength[:, k]
+    for k, (name, _) in enumerate(settings.fuzzy.output.terms):
+        columns[name.lower()] = fuzzy.set_strength[:, k]
+    columns["table2_rule"] = decision.rule
+    columns["moving"] = decision.moving.astype(np.int8)
+    columns["turning"] = turning.astype(np.int8)
+    return pd.DataFrame(columns)

@@ -1,0 +1,151 @@
+"""Stop identification: Table 2's decision rules on the dynamics rating.
+
+1. rating "equal" 0.95 (within ``rating_tolerance``) → moving;
+2. rating "equal" 0.05 → stopped;
+3. in between → the previous state;
+4. stopped and |forward jerk| above ``forward_jerk_criterion`` → moving (detects the start at once,
+   before the accumulated jerk catches up).
+
+Rule 4 is armed once the stop has lasted twice ``forward_jerk_timescale_s`` (the span of the
+jerk's data: the easing-off of the braking that ended the stop is not a start); it takes
+precedence over rule 2 when both hold for a stopped vehicle, and keeps the state
+moving against rule 2 for ``move_hold_s`` after it fires: the accumulated jerk needs about its
+window to see the motion, and without the hold rule 2 would undo rule 4 at the next sample.
+Samples before the first decision (the start of a log whose first ratings are in between) take
+the first decided state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class MotionSettings:
+    """Table 2's thresholds.
+
+    Parameters
+    ----------
+    move_rating, stop_rating : float
+        The ratings Table 2 calls "equal 0.95" and "equal 0.05".
+    rating_tolerance : float
+        How close counts as equal: rule 1 fires at ``rating >= move_rating - tolerance``, rule 2 at
+        ``rating <= stop_rating + tolerance``. Pure firing of Move or Stop defuzzifies to exactly
+        0.95 or 0.05, so the tolerance only absorbs rounding and the faint firing of a neighbouring
+        set (default 0.001).
+    forward_jerk_criterion : float
+        Rule 4's threshold on |jerk_x| (m/s³) (docs/estimator.md).
+    forward_jerk_timescale_s : float
+        Time scale of rule 4's forward jerk (s): the change of 0.5-s means of f_x over 0.5 s.
+        Vibration, an oscillation, averages out over it; the build-up of a real start's
+        acceleration (1-2 m/s² within about a second) does not.
+    move_hold_s : float
+        How long (s) rule 4's "moving" stands against rule 2 (ours: the paper does not say how
+        rule 4 and rule 2 combine; default 2 s, the accumulated-jerk window plus margin).
+    backdate_onset : bool
+        Beyond the paper (batch): move each detected start of motion back over the contiguous
+        samples before it whose |forward jerk| exceeds ``onset_jerk_level``, by at most
+        ``max_backdate_s``: the build-up of the acceleration the detection needed to see. The
+        speed integration then does not miss it. False is the paper exactly.
+    onset_jerk_level : float
+        |forward jerk| (m/s³) above which a sample before a detected start counts as moving;
+        above the still vehicle's forward jerk (at most 0.2 m/s³ in simulated and real stops).
+    max_backdate_s : float
+        Largest backdating (s).
+    """
+
+    move_rating: float = 0.95
+    stop_rating: float = 0.05
+    rating_tolerance: float = 1e-3
+    forward_jerk_criterion: float = 0.8
+    forward_jerk_timescale_s: float = 0.5
+    move_hold_s: float = 2.0
+    backdate_onset: bool = True
+    onset_jerk_level: float = 0.3
+    max_backdate_s: float = 2.0
+
+
+@dataclass(frozen=True)
+class MotionDecision:
+    """Per-sample motion state.
+
+    Attributes
+    ----------
+    moving : ndarray of bool, shape (n,)
+    rule : ndarray of int8, shape (n,)
+        Table 2 rule (1-4) that set the state at each sample; 0 before the first decision.
+    decided : bool
+        Whether any sample was decided; if not, ``moving`` is all True (no stop can be trusted).
+    """
+
+    moving: NDArray[np.bool_]
+    rule: NDArray[np.int8]
+    decided: bool
+
+
+def decide_motion(
+    t: NDArray[np.float64],
+    rating: NDArray[np.float64],
+    forward_jerk: NDArray[np.float64],
+    settings: MotionSettings,
+) -> MotionDecision:
+    """Apply Table 2 at times ``t`` (s) to the ratings (NaN where undefined) and the forward jerk
+    (m/s³, NaN allowed)."""
+    from fuzzynav.estimator._kernels import decide
+
+    state, rule = decide(
+        np.ascontiguousarray(t, dtype=float),
+        np.ascontiguousarray(rating, dtype=float),
+        np.nan_to_num(np.asarray(forward_jerk, float)),
+        settings.move_rating - settings.rating_tolerance,
+        settings.stop_rating + settings.rating_tolerance,
+        settings.forward_jerk_criterion,
+        settings.move_hold_s,
+        2.0 * settings.forward_jerk_timescale_s,
+    )
+    if settings.backdate_onset:
+        _backdate(np.asarray(t, float), state, np.nan_to_num(np.abs(forward_jerk)), settings)
+    decided = bool((state >= 0).any())
+    if decided:
+        first = int(np.flatnonzero(state >= 0)[0])
+        state[:first] = state[first]
+    else:
+        state[:] = 1
+    return MotionDecision(moving=state.astype(bool), rule=rule, decided=decided)
+
+
+def intervals(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """Maximal runs of True as ``(first, last)`` sample indices (inclusive)."""
+    padded = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(padded))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _backdate(
+    t: NDArray[np.float64],
+    state: NDArray[np.int8],
+    jerk: NDArray[np.float64],
+    settings: MotionSettings,
+) -> None:
+    """Move each stopped → moving transition back over the jerk that led up to it (in place).
+
+    The jerk is the difference of two consecutive means over ``forward_jerk_timescale_s``, so it
+    lags the motion by that much: the onset is put one time scale before the first sample of the
+    run of |jerk| above ``onset_jerk_level`` that leads to the detection.
+    """
+    rate = 1.0 / float(np.median(np.diff(t)))
+    lag = round(settings.forward_jerk_timescale_s * rate)
+    starts = np.flatnonzero((state[1:] == 1) & (state[:-1] == 0)) + 1
+    quiet = jerk <= settings.onset_jerk_level
+    for k in starts:
+        stop_start = k - 1
+        while stop_start > 0 and state[stop_start - 1] == 0:
+            stop_start -= 1
+        first = max(stop_start + 1, int(np.searchsorted(t, t[k] - settings.max_backdate_s)))
+        run = quiet[first:k]
+        j = first + (int(np.flatnonzero(run)[-1]) + 1 if run.any() else 0)
+        if j < k:
+            state[max(first, j - lag) : k] = 1

@@ -1,0 +1,107 @@
+"""All estimator settings in one frozen dataclass, loadable from and savable to TOML."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from fuzzynav.atomic import write_text_atomic
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator.attitude import AttitudeSettings
+from fuzzynav.estimator.features import FeatureSettings
+from fuzzynav.estimator.fuzzy import FuzzySettings
+from fuzzynav.estimator.motion import MotionSettings
+from fuzzynav.estimator.static import StaticSettings
+
+
+@dataclass(frozen=True)
+class DeadReckoningSettings:
+    """Eq. 7-9.
+
+    Parameters
+    ----------
+    non_negative_speed : bool
+        Clamp the forward speed at 0 (a vehicle that does not reverse).
+    """
+
+    non_negative_speed: bool = True
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Every setting of :func:`fuzzynav.estimate`, grouped by stage (units in each docstring).
+
+    Parameters
+    ----------
+    min_rate_hz : float
+        Logs slower than this (Hz) are refused: vehicle jerk is not observable (default 5).
+    """
+
+    features: FeatureSettings = field(default_factory=FeatureSettings)
+    fuzzy: FuzzySettings = field(default_factory=FuzzySettings)
+    motion: MotionSettings = field(default_factory=MotionSettings)
+    static: StaticSettings = field(default_factory=StaticSettings)
+    attitude: AttitudeSettings = field(default_factory=AttitudeSettings)
+    dead_reckoning: DeadReckoningSettings = field(default_factory=DeadReckoningSettings)
+    min_rate_hz: float = 5.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """TOML-ready dictionary (None values are left out, they mean "default")."""
+        out: dict[str, Any] = {"min_rate_hz": self.min_rate_hz}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "fuzzy":
+                out["fuzzy"] = value.to_dict()
+            elif dataclasses.is_dataclass(value):
+                out[f.name] = {k: v for k, v in dataclasses.asdict(value).items() if v is not None}
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str = "settings") -> EstimatorSettings:
+        """Settings from a dictionary; missing keys keep their defaults, unknown keys are errors."""
+        known = {f.name: f for f in fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key not in known:
+                raise FuzzynavError(f"{source}: unknown section {key!r}; known: {', '.join(known)}")
+            if key == "fuzzy":
+                kwargs[key] = FuzzySettings.from_dict(value)
+            elif key == "min_rate_hz":
+                kwargs[key] = float(value)
+            else:
+                group = type(getattr(cls(), key))
+                names = {f.name for f in fields(group)}
+                for name in value:
+                    if name not in names:
+                        raise FuzzynavError(
+                            f"{source}: [{key}] has no setting {name!r}; "
+                            f"known: {', '.join(sorted(names))}"
+                        )
+                try:
+                    kwargs[key] = group(**value)
+                except (TypeError, ValueError) as exc:
+                    raise FuzzynavError(f"{source}: [{key}] {exc}") from None
+        return cls(**kwargs)
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the settings as TOML (atomically)."""
+        write_text_atomic(path, tomli_w.dumps(self.to_dict()))
+        return Path(path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> EstimatorSettings:
+        """Read settings written by :meth:`save` (or any subset of them)."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise FuzzynavError(f"{path}: no such settings file") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise FuzzynavError(f"{path}: not valid TOML ({exc})") from None
+        return cls.from_dict(data, source=str(path))

@@ -1,0 +1,175 @@
+"""The static solution of each detected stop (the paper's eq. 4-6 and 13).
+
+While the vehicle stands still the accelerometers sense gravity alone and the magnetometer the
+(calibrated) Earth field, so each stop gives:
+
+* tilt from the averaged specific force (eq. 4-5, with the cos θ of eq. 4 the paper drops);
+* heading from the tilt-compensated, calibrated magnetometer plus declination, corrected by eq. 6,
+  unless the field magnitude says the magnetometer is uncalibrated or disturbed;
+* the attitude-error rate of the gyro solution (eq. 13): the gyro-derived attitude drifts during
+  the stop; L = attitude − its mean, A = time since the stop began, X = the least-squares rate.
+  (With L centred, the paper's L = A X is the slope of a line fit; A is centred too, so the
+  intercept does not bias it.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fuzzynav.estimator.calibration import MagnetometerCalibration
+from fuzzynav.estimator.euler import euler_rates, magnetic_heading, tilt_from_specific_force
+from fuzzynav.rotations import wrap_angle
+
+#: Typical Earth field magnitudes (µT), used when neither a calibration nor the WMM gives one.
+EARTH_FIELD_RANGE = (22.0, 67.0)
+
+
+@dataclass(frozen=True)
+class StaticSettings:
+    """How stops are used.
+
+    Parameters
+    ----------
+    min_stop_s : float
+        Stops shorter than this (s) keep speed at zero but give no static solution.
+    trim_end_s : float
+        Seconds dropped at the end of each stop before averaging (the start of motion can precede
+        its detection).
+    gravity : float or None
+        g of eq. 4-5 (m/s²); None uses the magnitude of the averaged specific force.
+    field_tolerance : float
+        A stop's magnetometer is used only if its field magnitude is within this fraction of the
+        expected one (calibration or World Magnetic Model)...
+    field_variation_max : float
+        ... and its magnitude varies by less than this (µT, std) during the stop (no transient
+        disturbance such as a passing truck).
+    full_euler : bool
+        Error rates in the full eq. 1-3 form (else the simplified form used while moving).
+    """
+
+    min_stop_s: float = 1.0
+    trim_end_s: float = 0.5
+    gravity: float | None = None
+    field_tolerance: float = 0.1
+    field_variation_max: float = 1.5
+    full_euler: bool = False
+
+
+@dataclass(frozen=True)
+class StopSolution:
+    """What one stop told (angles in rad, rates in rad/s, field in µT).
+
+    ``heading`` is NaN when the magnetometer was not usable; ``heading_note`` says why.
+    """
+
+    start: int
+    end: int
+    t_start: float
+    t_end: float
+    roll: float
+    pitch: float
+    heading: float
+    magnetic_heading: float
+    field: float
+    field_variation: float
+    heading_note: str
+    error_rate: tuple[float, float, float]
+    used: bool
+
+
+def error_rate(t: NDArray[np.float64], rates: NDArray[np.float64]) -> tuple[float, float, float]:
+    """Eq. 13: least-squares attitude-error rate (rad/s) of Euler rates integrated over a stop."""
+    dt = np.diff(t)
+    attitude = np.concatenate(
+        [np.zeros((1, 3)), np.cumsum(0.5 * (rates[1:] + rates[:-1]) * dt[:, None], axis=0)]
+    )
+    observation = attitude - attitude.mean(axis=0)  # L
+    design = t - t[0]  # A: time since the stop began
+    design = design - design.mean()
+    rate = design @ observation / (design @ design)
+    return tuple(float(x) for x in rate)
+
+
+def solve_stop(
+    t: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    mag: NDArray[np.float64] | None,
+    start: int,
+    end: int,
+    *,
+    settings: StaticSettings,
+    calibration: MagnetometerCalibration | None,
+    expected_field: float | None,
+    declination: float,
+) -> StopSolution:
+    """Static solution of the stop spanning samples ``start..end`` (inclusive)."""
+    rate = 1.0 / float(np.median(np.diff(t)))
+    last = max(start + 1, end - round(settings.trim_end_s * rate))
+    span = slice(start, last + 1)
+    duration = float(t[end] - t[start])
+    roll, pitch = (
+        float(v[0]) for v in tilt_from_specific_force(acc[span].mean(axis=0), settings.gravity)
+    )
+    rates = euler_rates(
+        np.full(last + 1 - start, roll),
+        np.full(last + 1 - start, pitch),
+        gyr[span],
+        full=settings.full_euler,
+        turning=np.zeros(last + 1 - start, bool),
+    )
+    drift = error_rate(t[span], rates) if last > start + 1 else (0.0, 0.0, 0.0)
+    heading = magnetic = field = variation = float("nan")
+    if mag is None:
+        note = "no magnetometer"
+    else:
+        calibrated = calibration.apply(mag[span]) if calibration is not None else mag[span]
+        magnitude = np.linalg.norm(calibrated, axis=1)
+        field, variation = float(magnitude.mean()), float(magnitude.std())
+        reference = (
+            calibration.field_magnitude
+            if calibration is not None
+            and calibration.field_magnitude == calibration.field_magnitude
+            else expected_field
+        )
+        if reference is not None:
+            off = abs(field / reference - 1.0)
+            plausible = off <= settings.field_tolerance
+            why = f"field {field:.1f} µT is {100 * off:.0f} % from the expected {reference:.1f} µT"
+        else:
+            plausible = EARTH_FIELD_RANGE[0] <= field <= EARTH_FIELD_RANGE[1]
+            low, high = EARTH_FIELD_RANGE
+            why = f"field {field:.1f} µT is outside the Earth's {low:g}-{high:g} µT"
+        if not plausible:
+            note = f"magnetometer uncalibrated or disturbed: {why}"
+        elif variation > settings.field_variation_max:
+            note = f"magnetometer disturbed: field varies by {variation:.1f} µT during the stop"
+        else:
+            magnetic = float(
+                magnetic_heading(calibrated.mean(axis=0), np.array([roll]), np.array([pitch]))[0]
+            )
+            psi = magnetic + declination
+            heading = (
+                float(calibration.correct_heading(psi))
+                if calibration is not None
+                else float(wrap_angle(psi))
+            )
+            note = "magnetometer" if calibration is not None else "magnetometer (no calibration)"
+    return StopSolution(
+        start=start,
+        end=end,
+        t_start=float(t[start]),
+        t_end=float(t[end]),
+        roll=roll,
+        pitch=pitch,
+        heading=heading,
+        magnetic_heading=magnetic,
+        field=field,
+        field_variation=variation,
+        heading_note=note,
+        error_rate=drift,
+        used=duration >= settings.min_stop_s,
+    )
