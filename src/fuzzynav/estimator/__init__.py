@@ -5,14 +5,14 @@ One stage, one module: :mod:`.features` (eq. 10-12), :mod:`.fuzzy` (Table 1), :m
 :mod:`.attitude` (eq. 1-3), dead reckoning (eq. 7-9) in :mod:`.estimate`, the entry point.
 """
 
-from fuzzynav.estimator.calibration import MagnetometerCalibration, calibrate_magnetometer
+from fuzzynav.estimator.calibration import Calibration, calibrate
 from fuzzynav.estimator.estimate import Result, estimate
 from fuzzynav.estimator.settings import EstimatorSettings
 
 __all__ = [
     "EstimatorSettings",
-    "MagnetometerCalibration",
+    "Calibration",
     "Result",
-    "calibrate_magnetometer",
+    "calibrate",
     "estimate",
 ]

@@ -37,9 +37,14 @@ class AttitudeSettings:
         Centred moving average applied to the yaw rate for the turning test (s).
     roll_smoothing_s : float
         Centred moving average applied to f_y before eq. 4 while moving (s): vibration averages out.
-    roll_during_turns : {"interpolate", "hold"}
-        Batch interpolation between the rolls before and after a turn (the paper), or holding the
-        roll from before the turn (causal).
+    roll_during_turns : {"gyro", "interpolate", "hold"}
+        How roll is carried through a turn, where the y accelerometer also feels the centripetal
+        force: ``interpolate`` between the rolls before and after it (the paper, batch), ``hold``
+        the roll from before it (the paper's causal variant), or ``gyro`` (beyond the paper, the
+        default): integrate eq. 1 from the roll before the turn, compensated by the latest stop's
+        roll-error rate. A banked curve rolls the vehicle mid-turn; interpolation misses that, and
+        eq. 2's sin φ ω_z term turns the roll error δφ into a pitch error δφ·Δψ (8° on a 5°-banked
+        right angle); the gyro over the few seconds of a turn does not drift.
     centripetal_correction : bool
         Beyond the paper: remove the centripetal acceleration ω_z·V from f_y before eq. 4
         (f_y = ω_z V − g sin φ cos θ for motion along x), using the dead-reckoned speed of a
@@ -52,13 +57,13 @@ class AttitudeSettings:
     turn_rate_threshold: float = math.radians(3.0)
     turn_smoothing_s: float = 0.5
     roll_smoothing_s: float = 2.0
-    roll_during_turns: str = "interpolate"
+    roll_during_turns: str = "gyro"
     centripetal_correction: bool = True
 
     def __post_init__(self) -> None:
-        if self.roll_during_turns not in ("interpolate", "hold"):
+        if self.roll_during_turns not in ("gyro", "interpolate", "hold"):
             raise FuzzynavError(
-                "roll_during_turns must be 'interpolate' or 'hold' "
+                "roll_during_turns must be 'gyro', 'interpolate' or 'hold' "
                 f"(got {self.roll_during_turns!r})"
             )
 
@@ -75,6 +80,41 @@ def moving_average(values: NDArray[np.float64], length: int) -> NDArray[np.float
     hi = np.clip(np.arange(n) - half + length, 0, n)
     count = (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
     return (cumulative[hi] - cumulative[lo]) / count
+
+
+def _roll_through_turns(
+    roll: NDArray[np.float64],
+    turns: list[tuple[int, int]],
+    t: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    pitch: float | NDArray[np.float64],
+    roll_error: float,
+    mode: str,
+) -> None:
+    """Replace ``roll`` (in place) over each turn ``(first, last)`` as ``mode`` says."""
+    n = roll.size
+    pitch = np.broadcast_to(pitch, (n,))
+    for a, b in turns:
+        before = roll[a - 1]
+        span = slice(a - 1, b + 1)
+        if mode == "gyro":
+            phi = np.empty(b + 2 - a)
+            phi[0] = before
+            dt = np.diff(t[span])
+            w, theta = gyr[span], pitch[span]
+            for k in range(1, phi.size):  # eq. 1, explicit: a few seconds of samples
+                rate = (
+                    w[k - 1, 0]
+                    + np.tan(theta[k - 1])
+                    * (np.sin(phi[k - 1]) * w[k - 1, 1] + np.cos(phi[k - 1]) * w[k - 1, 2])
+                ) - roll_error
+                phi[k] = phi[k - 1] + rate * dt[k - 1]
+            roll[a : b + 1] = phi[1:]
+        else:
+            after = roll[b + 1] if b + 1 < n and mode == "interpolate" else before
+            roll[a : b + 1] = np.interp(
+                t[a : b + 1], [t[a - 1], t[min(b + 1, n - 1)]], [before, after]
+            )
 
 
 def _widen(mask: NDArray[np.bool_], margin: int) -> NDArray[np.bool_]:
@@ -138,15 +178,15 @@ def moving_segment(
     margin = round(0.5 * (settings.roll_smoothing_s + settings.turn_smoothing_s) * rate_hz)
     widened = _widen(turning, margin)
     widened[0] = False
-    for a, b in intervals(widened):
-        before = roll[a - 1]
-        after = roll[b + 1] if b + 1 < n and settings.roll_during_turns == "interpolate" else before
-        roll[a : b + 1] = np.interp(t[a : b + 1], [t[a - 1], t[min(b + 1, n - 1)]], [before, after])
+    turns = intervals(widened)
+    _roll_through_turns(roll, turns, t, gyr, pitch0, error[0], settings.roll_during_turns)
     rates = euler_rates(roll, np.full(n, pitch0), gyr, full=False, turning=turning)
     pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
     roll[1:] = np.where(
         widened[1:], roll[1:], roll_from_lateral_force(smooth_fy[1:], pitch[1:], gravity)
     )
+    if settings.roll_during_turns == "gyro":  # eq. 1 again, with the integrated pitch
+        _roll_through_turns(roll, turns, t, gyr, pitch, error[0], "gyro")
     rates = euler_rates(roll, pitch, gyr, full=False, turning=turning)
     pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
     yaw = _integrate(rates[:, 2] - error[2], t, yaw0)

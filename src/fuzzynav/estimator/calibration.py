@@ -1,5 +1,6 @@
-"""Magnetometer calibration: hard and soft iron from a drive with heading diversity, and the
-heading bias and scale factor of the paper's eq. 6 against a reference heading.
+"""Calibration of an installation: the magnetometer's hard and soft iron from a drive with heading
+diversity, the heading bias and scale factor of the paper's eq. 6 against a reference heading,
+and the tilt the sensor reads standing on level ground (accelerometer misalignment and mounting).
 
 A land vehicle turns about its vertical axis only, so a drive shows the magnetometer a horizontal
 ellipse, not a full ellipsoid: the fit is a 2-D ellipse in the level frame (hard iron x, y and a
@@ -31,8 +32,9 @@ MIN_HEADING_COVERAGE_DEG = 270.0
 
 
 @dataclass(frozen=True)
-class MagnetometerCalibration:
-    """A magnetometer calibration: ``m_cal = soft_iron @ (m - hard_iron)``, then eq. 6.
+class Calibration:
+    """An installation's calibration: ``m_cal = soft_iron @ (m - hard_iron)``, then eq. 6; and the
+    level tilt subtracted from the reported roll and pitch.
 
     Attributes
     ----------
@@ -46,6 +48,10 @@ class MagnetometerCalibration:
         b_ψ of eq. 6 (rad).
     heading_scale : float
         s_ψ of eq. 6 (dimensionless), applied to ψ̂ in [0, 2π).
+    level_roll, level_pitch : float
+        Roll and pitch (rad) the sensor reads at rest on level ground: its mounting and
+        accelerometer misalignment. Subtracted from the reported attitude; the dead reckoning
+        keeps the sensor's own tilt, whose pitch balances the accelerometer's x offset in eq. 7.
     declination_included : bool
         Whether ψ̂ already had the declination added when eq. 6 was fitted (the World Magnetic
         Model was known); if not, b_ψ carries the declination.
@@ -63,6 +69,8 @@ class MagnetometerCalibration:
     field_magnitude: float = float("nan")
     heading_bias: float = 0.0
     heading_scale: float = 0.0
+    level_roll: float = 0.0
+    level_pitch: float = 0.0
     declination_included: bool = True
     quality: dict = field(default_factory=dict, compare=False)
 
@@ -85,7 +93,7 @@ class MagnetometerCalibration:
         return Path(path)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> MagnetometerCalibration:
+    def load(cls, path: str | os.PathLike[str]) -> Calibration:
         """Read a calibration written by :meth:`save`."""
         path = Path(path)
         try:
@@ -96,6 +104,8 @@ class MagnetometerCalibration:
                 field_magnitude=float(table.get("field_magnitude", float("nan"))),
                 heading_bias=float(table.get("heading_bias", 0.0)),
                 heading_scale=float(table.get("heading_scale", 0.0)),
+                level_roll=float(table.get("level_roll", 0.0)),
+                level_pitch=float(table.get("level_pitch", 0.0)),
                 declination_included=bool(table.get("declination_included", True)),
                 quality=dict(table.get("quality", {})),
             )
@@ -124,14 +134,14 @@ def _sqrtm_spd(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
     return vectors @ np.diag(np.sqrt(values)) @ vectors.T
 
 
-def calibrate_magnetometer(
+def calibrate(
     log: SensorLog,
     *,
     expected_field: tuple[float, float, float] | None = None,
     declination: float | None = None,
     stopped: NDArray[np.bool_] | None = None,
     min_reference_speed: float = 2.0,
-) -> MagnetometerCalibration:
+) -> Calibration:
     """Fit hard/soft iron (and eq. 6 when ``log`` has a reference with ``course``).
 
     Parameters
@@ -145,8 +155,9 @@ def calibrate_magnetometer(
     declination : float, optional
         Declination (rad) added to the magnetic heading before eq. 6; without it, b_ψ absorbs it.
     stopped : ndarray of bool, optional
-        Samples at rest, whose mean specific force gives the sensor's tilt on the level ground;
-        default: the whole drive's mean specific force.
+        Samples at rest, whose mean specific force gives the sensor's tilt on the level ground
+        (``level_roll``, ``level_pitch``); default: the whole drive's mean specific force (then
+        the level tilt is not recorded: a moving mean is not a rest).
     min_reference_speed : float
         Reference fixes slower than this (m/s) carry no course for eq. 6.
 
@@ -190,10 +201,12 @@ def calibrate_magnetometer(
     # in sensor axes: m_cal = Lᵀ S (L m - c) = (Lᵀ S L)(m - Lᵀ c)
     soft = level.T @ soft_level @ level
     hard = level.T @ np.array([centre[0], centre[1], centre_z])
-    calibration = MagnetometerCalibration(
+    calibration = Calibration(
         hard_iron=tuple(float(v) for v in hard),
         soft_iron=tuple(tuple(float(v) for v in row) for row in soft),
         field_magnitude=float(np.hypot(horizontal, vertical)),
+        level_roll=float(roll0[0]) if stopped is not None and stopped.any() else 0.0,
+        level_pitch=float(pitch0[0]) if stopped is not None and stopped.any() else 0.0,
         declination_included=declination is not None,
         quality={
             "heading_coverage_deg": float(coverage),
@@ -216,12 +229,12 @@ def calibrate_magnetometer(
 
 def fit_heading_error(
     log: SensorLog,
-    calibration: MagnetometerCalibration,
+    calibration: Calibration,
     *,
     declination: float,
     tilt: tuple[float, float],
     min_speed: float = 2.0,
-) -> MagnetometerCalibration:
+) -> Calibration:
     """Least-squares b_ψ, s_ψ of eq. 6 against the reference course while moving.
 
     ψ̂ is the tilt-compensated heading of the calibrated field (1-s means) plus ``declination``;

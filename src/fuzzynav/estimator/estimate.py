@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.attitude import moving_average, moving_segment
-from fuzzynav.estimator.calibration import MagnetometerCalibration, expected_field_for
+from fuzzynav.estimator.calibration import Calibration, expected_field_for
 from fuzzynav.estimator.euler import magnetic_heading, tilt_from_specific_force
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
@@ -81,7 +81,7 @@ def _first_course(log: SensorLog, min_speed: float = 2.0) -> float | None:
 def _initial_attitude(
     log: SensorLog,
     first_stop: StopSolution | None,
-    calibration: MagnetometerCalibration | None,
+    calibration: Calibration | None,
     declination: float,
     expected: float | None,
     settings: EstimatorSettings,
@@ -199,7 +199,7 @@ def estimate(
     log: SensorLog,
     settings: EstimatorSettings | None = None,
     *,
-    calibration: MagnetometerCalibration | None = None,
+    calibration: Calibration | None = None,
 ) -> Result:
     """Run the paper's fuzzy expert-rule fusion and the gyro-only baseline on ``log``.
 
@@ -208,9 +208,9 @@ def estimate(
     log : SensorLog
         IMU (and magnetometer) in body axes (x forward, y right, z down).
     settings : EstimatorSettings, optional
-    calibration : MagnetometerCalibration, optional
+    calibration : Calibration, optional
         Hard/soft iron and eq. 6, made on another drive of the same installation
-        (:func:`fuzzynav.estimator.calibration.calibrate_magnetometer`). Without it the raw
+        (:func:`fuzzynav.estimator.calibration.calibrate`). Without it the raw
         field is used where its magnitude is plausible.
 
     Returns
@@ -306,7 +306,11 @@ def estimate(
             stopped,
             settings.dead_reckoning.non_negative_speed,
         )
-    estimates = _frame(t, *attitude.T, speed, north, east, fuzzy.rating, decision.moving)
+    reported = attitude.copy()
+    if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
+        reported[:, 0] -= calibration.level_roll
+        reported[:, 1] -= calibration.level_pitch
+    estimates = _frame(t, *reported.T, speed, north, east, fuzzy.rating, decision.moving)
 
     from fuzzynav.estimator._kernels import integrate_full
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzynav.estimator.calibration import MagnetometerCalibration
+from fuzzynav.estimator.calibration import Calibration
 from fuzzynav.estimator.euler import euler_rates, magnetic_heading, tilt_from_specific_force
 from fuzzynav.rotations import wrap_angle
 
@@ -102,7 +102,7 @@ def solve_stop(
     end: int,
     *,
     settings: StaticSettings,
-    calibration: MagnetometerCalibration | None,
+    calibration: Calibration | None,
     expected_field: float | None,
     declination: float,
 ) -> StopSolution:

@@ -1,0 +1,150 @@
+"""Scores of an estimate against truth: attitude, speed and position errors, stop detection.
+
+The paper compares with its DGPS at 1 Hz; :func:`score` does the same against the simulator's
+truth (or any table with truth's columns) at whole seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from fuzzynav.rotations import wrap_angle
+
+
+@dataclass(frozen=True)
+class StopScores:
+    """Stop detection against the true stops.
+
+    Attributes
+    ----------
+    true_stops, detected_stops : int
+    missed : int
+        True stops no detected stop overlaps.
+    false_stops : int
+        Detected stops that overlap no true stop.
+    precision, recall, f1 : float
+        Sample-level scores of "stopped".
+    onset_latency_s : float
+        Median delay (s) from a true move-off to the detected one (negative: early).
+    stop_latency_s : float
+        Median delay (s) from a true stop to its detection.
+    """
+
+    true_stops: int
+    detected_stops: int
+    missed: int
+    false_stops: int
+    precision: float
+    recall: float
+    f1: float
+    onset_latency_s: float
+    stop_latency_s: float
+
+
+def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    padded = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(padded))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def stop_scores(
+    t: NDArray[np.float64], true_stopped: NDArray[np.bool_], detected: NDArray[np.bool_]
+) -> StopScores:
+    """Per-stop hits and misses, false stops, sample-level F1 and latencies."""
+    truth_runs, found_runs = _runs(true_stopped), _runs(detected)
+
+    def overlaps(run: tuple[int, int], others: list[tuple[int, int]]) -> list[tuple[int, int]]:
+        return [o for o in others if o[0] <= run[1] and run[0] <= o[1]]
+
+    missed = sum(not overlaps(r, found_runs) for r in truth_runs)
+    false = sum(not overlaps(r, truth_runs) for r in found_runs)
+    tp = float(np.sum(true_stopped & detected))
+    precision = tp / max(1.0, float(detected.sum()))
+    recall = tp / max(1.0, float(true_stopped.sum()))
+    f1 = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
+    onset, stop = [], []
+    for run in truth_runs:
+        match = overlaps(run, found_runs)
+        if not match:
+            continue
+        if run[1] < len(t) - 1:
+            onset.append(t[match[-1][1]] - t[run[1]])
+        if run[0] > 0:
+            stop.append(t[match[0][0]] - t[run[0]])
+    return StopScores(
+        true_stops=len(truth_runs),
+        detected_stops=len(found_runs),
+        missed=missed,
+        false_stops=false,
+        precision=precision,
+        recall=recall,
+        f1=f1,
+        onset_latency_s=float(np.median(onset)) if onset else float("nan"),
+        stop_latency_s=float(np.median(stop)) if stop else float("nan"),
+    )
+
+
+@dataclass(frozen=True)
+class Scores:
+    """Errors of an estimate at the evaluation epochs (degrees, m/s, m)."""
+
+    heading_mean_deg: float
+    heading_std_deg: float
+    heading_rms_deg: float
+    heading_max_deg: float
+    pitch_mean_deg: float
+    pitch_std_deg: float
+    roll_std_deg: float
+    speed_mean: float
+    speed_std: float
+    speed_rms: float
+    final_position: float
+    distance: float
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def score(estimates: pd.DataFrame, truth: pd.DataFrame, *, rate_hz: float | None = 1.0) -> Scores:
+    """Errors of ``estimates`` against ``truth`` (both with DESIGN.md's columns, same clock).
+
+    ``rate_hz`` = 1 compares at whole seconds as the paper did with its 1 Hz DGPS; None compares
+    every sample. Heading errors are wrapped to (-180°, 180°].
+    """
+    t = truth["t"].to_numpy()
+    if rate_hz is None:
+        index = np.arange(len(t))
+    else:
+        epochs = np.arange(np.ceil(t[0] * rate_hz), np.floor(t[-1] * rate_hz) + 1) / rate_hz
+        index = np.clip(np.searchsorted(t, epochs - 1e-9), 0, len(t) - 1)
+    est = estimates.iloc[index]
+    tru = truth.iloc[index]
+    heading = np.degrees(wrap_angle(est["yaw"].to_numpy() - tru["yaw"].to_numpy()))
+    pitch = np.degrees(est["pitch"].to_numpy() - tru["pitch"].to_numpy())
+    roll = np.degrees(est["roll"].to_numpy() - tru["roll"].to_numpy())
+    speed = est["speed"].to_numpy() - tru["speed"].to_numpy()
+    end = truth.iloc[-1]
+    final = float(
+        np.hypot(
+            estimates["north"].iloc[-1] - end["north"], estimates["east"].iloc[-1] - end["east"]
+        )
+    )
+    steps = np.hypot(np.diff(truth["north"]), np.diff(truth["east"]))
+    return Scores(
+        heading_mean_deg=float(heading.mean()),
+        heading_std_deg=float(heading.std()),
+        heading_rms_deg=float(np.sqrt(np.mean(heading**2))),
+        heading_max_deg=float(np.abs(heading).max()),
+        pitch_mean_deg=float(pitch.mean()),
+        pitch_std_deg=float(pitch.std()),
+        roll_std_deg=float(roll.std()),
+        speed_mean=float(speed.mean()),
+        speed_std=float(speed.std()),
+        speed_rms=float(np.sqrt(np.mean(speed**2))),
+        final_position=final,
+        distance=float(steps.sum()),
+    )
