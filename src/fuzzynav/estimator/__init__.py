@@ -10,8 +10,8 @@ from fuzzynav.estimator.estimate import Result, estimate
 from fuzzynav.estimator.settings import EstimatorSettings
 
 __all__ = [
-    "EstimatorSettings",
     "Calibration",
+    "EstimatorSettings",
     "Result",
     "calibrate",
     "estimate",

@@ -230,3 +230,19 @@ def _full_rates(att: np.ndarray, w: np.ndarray) -> np.ndarray:
     out[1] = cf * w[1] - sf * w[2]
     out[2] = (sf * w[1] + cf * w[2]) / ct
     return out
+
+
+@numba.njit(cache=True)
+def integrate_roll(
+    t: np.ndarray, gyr: np.ndarray, pitch: np.ndarray, start: float, roll_error: float
+) -> np.ndarray:
+    """Eq. 1 alone, explicit Euler: φ from ``start`` at t[0] with pitch θ given (rad)."""
+    n = t.shape[0]
+    out = np.empty(n)
+    out[0] = start
+    for k in range(1, n):
+        phi, tt = out[k - 1], np.tan(pitch[k - 1])
+        w = gyr[k - 1]
+        rate = w[0] + tt * (np.sin(phi) * w[1] + np.cos(phi) * w[2]) - roll_error
+        out[k] = phi + rate * (t[k] - t[k - 1])
+    return out

@@ -98,17 +98,15 @@ def _roll_through_turns(
         before = roll[a - 1]
         span = slice(a - 1, b + 1)
         if mode == "gyro":
-            phi = np.empty(b + 2 - a)
-            phi[0] = before
-            dt = np.diff(t[span])
-            w, theta = gyr[span], pitch[span]
-            for k in range(1, phi.size):  # eq. 1, explicit: a few seconds of samples
-                rate = (
-                    w[k - 1, 0]
-                    + np.tan(theta[k - 1])
-                    * (np.sin(phi[k - 1]) * w[k - 1, 1] + np.cos(phi[k - 1]) * w[k - 1, 2])
-                ) - roll_error
-                phi[k] = phi[k - 1] + rate * dt[k - 1]
+            from fuzzynav.estimator._kernels import integrate_roll
+
+            phi = integrate_roll(
+                t[span],
+                np.ascontiguousarray(gyr[span]),
+                np.ascontiguousarray(pitch[span]),
+                before,
+                roll_error,
+            )
             roll[a : b + 1] = phi[1:]
         else:
             after = roll[b + 1] if b + 1 < n and mode == "interpolate" else before
@@ -121,8 +119,11 @@ def _widen(mask: NDArray[np.bool_], margin: int) -> NDArray[np.bool_]:
     """``mask`` with every run of True extended by ``margin`` samples on both sides."""
     if margin <= 0 or not mask.any():
         return mask.copy()
-    counts = np.convolve(mask.astype(np.int64), np.ones(2 * margin + 1, np.int64), mode="same")
-    return counts > 0
+    count = np.concatenate([[0], np.cumsum(mask)])
+    index = np.arange(mask.size)
+    lo = np.clip(index - margin, 0, mask.size)
+    hi = np.clip(index + margin + 1, 0, mask.size)
+    return count[hi] - count[lo] > 0
 
 
 def _integrate(

@@ -7,6 +7,7 @@ aid" baseline: the same log integrated from the gyros alone from the same initia
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass
@@ -46,7 +47,8 @@ class Result:
         One row per detected stop: times, static tilt and heading, field, error rates, notes.
     diagnostics : pandas.DataFrame
         Per sample: AJx/AJy/AJz (m/s²), forward jerk (m/s³), each rule's firing strength, the
-        Stop/Uncertainty/Move strengths, the Table 2 rule that decided, turning.
+        Stop/Uncertainty/Move strengths, the Table 2 rule that decided, turning. Built on first
+        access from ``diagnostic_columns``.
     notes : tuple of str
         Limitations and choices a user should know (initial heading source, magnetometer state...).
     settings : EstimatorSettings
@@ -55,9 +57,14 @@ class Result:
     estimates: pd.DataFrame
     baseline: pd.DataFrame
     stops: pd.DataFrame
-    diagnostics: pd.DataFrame
+    diagnostic_columns: dict[str, NDArray]
     notes: tuple[str, ...]
     settings: EstimatorSettings
+
+    @functools.cached_property
+    def diagnostics(self) -> pd.DataFrame:
+        """Per-sample diagnostics as a table (see the class docstring)."""
+        return pd.DataFrame(self.diagnostic_columns)
 
     def write(self, directory: str | os.PathLike[str]) -> list[Path]:
         """Write ``estimates.csv``, ``baseline.csv``, ``stops.csv``, ``diagnostics.csv``."""
@@ -271,6 +278,7 @@ def estimate(
             calibration=calibration,
             expected_field=expected,
             declination=declination,
+            rate=rate,
         )
         for a, b in intervals(stopped)
     ]
@@ -333,7 +341,7 @@ def estimate(
         estimates=estimates,
         baseline=baseline,
         stops=_stops_frame(solutions),
-        diagnostics=_diagnostics(features, forward_jerk, fuzzy, decision, turning, settings),
+        diagnostic_columns=_diagnostics(features, forward_jerk, fuzzy, decision, turning, settings),
         notes=tuple(notes),
         settings=settings,
     )
@@ -443,7 +451,7 @@ def _stops_frame(solutions: list[StopSolution]) -> pd.DataFrame:
     )
 
 
-def _diagnostics(features, forward_jerk, fuzzy, decision, turning, settings) -> pd.DataFrame:
+def _diagnostics(features, forward_jerk, fuzzy, decision, turning, settings) -> dict[str, NDArray]:
     columns = {
         "AJx": features.accumulated[:, 0],
         "AJy": features.accumulated[:, 1],
@@ -458,4 +466,4 @@ def _diagnostics(features, forward_jerk, fuzzy, decision, turning, settings) -> 
     columns["table2_rule"] = decision.rule
     columns["moving"] = decision.moving.astype(np.int8)
     columns["turning"] = turning.astype(np.int8)
-    return pd.DataFrame(columns)
+    return columns

@@ -105,9 +105,9 @@ def solve_stop(
     calibration: Calibration | None,
     expected_field: float | None,
     declination: float,
+    rate: float,
 ) -> StopSolution:
-    """Static solution of the stop spanning samples ``start..end`` (inclusive)."""
-    rate = 1.0 / float(np.median(np.diff(t)))
+    """Static solution of the stop spanning samples ``start..end`` (inclusive); ``rate`` in Hz."""
     last = max(start + 1, end - round(settings.trim_end_s * rate))
     span = slice(start, last + 1)
     duration = float(t[end] - t[start])
