@@ -80,7 +80,8 @@ def paper_table(seeds: list[int], grade: str) -> dict[str, list[float]]:
             )
             tail = (
                 (
-                    f"  {stops.true_stops - stops.missed:>5d}/{stops.true_stops:<5d}  {stops.false_stops:>5d}  "
+                    f"  {stops.true_stops - stops.missed:>5d}/{stops.true_stops:<5d}  "
+                    f"{stops.false_stops:>5d}  "
                     f"{stops.f1:.3f}  {stops.onset_latency_s:+.2f}"
                 )
                 if label == "fused"
@@ -94,7 +95,8 @@ def paper_table(seeds: list[int], grade: str) -> dict[str, list[float]]:
     print("median (fused | baseline | paper):")
     for key, name, unit, nd in COLUMNS:
         print(
-            f"  {name:18s} {np.median(fused_all[key]):>9.{nd}f} | {np.median(base_all[key]):>10.{nd}f} | "
+            f"  {name:18s} {np.median(fused_all[key]):>9.{nd}f} | "
+            f"{np.median(base_all[key]):>10.{nd}f} | "
             f"{PAPER[key]:>7.{nd}f}  {unit}"
         )
     print(
@@ -132,7 +134,8 @@ def hilly(seeds: list[int]) -> None:
         print(
             f"  seed {seed}: static max {static.max():.3f} deg, mean {static.mean():.3f} deg "
             f"({static.size / drive.settings.rate_hz:.0f} s); before detection max "
-            f"{pending.max() if pending.size else 0.0:.3f} deg ({pending.size / drive.settings.rate_hz:.2f} s)"
+            f"{pending.max() if pending.size else 0.0:.3f} deg "
+            f"({pending.size / drive.settings.rate_hz:.2f} s)"
         )
 
 

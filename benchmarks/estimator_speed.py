@@ -23,7 +23,7 @@ ESTIMATOR_TARGET_S = 1.0
 FUZZY_TARGET = 2_000_000
 
 
-def best_of(runs: int, work) -> float:  # noqa: ANN001
+def best_of(runs: int, work) -> float:
     times = []
     for _ in range(runs):
         start = time.perf_counter()

@@ -173,7 +173,14 @@ def calibrate(
     roll0, pitch0 = tilt_from_specific_force(acc[rest].mean(axis=0))
     level = dcm_from_euler(roll0[0], pitch0[0], 0.0)  # sensor/body -> level frame
     points = mag @ level.T
-    centre, shape = _fit_ellipse(points[:, :2])
+    _require_heading_diversity(log, rest if stopped is not None else None)
+    try:
+        centre, shape = _fit_ellipse(points[:, :2])
+    except FuzzynavError:
+        raise FuzzynavError(
+            f"{log.metadata.source}: too little heading diversity for a hard/soft-iron fit: the "
+            f"field samples do not outline an ellipse; drive full circles both ways"
+        ) from None
     notes = []
     if expected_field is not None:
         horizontal = float(np.hypot(expected_field[0], expected_field[1]))
@@ -225,6 +232,26 @@ def calibrate(
             min_speed=min_reference_speed,
         )
     return calibration
+
+
+def _require_heading_diversity(log: SensorLog, stopped: NDArray[np.bool_] | None) -> None:
+    """Refuse a drive whose gyro-integrated heading covers less than 270° (10° bins).
+
+    The gyro's bias is taken from the stopped samples when they are given.
+    """
+    rate_z = log.gyr[:, 2]
+    bias = float(rate_z[stopped].mean()) if stopped is not None and stopped.any() else 0.0
+    t = log.t
+    yaw = np.concatenate(
+        [[0.0], np.cumsum(0.5 * (rate_z[1:] + rate_z[:-1] - 2 * bias) * np.diff(t))]
+    )
+    coverage = 10.0 * np.unique(np.floor(np.mod(np.degrees(yaw), 360.0) / 10.0)).size
+    if coverage < MIN_HEADING_COVERAGE_DEG:
+        raise FuzzynavError(
+            f"{log.metadata.source}: too little heading diversity for a hard/soft-iron fit: the "
+            f"drive covers {coverage:.0f}° of 360° (needs {MIN_HEADING_COVERAGE_DEG:.0f}°); drive "
+            f"full circles both ways (the 'calibration' scenario shows how)"
+        )
 
 
 def fit_heading_error(

@@ -21,12 +21,12 @@ from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.attitude import moving_average, moving_segment
 from fuzzynav.estimator.calibration import Calibration, expected_field_for
-from fuzzynav.estimator.euler import magnetic_heading, tilt_from_specific_force
+from fuzzynav.estimator.euler import tilt_from_specific_force
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.motion import decide_motion, intervals
 from fuzzynav.estimator.settings import EstimatorSettings
-from fuzzynav.estimator.static import StopSolution, solve_stop
+from fuzzynav.estimator.static import StopSolution, field_heading, solve_stop
 from fuzzynav.rotations import wrap_angle
 from fuzzynav.sensorlog import SensorLog
 from fuzzynav.tables import write_table
@@ -109,29 +109,16 @@ def _initial_attitude(
         tilt_note = (
             "the log starts moving: tilt from the accelerometers averaged over the first second"
         )
-        heading = float("nan")
-        heading_note = ""
-        if log.has_magnetometer:
-            mag = log.mag[second]
-            calibrated = calibration.apply(mag) if calibration is not None else mag
-            field = float(np.linalg.norm(calibrated.mean(axis=0)))
+        heading, heading_note = float("nan"), ""
+        if _first_course(log) is None and log.has_magnetometer:
+            mean_field = log.mag[second].mean(axis=0)
+            if calibration is not None:
+                mean_field = calibration.apply(mean_field[None, :])[0]
             reference = calibration.field_magnitude if calibration is not None else expected
-            if (
-                reference is not None
-                and abs(field / reference - 1.0) <= settings.static.field_tolerance
-            ):
-                psi = float(
-                    magnetic_heading(calibrated.mean(axis=0), np.array([roll]), np.array([pitch]))[
-                        0
-                    ]
-                )
-                psi += declination
-                heading = (
-                    float(calibration.correct_heading(psi))
-                    if calibration
-                    else float(wrap_angle(psi))
-                )
-                heading_note = "magnetometer over the first second"
+            off = abs(np.linalg.norm(mean_field) / reference - 1.0) if reference else np.inf
+            if off <= settings.static.field_tolerance:
+                _, heading = field_heading(mean_field, roll, pitch, calibration, declination)
+                heading_note = "the magnetometer over the first second"
     if not math.isfinite(heading):
         course = _first_course(log)
         if course is not None:

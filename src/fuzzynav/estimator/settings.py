@@ -51,6 +51,18 @@ class EstimatorSettings:
     dead_reckoning: DeadReckoningSettings = field(default_factory=DeadReckoningSettings)
     min_rate_hz: float = 5.0
 
+    @classmethod
+    def paper(cls) -> EstimatorSettings:
+        """The paper's method exactly: no onset backdating, no centripetal correction of f_y,
+        roll interpolated across turns (the defaults go beyond the paper on these three points;
+        docs/estimator.md says why and by how much)."""
+        return cls(
+            motion=MotionSettings(backdate_onset=False),
+            attitude=AttitudeSettings(
+                centripetal_correction=False, roll_during_turns="interpolate"
+            ),
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """TOML-ready dictionary (None values are left out, they mean "default")."""
         out: dict[str, Any] = {"min_rate_hz": self.min_rate_hz}

@@ -44,8 +44,9 @@ class StaticSettings:
         A stop's magnetometer is used only if its field magnitude is within this fraction of the
         expected one (calibration or World Magnetic Model)...
     field_variation_max : float
-        ... and its magnitude varies by less than this (µT, std) during the stop (no transient
-        disturbance such as a passing truck).
+        ... and its vector scatters by less than this (µT, RMS about its mean) during the stop:
+        no transient disturbance such as a passing truck (white noise of 0.3 µT per axis scatters
+        by 0.52 µT).
     full_euler : bool
         Error rates in the full eq. 1-3 form (else the simplified form used while moving).
     """
@@ -78,6 +79,22 @@ class StopSolution:
     heading_note: str
     error_rate: tuple[float, float, float]
     used: bool
+
+
+def field_heading(
+    mean_field: NDArray[np.float64],
+    roll: float,
+    pitch: float,
+    calibration: Calibration | None,
+    declination: float,
+) -> tuple[float, float]:
+    """Magnetic heading and true heading (rad) of a calibrated mean field at a tilt: the
+    tilt-compensated heading, plus declination, then eq. 6 when a calibration is given."""
+    magnetic = float(magnetic_heading(mean_field, np.array([roll]), np.array([pitch]))[0])
+    psi = magnetic + declination
+    if calibration is not None:
+        return magnetic, float(calibration.correct_heading(psi))
+    return magnetic, float(wrap_angle(psi))
 
 
 def error_rate(t: NDArray[np.float64], rates: NDArray[np.float64]) -> tuple[float, float, float]:
@@ -127,8 +144,10 @@ def solve_stop(
         note = "no magnetometer"
     else:
         calibrated = calibration.apply(mag[span]) if calibration is not None else mag[span]
-        magnitude = np.linalg.norm(calibrated, axis=1)
-        field, variation = float(magnitude.mean()), float(magnitude.std())
+        mean_field = calibrated.mean(axis=0)
+        field = float(np.linalg.norm(mean_field))
+        # at rest the field vector is constant: its scatter is noise, or a disturbance
+        variation = float(np.sqrt(np.mean(np.sum((calibrated - mean_field) ** 2, axis=1))))
         reference = (
             calibration.field_magnitude
             if calibration is not None
@@ -146,17 +165,11 @@ def solve_stop(
         if not plausible:
             note = f"magnetometer uncalibrated or disturbed: {why}"
         elif variation > settings.field_variation_max:
-            note = f"magnetometer disturbed: field varies by {variation:.1f} µT during the stop"
+            note = (
+                f"magnetometer disturbed: field varies by {variation:.1f} µT (RMS) during the stop"
+            )
         else:
-            magnetic = float(
-                magnetic_heading(calibrated.mean(axis=0), np.array([roll]), np.array([pitch]))[0]
-            )
-            psi = magnetic + declination
-            heading = (
-                float(calibration.correct_heading(psi))
-                if calibration is not None
-                else float(wrap_angle(psi))
-            )
+            magnetic, heading = field_heading(mean_field, roll, pitch, calibration, declination)
             note = "magnetometer" if calibration is not None else "magnetometer (no calibration)"
     return StopSolution(
         start=start,

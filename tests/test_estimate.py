@@ -1,0 +1,213 @@
+"""The whole estimator on simulated drives with truth, and its behaviour on awkward logs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fuzzynav import SensorLog
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator import Calibration, EstimatorSettings, calibrate, estimate
+from fuzzynav.estimator.calibration import expected_field_for
+from fuzzynav.scoring import score, stop_scores
+from fuzzynav.sim import SimulationSettings, simulate
+
+
+def _calibration(grade: str = "mt9") -> Calibration:
+    drive = simulate("calibration", SimulationSettings(seed=1001, sensor_seed=0, grade=grade))
+    field, declination = expected_field_for(drive.log)
+    stopped = drive.truth["moving"].to_numpy() == 0
+    return calibrate(drive.log, expected_field=field, declination=declination, stopped=stopped)
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    drive = simulate("paper", SimulationSettings(seed=1, sensor_seed=0))
+    return drive, estimate(drive.log, calibration=_calibration())
+
+
+def test_fused_beats_the_gyro_only_baseline_by_a_wide_margin(paper_run) -> None:
+    drive, result = paper_run
+    fused, base = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
+    assert abs(fused.heading_mean_deg) < 1.0 and fused.heading_std_deg < 1.5
+    assert fused.heading_std_deg * 5 < base.heading_std_deg
+    assert fused.speed_std < 1.0 and fused.speed_std * 5 < base.speed_std
+    assert abs(fused.speed_mean) * 5 < abs(base.speed_mean)
+    assert fused.final_position < 120.0 and fused.final_position * 5 < base.final_position
+
+
+def test_every_true_stop_is_detected_and_no_false_stop(paper_run) -> None:
+    drive, result = paper_run
+    scores = stop_scores(
+        drive.truth["t"].to_numpy(),
+        drive.truth["moving"].to_numpy() == 0,
+        result.estimates["moving"].to_numpy() == 0,
+    )
+    assert scores.missed == 0 and scores.false_stops == 0
+    assert scores.f1 >= 0.95
+    assert abs(scores.onset_latency_s) < 1.0
+
+
+def test_result_tables_have_canonical_columns_and_write(paper_run, tmp_path) -> None:
+    _, result = paper_run
+    columns = ["t", "roll", "pitch", "yaw", "speed", "north", "east", "rating", "moving"]
+    assert list(result.estimates.columns) == columns
+    assert list(result.baseline.columns) == columns
+    rating = result.estimates["rating"].dropna()
+    assert rating.between(0.05 - 1e-12, 0.95 + 1e-12).all()
+    assert (result.estimates.loc[result.estimates["moving"] == 0, "speed"] == 0).all()
+    diagnostics = result.diagnostics
+    assert {
+        "AJx",
+        "AJy",
+        "AJz",
+        "forward_jerk",
+        "rule_1",
+        "rule_11",
+        "stop",
+        "uncertainty",
+        "move",
+        "table2_rule",
+        "turning",
+    } <= set(diagnostics.columns)
+    assert len(result.stops) == 6 and result.stops["used"].all()
+    files = result.write(tmp_path)
+    assert [f.name for f in files] == [
+        "estimates.csv",
+        "baseline.csv",
+        "stops.csv",
+        "diagnostics.csv",
+    ]
+    back = pd.read_csv(tmp_path / "estimates.csv")
+    np.testing.assert_allclose(back["yaw"], result.estimates["yaw"], atol=1e-8)
+
+
+def test_highway_has_no_false_stop() -> None:
+    drive = simulate("highway", SimulationSettings(seed=2))
+    result = estimate(drive.log, calibration=_calibration())
+    scores = stop_scores(
+        drive.truth["t"].to_numpy(),
+        drive.truth["moving"].to_numpy() == 0,
+        result.estimates["moving"].to_numpy() == 0,
+    )
+    assert scores.false_stops == 0 and scores.detected_stops == 1
+
+
+def test_hilly_pitch_while_stopped_on_a_slope() -> None:
+    """Static pitch on 7-10 % slopes within 0.3° (tactical: the code's own limit) and, with the
+    mt9's 0.02 m/s² turn-on accelerometer bias (0.12° 1σ) and 0.2° misalignment, within 0.5°."""
+    for grade, limit in (("tactical", 0.05), ("mt9", 0.5)):
+        drive = simulate("hilly", SimulationSettings(seed=2, grade=grade))
+        result = estimate(drive.log, calibration=_calibration(grade))
+        truth = drive.truth
+        slope = (truth["moving"] == 0) & (np.abs(np.tan(truth["pitch"])) > 0.05)
+        detected = result.estimates["moving"] == 0
+        error = np.degrees(np.abs(result.estimates["pitch"] - truth["pitch"]))[slope & detected]
+        assert error.size > 0 and error.max() < min(limit, 0.3 if grade == "tactical" else limit)
+
+
+def test_tactical_grade_shows_the_code_is_not_the_limit() -> None:
+    drive = simulate("paper", SimulationSettings(seed=3, grade="tactical"))
+    fused = score(estimate(drive.log, calibration=_calibration("tactical")).estimates, drive.truth)
+    assert fused.heading_std_deg < 0.3
+    assert fused.speed_std < 0.5
+
+
+def test_paper_exact_preset_and_full_euler_run() -> None:
+    drive = simulate("paper", SimulationSettings(seed=4))
+    cal = _calibration()
+    for settings in (
+        EstimatorSettings.paper(),
+        EstimatorSettings(attitude=EstimatorSettings().attitude.__class__(full_euler=True)),
+    ):
+        result = estimate(drive.log, settings, calibration=cal)
+        fused, base = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
+        assert fused.heading_std_deg < base.heading_std_deg
+        assert fused.final_position < base.final_position
+
+
+def test_log_without_magnetometer_works_and_says_so() -> None:
+    drive = simulate("paper", SimulationSettings(seed=5))
+    log = SensorLog.from_arrays(
+        drive.log.t, drive.log.acc, drive.log.gyr, reference=drive.log.reference
+    )
+    result = estimate(log)
+    assert any("no magnetometer" in note for note in result.notes)
+    assert any("reference course" in note for note in result.notes)
+    fused, base = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
+    assert fused.heading_std_deg < base.heading_std_deg
+
+
+def test_uncalibrated_magnetometer_is_reported_and_gyro_heading_carries_on() -> None:
+    drive = simulate("paper", SimulationSettings(seed=6, grade="phone"))  # 50 µT hard iron
+    offset = drive.log.imu.copy()
+    offset[["mag_x", "mag_y", "mag_z"]] += 2660.0  # like the cloudpose phone
+    log = SensorLog.from_frames(offset, reference=drive.log.reference, metadata=drive.log.metadata)
+    result = estimate(log)
+    assert any("magnetometer not used" in note for note in result.notes)
+    assert result.stops["heading"].isna().all()
+    assert score(result.estimates, drive.truth).heading_std_deg < 5.0
+
+
+def test_log_that_starts_moving_gets_an_initial_attitude() -> None:
+    drive = simulate("highway", SimulationSettings(seed=7))
+    moving = drive.truth["t"] > 60.0
+    imu = drive.log.imu[moving].reset_index(drop=True)
+    reference = drive.log.reference[drive.log.reference["t"] > 60.0].reset_index(drop=True)
+    result = estimate(SensorLog.from_frames(imu, reference=reference, metadata=drive.log.metadata))
+    assert any("starts moving" in note for note in result.notes)
+    assert any("no stop detected" in note for note in result.notes)
+    assert (result.estimates["moving"] == 1).all()  # the warm-up does not read as a stop
+    truth = drive.truth[moving].reset_index(drop=True)
+    heading = np.degrees(np.angle(np.exp(1j * (result.estimates["yaw"] - truth["yaw"]))))
+    assert abs(heading[0]) < 3.0
+
+
+def test_all_stopped_log() -> None:
+    drive = simulate("paper", SimulationSettings(seed=8))
+    still = drive.truth["t"] < 25.0
+    log = SensorLog.from_frames(
+        drive.log.imu[still].reset_index(drop=True), metadata=drive.log.metadata
+    )
+    result = estimate(log)
+    assert (result.estimates["moving"] == 0).all() and (result.estimates["speed"] == 0).all()
+    assert any("never moved" in note for note in result.notes)
+
+
+def test_too_slow_and_too_short_logs_are_refused() -> None:
+    drive = simulate("paper", SimulationSettings(seed=9, rate_hz=4.0))
+    with pytest.raises(FuzzynavError, match=r"4 Hz is below 5 Hz"):
+        estimate(drive.log)
+    short = simulate("paper", SimulationSettings(seed=9)).log
+    imu = short.imu.iloc[:15].reset_index(drop=True)  # 0.7 s at 20 Hz
+    with pytest.raises(FuzzynavError, match="shorter than the 1 s accumulation window"):
+        estimate(SensorLog.from_frames(imu, metadata=short.metadata))
+
+
+def test_rates_ten_twenty_and_a_hundred_hertz_agree() -> None:
+    cal = _calibration()
+    stops = []
+    for rate in (10.0, 20.0, 100.0):
+        drive = simulate("paper", SimulationSettings(seed=10, rate_hz=rate))
+        result = estimate(drive.log, calibration=cal)
+        scores = stop_scores(
+            drive.truth["t"].to_numpy(),
+            drive.truth["moving"].to_numpy() == 0,
+            result.estimates["moving"].to_numpy() == 0,
+        )
+        assert scores.missed == 0 and scores.false_stops == 0 and scores.f1 > 0.95
+        stops.append(len(result.stops))
+    assert stops[0] == stops[1] == stops[2]
+
+
+def test_settings_round_trip_through_toml(tmp_path) -> None:
+    settings = EstimatorSettings.paper()
+    path = settings.save(tmp_path / "settings.toml")
+    assert EstimatorSettings.load(path) == settings
+    (tmp_path / "bad.toml").write_text("[motion]\nrating_tolerence = 0.01\n")
+    with pytest.raises(FuzzynavError, match="has no setting 'rating_tolerence'"):
+        EstimatorSettings.load(tmp_path / "bad.toml")
+    (tmp_path / "bad2.toml").write_text("[moton]\n")
+    with pytest.raises(FuzzynavError, match="unknown section 'moton'"):
+        EstimatorSettings.load(tmp_path / "bad2.toml")

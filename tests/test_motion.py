@@ -1,0 +1,78 @@
+"""Table 2's decision rules on hand-made rating sequences."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fuzzynav.estimator.motion import MotionSettings, decide_motion, intervals
+
+PLAIN = MotionSettings(backdate_onset=False)
+
+
+def decide(rating, jerk=None, settings=PLAIN, rate=10.0):
+    rating = np.asarray(rating, float)
+    t = np.arange(rating.size) / rate
+    jerk = np.zeros_like(rating) if jerk is None else np.asarray(jerk, float)
+    return decide_motion(t, rating, jerk, settings)
+
+
+def test_rules_1_to_3() -> None:
+    d = decide([0.95, 0.5, 0.05, 0.3, 0.948, 0.9495, 0.0505, 0.06])
+    assert d.moving.tolist() == [True, True, False, False, False, True, False, False]
+    assert d.rule.tolist() == [1, 3, 2, 3, 3, 1, 2, 3]  # 0.9495 and 0.0505 are "equal" (±0.001)
+
+
+def test_start_before_any_decision_takes_the_first_decided_state() -> None:
+    d = decide([np.nan, 0.5, 0.4, 0.05, 0.05])
+    assert d.decided and not d.moving.any()
+    assert d.rule.tolist() == [0, 0, 0, 2, 2]
+    d = decide([0.5, 0.6, 0.7])
+    assert not d.decided and d.moving.all()
+
+
+def test_rule_4_moves_at_once_then_holds_against_rule_2() -> None:
+    """Stopped for 2 s (armed after 1 s), a jolt: moving at once, held 2 s, then rule 2 again."""
+    rating = [0.05] * 60
+    jerk = [0.0] * 60
+    jerk[20] = 5.0
+    d = decide(rating, jerk)
+    assert not d.moving[:20].any()
+    assert d.rule[20] == 4
+    assert d.moving[20:40].all()
+    assert not d.moving[40:].any()
+    assert d.rule[40] == 2
+
+
+def test_rule_4_is_not_armed_right_after_a_stop() -> None:
+    """The easing-off of the braking that ended the stop is a forward jerk, not a start."""
+    rating = [0.95] * 5 + [0.05] * 30
+    jerk = [0.0] * 35
+    jerk[8] = 3.0  # 0.3 s into the stop: not armed (needs 2 x 0.5 s)
+    jerk[25] = 3.0  # 2 s into the stop: armed
+    d = decide(rating, jerk)
+    assert not d.moving[5:25].any()
+    assert d.moving[25] and d.rule[25] == 4
+
+
+def test_rule_4_has_precedence_over_rule_2_only_when_stopped() -> None:
+    rating = [0.05] * 20 + [0.95] + [0.05] * 5
+    jerk = [0.0] * 26
+    jerk[21] = 3.0  # moving, then rating says stop while the jerk is high: rule 2
+    d = decide(rating, jerk)
+    assert d.rule[21] == 2 and not d.moving[21]
+
+
+def test_backdating_moves_the_onset_over_the_jerk_that_led_to_it() -> None:
+    rate = 10.0
+    rating = [0.05] * 30 + [0.95] * 10
+    jerk = [0.0] * 25 + [0.4, 0.5, 0.6, 0.7, 0.75] + [0.75] * 10  # below rule 4's 0.8
+    plain = decide(rating, jerk)
+    assert plain.moving.tolist().index(True) == 30
+    backdated = decide(rating, jerk, MotionSettings(), rate)
+    # first sample above 0.3 m/s³ is 25, minus the 0.5-s jerk lag (5 samples)
+    assert backdated.moving.tolist().index(True) == 20
+
+
+def test_intervals() -> None:
+    assert intervals(np.array([1, 1, 0, 1, 0, 0, 1], bool)) == [(0, 1), (3, 3), (6, 6)]
+    assert intervals(np.zeros(4, bool)) == []
