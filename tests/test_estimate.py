@@ -211,3 +211,31 @@ def test_settings_round_trip_through_toml(tmp_path) -> None:
     (tmp_path / "bad2.toml").write_text("[moton]\n")
     with pytest.raises(FuzzynavError, match="unknown section 'moton'"):
         EstimatorSettings.load(tmp_path / "bad2.toml")
+
+
+def test_a_log_that_starts_moving_takes_its_initial_speed_from_the_reference() -> None:
+    drive = simulate("highway", SimulationSettings(seed=11))
+    later = drive.truth["t"] >= 100.0
+    imu = drive.log.imu[later].reset_index(drop=True)
+    reference = drive.log.reference[drive.log.reference["t"] >= 100.0].reset_index(drop=True)
+    log = SensorLog.from_frames(imu, reference=reference, metadata=drive.log.metadata)
+    result = estimate(log)
+    assert any("initial speed" in note and "from the reference" in note for note in result.notes)
+    truth = drive.truth[later].reset_index(drop=True)
+    assert result.estimates["speed"].iloc[0] == pytest.approx(truth["speed"].iloc[0], abs=0.1)
+    # without a stop the gyro bias is not compensated (0.5 °/s in pitch for mt9): only the
+    # start is checked here
+    assert abs((result.estimates["speed"] - truth["speed"]).iloc[:20].mean()) < 0.2
+    bare = estimate(SensorLog.from_frames(imu, metadata=drive.log.metadata))
+    assert any("initial speed taken as 0" in note for note in bare.notes)
+
+
+def test_clamped_running_sum() -> None:
+    from fuzzynav.estimator.estimate import _clamped_cumsum
+
+    increments = np.array([1.0, -3.0, 1.0, 2.0, -0.5])
+    expected, v = [], 0.5
+    for d in increments:
+        v = max(0.0, v + d)
+        expected.append(v)
+    np.testing.assert_allclose(_clamped_cumsum(increments, 0.5), expected)

@@ -104,11 +104,16 @@ def _initial_attitude(
     else:
         second = log.t <= log.t[0] + 1.0
         force = log.acc[second].mean(axis=0)
-        r, p = tilt_from_specific_force(force, settings.static.gravity)
-        roll, pitch = float(r[0]), float(p[0])
         tilt_note = (
             "the log starts moving: tilt from the accelerometers averaged over the first second"
         )
+        motion = _reference_motion(log, second)
+        if motion is not None:  # the vehicle's own acceleration is not gravity
+            accel, speed = motion
+            force = force - [accel, float(log.gyr[second, 2].mean()) * speed, 0.0]
+            tilt_note += " less the reference's forward and centripetal acceleration"
+        r, p = tilt_from_specific_force(force, settings.static.gravity)
+        roll, pitch = float(r[0]), float(p[0])
         heading, heading_note = float("nan"), ""
         if _first_course(log) is None and log.has_magnetometer:
             mean_field = log.mag[second].mean(axis=0)
@@ -138,16 +143,20 @@ def _dead_reckon(
     gravity: NDArray[np.float64],
     stopped: NDArray[np.bool_],
     non_negative: bool,
+    initial_speed: float = 0.0,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Eq. 7-9: forward speed from V̇ = A_x − g sin θ, zero while stopped; north, east from it."""
+    """Eq. 7-9: forward speed from V̇ = A_x − g sin θ, zero while stopped, ``initial_speed`` (m/s)
+    at the first sample of a log that starts moving; north, east from it."""
     accel = force_x - gravity * np.sin(pitch)
     speed = np.zeros_like(t)
     dt = np.diff(t)
     for a, b in intervals(~stopped):
         start = max(a - 1, 0)
+        v0 = initial_speed if a == 0 else 0.0
         inc = 0.5 * (accel[start + 1 : b + 1] + accel[start:b]) * dt[start:b]
         # clamped as it integrates for a vehicle that does not reverse
-        v = _clamped_cumsum(inc) if non_negative else np.cumsum(inc)
+        v = _clamped_cumsum(inc, v0) if non_negative else v0 + np.cumsum(inc)
+        speed[start] = v0 if a == 0 else speed[start]
         speed[start + 1 : b + 1] = v
     speed[stopped] = 0.0
     ground = speed * np.cos(pitch)
@@ -166,10 +175,38 @@ def _dead_reckon(
     return speed, north, east
 
 
-def _clamped_cumsum(increments: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Running sum that never goes below 0: v_k = max(0, v_{k-1} + Δ_k), vectorised."""
-    total = np.cumsum(increments)
+def _clamped_cumsum(increments: NDArray[np.float64], start: float = 0.0) -> NDArray[np.float64]:
+    """Running sum from ``start`` ≥ 0 that never goes below 0: v_k = max(0, v_{k-1} + Δ_k).
+
+    Vectorised: with the plain sums S_k, v_k = S_k − min(0, min_{j≤k} S_j).
+    """
+    total = start + np.cumsum(increments)
     return total - np.minimum(0.0, np.minimum.accumulate(np.minimum(total, 0.0)))
+
+
+def _reference_motion(log: SensorLog, window: NDArray[np.bool_]) -> tuple[float, float] | None:
+    """Forward acceleration (m/s²) and speed (m/s) from the reference over the first seconds."""
+    ref = log.reference
+    if ref is None or "speed" not in ref:
+        return None
+    t0 = log.t[0]
+    near = ref[(ref["t"] >= t0 - 1.5) & (ref["t"] <= t0 + 2.5)]
+    if len(near) < 2:
+        return None
+    accel, _ = np.polyfit(near["t"] - t0, near["speed"], 1)
+    speed = float(np.interp(log.t[window].mean(), ref["t"], ref["speed"]))
+    return float(accel), speed
+
+
+def _initial_speed(log: SensorLog, starts_moving: bool) -> tuple[float, str | None]:
+    """Speed (m/s) at the first sample: 0 from a stop, else the reference's first fix."""
+    if not starts_moving:
+        return 0.0, None
+    ref = log.reference
+    if ref is not None and "speed" in ref and ref["t"].iloc[0] <= log.t[0] + 2.0:
+        speed = float(np.interp(log.t[0], ref["t"], ref["speed"]))
+        return speed, f"the log starts moving: initial speed {speed:.1f} m/s from the reference"
+    return 0.0, "the log starts moving and has no reference speed: initial speed taken as 0 m/s"
 
 
 def _frame(t, roll, pitch, yaw, speed, north, east, rating, moving) -> pd.DataFrame:
@@ -284,6 +321,9 @@ def estimate(
             f"({unusable[0].heading_note}); heading carried by the drift-compensated gyros"
         )
 
+    v0, speed_note = _initial_speed(log, bool(decision.moving[0]))
+    if speed_note:
+        notes.append(speed_note)
     passes = (
         2 if settings.attitude.centripetal_correction and not settings.attitude.full_euler else 1
     )
@@ -300,6 +340,7 @@ def estimate(
             gravity,
             stopped,
             settings.dead_reckoning.non_negative_speed,
+            v0,
         )
     reported = attitude.copy()
     if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
@@ -321,6 +362,7 @@ def estimate(
         np.full(len(t), gravity0),
         never,
         settings.dead_reckoning.non_negative_speed,
+        v0,
     )
     baseline = _frame(t, *base_att.T, b_speed, b_north, b_east, np.nan, np.ones(len(t)))
 
