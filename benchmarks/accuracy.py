@@ -16,7 +16,6 @@ import argparse
 import numpy as np
 
 from fuzzynav.estimator import calibrate, estimate
-from fuzzynav.estimator.calibration import expected_field_for
 from fuzzynav.scoring import score, stop_scores
 from fuzzynav.sim import SimulationSettings, simulate
 
@@ -40,9 +39,7 @@ def calibration_for(grade: str, seed: int):
     drive = simulate(
         "calibration", SimulationSettings(seed=1000 + seed, sensor_seed=0, grade=grade)
     )
-    field, declination = expected_field_for(drive.log)
-    stopped = drive.truth["moving"].to_numpy() == 0
-    return calibrate(drive.log, expected_field=field, declination=declination, stopped=stopped)
+    return calibrate(drive.log, stopped=drive.truth["moving"].to_numpy() == 0)
 
 
 def run(scenario: str, seed: int, grade: str = "mt9"):

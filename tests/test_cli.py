@@ -149,9 +149,16 @@ def test_scenarios_lists_every_named_scenario(capsys) -> None:
         assert name in out
 
 
-def test_demo_simulates_one_installation_twice(tmp_path, capsys) -> None:
+def test_demo_calibrates_on_one_drive_and_scores_another(tmp_path, capsys) -> None:
     assert main(["-q", "demo", "--out", str(tmp_path)]) == 0
     cal = tomllib.loads((tmp_path / "calibration" / "scenario.toml").read_text())
     paper = tomllib.loads((tmp_path / "paper" / "scenario.toml").read_text())
     assert cal["installation"] == paper["installation"]
     assert cal["simulation"]["seed"] != paper["simulation"]["seed"]
+    assert (tmp_path / "calibration.toml").is_file()
+    estimates = pd.read_csv(tmp_path / "paper" / "estimates" / "estimates.csv")
+    assert len(estimates) == paper["simulation"]["samples"]
+    out = capsys.readouterr().out
+    for label in ("heading error std (deg)", "speed error std (m/s)", "final 2D position error (m)"):
+        assert label in out
+    assert "6/6 found, 0 false" in out

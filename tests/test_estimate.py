@@ -9,16 +9,13 @@ import pytest
 from fuzzynav import SensorLog
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator import Calibration, EstimatorSettings, calibrate, estimate
-from fuzzynav.estimator.calibration import expected_field_for
 from fuzzynav.scoring import score, stop_scores
 from fuzzynav.sim import SimulationSettings, simulate
 
 
 def _calibration(grade: str = "mt9") -> Calibration:
     drive = simulate("calibration", SimulationSettings(seed=1001, sensor_seed=0, grade=grade))
-    field, declination = expected_field_for(drive.log)
-    stopped = drive.truth["moving"].to_numpy() == 0
-    return calibrate(drive.log, expected_field=field, declination=declination, stopped=stopped)
+    return calibrate(drive.log, stopped=drive.truth["moving"].to_numpy() == 0)
 
 
 @pytest.fixture(scope="module")

@@ -151,10 +151,11 @@ def _build_parser() -> argparse.ArgumentParser:
 
     demo = commands.add_parser(
         "demo",
-        help="simulate a calibration drive and the paper's drive of one installation",
+        help="simulate, calibrate and estimate the paper's drive; print the errors",
         description=(
-            "Simulate the calibration drive and the paper's test drive with one installation "
-            "(sensor seed 0) and summarise them."
+            "Simulate a calibration drive and the paper's test drive of one installation "
+            "(sensor seed 0), calibrate on the first, run the fuzzy estimator and the gyro-only "
+            "baseline on the second and print their errors against truth beside the paper's."
         ),
     )
     demo.add_argument(
@@ -244,18 +245,53 @@ def _cmd_check(args: argparse.Namespace, console: Console) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
+    from fuzzynav.estimator import calibrate, estimate
+    from fuzzynav.scoring import score, stop_scores
     from fuzzynav.sim import SimulationSettings, simulate
 
+    out = args.out
+    drives = {}
     for name, seed in (("calibration", 2), ("paper", 1)):
-        settings = SimulationSettings(seed=seed, sensor_seed=0)
-        drive = simulate(name, settings, progress=lambda s, n=name: console.progress(f"{n}: {s}"))
-        files = drive.write(args.out / name)
-        console.result(_drive_summary(drive))
-        console.result(f"  wrote {len(files)} files to {args.out / name}")
-    console.result(
-        "The estimator runs on these drives once it lands (issue 3); "
-        f"inspect the logs with 'fuzzynav check {args.out / 'paper'}'."
+        console.progress(f"simulating the {name} drive (sensor seed 0, run seed {seed})")
+        drives[name] = simulate(name, SimulationSettings(seed=seed, sensor_seed=0))
+        drives[name].write(out / name)
+    console.progress("calibrating on the calibration drive")
+    cal_drive = drives["calibration"]
+    calibration = calibrate(cal_drive.log, stopped=cal_drive.truth["moving"].to_numpy() == 0)
+    calibration.save(out / "calibration.toml")
+    console.progress("estimating the paper drive (fused and gyro-only baseline)")
+    drive = drives["paper"]
+    result = estimate(drive.log, calibration=calibration)
+    result.write(out / "paper" / "estimates")
+    fused, base = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
+    t = drive.truth["t"].to_numpy()
+    stops = stop_scores(
+        t, drive.truth["moving"].to_numpy() == 0, result.estimates["moving"].to_numpy() == 0
     )
+    rows = [
+        ("heading error mean", "deg", fused.heading_mean_deg, base.heading_mean_deg, -0.09),
+        ("heading error std", "deg", fused.heading_std_deg, base.heading_std_deg, 1.677),
+        ("speed error mean", "m/s", fused.speed_mean, base.speed_mean, -0.127),
+        ("speed error std", "m/s", fused.speed_std, base.speed_std, 0.639),
+        ("final 2D position error", "m", fused.final_position, base.final_position, 50.0),
+        ("pitch error std", "deg", fused.pitch_std_deg, base.pitch_std_deg, float("nan")),
+    ]
+    console.result(
+        f"paper scenario ({t[-1]:.0f} s, {fused.distance:.0f} m), mt9 grade, errors vs truth at "
+        f"1 Hz; calibrated on a separate calibration drive of the same installation"
+    )
+    console.result(f"{'':26s}{'fused':>10s}{'gyro only':>12s}{'paper':>9s}")
+    for label, unit, a, b, paper in rows:
+        paper_text = f"{paper:>9.3g}" if paper == paper else f"{'-':>9s}"
+        console.result(f"{label + ' (' + unit + ')':26s}{a:>10.3f}{b:>12.3f}{paper_text}")
+    console.result(
+        f"stops: {stops.true_stops - stops.missed}/{stops.true_stops} found, "
+        f"{stops.false_stops} false, sample F1 {stops.f1:.3f}, "
+        f"move-onset latency {stops.onset_latency_s:+.2f} s"
+    )
+    for note in result.notes:
+        console.result(f"note: {note}")
+    console.result(f"wrote the drives, calibration.toml and the estimates under {out}")
     return 0
 
 

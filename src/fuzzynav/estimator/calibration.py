@@ -150,10 +150,12 @@ def calibrate(
         A drive on level ground with heading diversity (the simulator's ``calibration`` scenario
         or one's own circles), with magnetometer.
     expected_field : (north, east, down) µT, optional
-        The Earth field there (World Magnetic Model). Without it the horizontal radius is taken
-        from the fit and the vertical offset is left at 0 (unobservable from a level drive).
+        The Earth field there. Default: the World Magnetic Model at the log's place and date when
+        its metadata has them; otherwise the horizontal radius is taken from the fit and the
+        vertical offset is left at 0 (unobservable from a level drive).
     declination : float, optional
-        Declination (rad) added to the magnetic heading before eq. 6; without it, b_ψ absorbs it.
+        Declination (rad) added to the magnetic heading before eq. 6 (default: the WMM's, as
+        above); without one, b_ψ absorbs it.
     stopped : ndarray of bool, optional
         Samples at rest, whose mean specific force gives the sensor's tilt on the level ground
         (``level_roll``, ``level_pitch``); default: the whole drive's mean specific force (then
@@ -168,6 +170,10 @@ def calibrate(
     """
     if not log.has_magnetometer:
         raise FuzzynavError(f"{log.metadata.source}: the log has no magnetometer to calibrate")
+    if expected_field is None and declination is None:
+        wmm = expected_field_for(log)
+        if wmm is not None:
+            expected_field, declination = wmm
     mag, acc = log.mag, log.acc
     rest = stopped if stopped is not None and stopped.any() else np.ones(len(log), bool)
     roll0, pitch0 = tilt_from_specific_force(acc[rest].mean(axis=0))
