@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from fuzzynav.estimator import estimate
-from fuzzynav.estimator.fuzzy import FuzzyEngine
+from fuzzynav.estimator.fuzzy import FuzzyEngine, to_skfuzzy
 from fuzzynav.sim import SimulationSettings, named_scenario, simulate
 
 ESTIMATOR_TARGET_S = 1.0
@@ -34,33 +34,13 @@ def best_of(runs: int, work) -> float:
 
 def skfuzzy_rate(samples: np.ndarray) -> float | None:
     try:
-        import skfuzzy
-        from skfuzzy import control as ctrl
+        simulation, labels = to_skfuzzy(FuzzyEngine().settings)
     except ImportError:
         return None
-    engine = FuzzyEngine()
-    universe = np.linspace(0.0, 12.0, 4801)
-    antecedents = []
-    for variable in engine.settings.inputs:
-        antecedent = ctrl.Antecedent(universe, variable.name)
-        for name, mf in variable.terms:
-            antecedent[name] = skfuzzy.trapmf(universe, [min(p, 12.0) for p in mf.as_list()])
-        antecedents.append(antecedent)
-    rating = ctrl.Consequent(np.linspace(0.0, 1.0, 2001), "rating")
-    for name, mf in engine.settings.output.terms:
-        rating[name] = skfuzzy.trapmf(rating.universe, mf.as_list())
-    rules = []
-    for rule in engine.settings.rules:
-        terms = [a[t] for a, t in zip(antecedents, rule.when, strict=True) if t is not None]
-        condition = terms[0]
-        for term in terms[1:]:
-            condition = condition & term
-        rules.append(ctrl.Rule(condition, rating[rule.then]))
-    simulation = ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
 
     def run() -> None:
-        for antecedent, column in zip(antecedents, samples.T, strict=True):
-            simulation.input[antecedent.label] = column
+        for label, column in zip(labels, samples.T, strict=True):
+            simulation.input[label] = column
         simulation.compute()
 
     return samples.shape[0] / best_of(1, run)

@@ -159,6 +159,10 @@ def test_demo_calibrates_on_one_drive_and_scores_another(tmp_path, capsys) -> No
     estimates = pd.read_csv(tmp_path / "paper" / "estimates" / "estimates.csv")
     assert len(estimates) == paper["simulation"]["samples"]
     out = capsys.readouterr().out
-    for label in ("heading error std (deg)", "speed error std (m/s)", "final 2D position error (m)"):
+    for label in (
+        "heading error std (deg)",
+        "speed error std (m/s)",
+        "final 2D position error (m)",
+    ):
         assert label in out
     assert "6/6 found, 0 false" in out

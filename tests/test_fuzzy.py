@@ -8,40 +8,26 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.estimator.fuzzy import TABLE_1, FuzzyEngine, FuzzySettings, Rule, Trapezoid
+from fuzzynav.estimator.fuzzy import (
+    TABLE_1,
+    FuzzyEngine,
+    FuzzySettings,
+    Rule,
+    Trapezoid,
+    to_skfuzzy,
+)
 
 ENGINE = FuzzyEngine()
 
 
 def _skfuzzy_rating(samples: np.ndarray, fuzzy: FuzzySettings) -> np.ndarray:
     """scikit-fuzzy's Mamdani result (control API, min AND, max aggregation, centroid)."""
-    skfuzzy = pytest.importorskip("skfuzzy")
-    from skfuzzy import control as ctrl
-
-    top = 12.0  # input universe end: beyond every breakpoint and every sample
-    universe = np.linspace(0.0, top, 4801)
-    antecedents = []
-    for variable in fuzzy.inputs:
-        antecedent = ctrl.Antecedent(universe, variable.name)
-        for name, mf in variable.terms:
-            points = [min(p, top) for p in mf.as_list()]
-            antecedent[name] = skfuzzy.trapmf(universe, points)
-        antecedents.append(antecedent)
-    rating = ctrl.Consequent(np.linspace(0.0, 1.0, 2001), "rating", defuzzify_method="centroid")
-    for name, mf in fuzzy.output.terms:
-        rating[name] = skfuzzy.trapmf(rating.universe, mf.as_list())
-    rules = []
-    for rule in fuzzy.rules:
-        terms = [a[t] for a, t in zip(antecedents, rule.when, strict=True) if t is not None]
-        condition = terms[0]
-        for term in terms[1:]:
-            condition = condition & term
-        rules.append(ctrl.Rule(condition, rating[rule.then]))
-    simulation = ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
-    for antecedent, column in zip(antecedents, samples.T, strict=True):
-        simulation.input[antecedent.label] = column
+    pytest.importorskip("skfuzzy")
+    simulation, labels = to_skfuzzy(fuzzy)
+    for label, column in zip(labels, samples.T, strict=True):
+        simulation.input[label] = column
     simulation.compute()
-    return np.asarray(simulation.output["rating"])
+    return np.asarray(simulation.output[fuzzy.output.name])
 
 
 def test_agrees_with_scikit_fuzzy_on_ten_thousand_random_triples() -> None:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fuzzynav.estimator.motion import MotionSettings, decide_motion, intervals
+from fuzzynav.estimator.motion import MotionSettings, decide_motion
+from fuzzynav.runs import intervals
 
 PLAIN = MotionSettings(backdate_onset=False)
 

@@ -13,6 +13,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from fuzzynav.rotations import wrap_angle
+from fuzzynav.runs import intervals
 
 
 @dataclass(frozen=True)
@@ -45,17 +46,11 @@ class StopScores:
     stop_latency_s: float
 
 
-def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
-    padded = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(padded))
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
-
-
 def stop_scores(
     t: NDArray[np.float64], true_stopped: NDArray[np.bool_], detected: NDArray[np.bool_]
 ) -> StopScores:
     """Per-stop hits and misses, false stops, sample-level F1 and latencies."""
-    truth_runs, found_runs = _runs(true_stopped), _runs(detected)
+    truth_runs, found_runs = intervals(true_stopped), intervals(detected)
 
     def overlaps(run: tuple[int, int], others: list[tuple[int, int]]) -> list[tuple[int, int]]:
         return [o for o in others if o[0] <= run[1] and run[0] <= o[1]]

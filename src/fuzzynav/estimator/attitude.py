@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.euler import euler_rates
-from fuzzynav.estimator.motion import intervals
+from fuzzynav.runs import intervals
 
 
 @dataclass(frozen=True)

@@ -24,10 +24,11 @@ from fuzzynav.estimator.calibration import Calibration, expected_field_for
 from fuzzynav.estimator.euler import tilt_from_specific_force
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
-from fuzzynav.estimator.motion import decide_motion, intervals
+from fuzzynav.estimator.motion import decide_motion
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.static import StopSolution, field_heading, solve_stop
 from fuzzynav.rotations import wrap_angle
+from fuzzynav.runs import intervals
 from fuzzynav.sensorlog import SensorLog
 from fuzzynav.tables import write_table
 

@@ -345,3 +345,36 @@ class FuzzyEngine:
             hi,
         )
         return FuzzyOutput(rating=rating, rule_strength=rules, set_strength=sets)
+
+
+def to_skfuzzy(settings: FuzzySettings, *, input_top: float = 12.0) -> tuple[Any, list[str]]:
+    """The same system in scikit-fuzzy's control API (the reference it is tested against).
+
+    Returns the ``ControlSystemSimulation`` and the input labels in order. Inputs are sampled on
+    [0, ``input_top``] in 4,801 points (shoulders clipped there), the output on [0, 1] in 2,001;
+    its result is ``simulation.output[settings.output.name]`` after ``compute()``. Needs the test
+    extra (scikit-fuzzy, networkx, packaging).
+    """
+    import skfuzzy
+    from skfuzzy import control as ctrl
+
+    universe = np.linspace(0.0, input_top, 4801)
+    antecedents = []
+    for variable in settings.inputs:
+        antecedent = ctrl.Antecedent(universe, variable.name)
+        for name, mf in variable.terms:
+            antecedent[name] = skfuzzy.trapmf(universe, [min(p, input_top) for p in mf.as_list()])
+        antecedents.append(antecedent)
+    lo, hi = settings.output.universe
+    output = ctrl.Consequent(np.linspace(lo, hi, 2001), settings.output.name)
+    for name, mf in settings.output.terms:
+        output[name] = skfuzzy.trapmf(output.universe, mf.as_list())
+    rules = []
+    for rule in settings.rules:
+        terms = [a[t] for a, t in zip(antecedents, rule.when, strict=True) if t is not None]
+        condition = terms[0]
+        for term in terms[1:]:
+            condition = condition & term
+        rules.append(ctrl.Rule(condition, output[rule.then]))
+    simulation = ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+    return simulation, [a.label for a in antecedents]

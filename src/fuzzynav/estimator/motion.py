@@ -117,13 +117,6 @@ def decide_motion(
     return MotionDecision(moving=state.astype(bool), rule=rule, decided=decided)
 
 
-def intervals(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
-    """Maximal runs of True as ``(first, last)`` sample indices (inclusive)."""
-    padded = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(padded))
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
-
-
 def _backdate(
     t: NDArray[np.float64],
     state: NDArray[np.int8],

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.errors import ScenarioError
 from fuzzynav.rotations import body_rates_from_euler_rates, dcm_from_euler
+from fuzzynav.runs import intervals
 from fuzzynav.sim.profiles import (
     HOLD,
     PULSE,
@@ -397,6 +398,4 @@ def sample_times(plan: Plan, rate_hz: float) -> NDArray[np.float64]:
 
 def stop_intervals(t: NDArray[np.float64], moving: NDArray[np.bool_]) -> list[tuple[float, float]]:
     """Maximal intervals ``(t_start, t_end)`` (s) where ``moving`` is false."""
-    still = ~np.asarray(moving, bool)
-    edges = np.flatnonzero(np.diff(np.concatenate([[False], still, [False]]).astype(np.int8)))
-    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return [(float(t[a]), float(t[b])) for a, b in intervals(~np.asarray(moving, bool))]
