@@ -15,6 +15,7 @@ from fuzzynav.validation import (
     Origin,
     validate_imu_frame,
     validate_reference_frame,
+    validate_speed_frame,
 )
 
 #: ``C_bs`` of a sensor whose axes already are the body axes.
@@ -70,7 +71,9 @@ class SensorLog:
 
     ``imu`` holds DESIGN.md's canonical columns ``t acc_x acc_y acc_z gyr_x gyr_y gyr_z`` and,
     optionally, ``mag_x mag_y mag_z`` (s, m/s², rad/s, µT); ``reference`` holds ``t`` and
-    ``lat lon`` and/or ``north east`` and optionally ``alt speed course`` (s, deg, m, m/s, rad).
+    ``lat lon`` and/or ``north east`` and optionally ``alt speed course`` (s, deg, m, m/s, rad);
+    ``speed_reference`` (optional) holds ``t speed`` (s, m/s) from a better speed source than the
+    GNSS, such as a vehicle's CAN bus, used for stops and speed in evaluation.
     Build it with :meth:`from_frames` or :meth:`from_arrays`, or read files with
     :func:`fuzzynav.read_log`: those validate the tables (the constructor itself does not).
     """
@@ -78,6 +81,7 @@ class SensorLog:
     imu: pd.DataFrame
     metadata: LogMetadata
     reference: pd.DataFrame | None = None
+    speed_reference: pd.DataFrame | None = None
 
     @classmethod
     def from_frames(
@@ -88,6 +92,8 @@ class SensorLog:
         metadata: LogMetadata | None = None,
         origin: Origin | None = None,
         reference_origin: Origin | None = None,
+        speed_reference: pd.DataFrame | None = None,
+        speed_origin: Origin | None = None,
         max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
         check_units: bool = True,
     ) -> SensorLog:
@@ -100,9 +106,13 @@ class SensorLog:
             reference = validate_reference_frame(
                 reference, reference_origin or Origin("SensorLog.reference")
             )
+        if speed_reference is not None:
+            speed_reference = validate_speed_frame(
+                speed_reference, speed_origin or Origin("SensorLog.speed_reference")
+            )
         rate = 1.0 / float(np.median(np.diff(imu["t"].to_numpy())))
         metadata = replace(metadata or LogMetadata(rate_hz=rate), rate_hz=rate)
-        return cls(imu=imu, metadata=metadata, reference=reference)
+        return cls(imu=imu, metadata=metadata, reference=reference, speed_reference=speed_reference)
 
     @classmethod
     def from_arrays(

@@ -273,6 +273,18 @@ def validate_reference_frame(frame: pd.DataFrame, origin: Origin) -> pd.DataFram
     return out
 
 
+def validate_speed_frame(frame: pd.DataFrame, origin: Origin) -> pd.DataFrame:
+    """Validate a speed reference (``t speed``, s and m/s ≥ 0), e.g. a vehicle's CAN speed."""
+    if len(frame) == 0:
+        raise LogFormatError(f"{origin.name}: no data rows; expected a header 't,speed'")
+    require_columns(frame, ["t", "speed"], origin, what="speed reference")
+    require_numeric_finite(frame, ["t", "speed"], origin)
+    out = pd.DataFrame({c: pd.to_numeric(frame[c]).to_numpy(dtype=float) for c in ("t", "speed")})
+    require_increasing_time(out["t"].to_numpy(), origin, max_gap_periods=None)
+    _require_range(out, "speed", 0.0, np.inf, origin, "a non-negative speed in m/s")
+    return out
+
+
 def _require_range(
     frame: pd.DataFrame, column: str, lo: float, hi: float, origin: Origin, meaning: str
 ) -> None:

@@ -1,0 +1,86 @@
+"""Readers for real logs: each maps a source format to the canonical :class:`SensorLog` once.
+
+Formats: ``canonical`` (DESIGN.md's tables, :func:`fuzzynav.read_log`), ``sensorlog`` (the iOS
+SensorLog app's CSV export, optionally with a CAN-bus file for speed), ``generic`` (any CSV with a
+small TOML mapping of columns, units and axes).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.sensorlog import SensorLog
+
+FORMATS = ("auto", "canonical", "sensorlog", "generic")
+
+
+def detect_format(path: Path) -> str:
+    """Guess a log's format from its header."""
+    if path.is_dir() or path.suffix.lower() == ".parquet":
+        return "canonical"
+    try:
+        with path.open(encoding="utf-8", errors="replace") as handle:
+            header = handle.readline()
+    except OSError as exc:
+        raise FuzzynavError(f"{path}: cannot be read ({exc.strerror})") from None
+    if "accelerometerAcceleration" in header and "loggingTime" in header:
+        return "sensorlog"
+    return "canonical"
+
+
+def read(
+    path: str | os.PathLike[str],
+    *,
+    fmt: str = "auto",
+    reference: str | os.PathLike[str] | None = None,
+    can: str | os.PathLike[str] | None = None,
+    mapping: str | os.PathLike[str] | None = None,
+    mounting: str | None = None,
+) -> SensorLog:
+    """Read a log in any supported format, with the mounting applied.
+
+    Parameters
+    ----------
+    path : path-like
+        The log (file or canonical directory).
+    fmt : {"auto", "canonical", "sensorlog", "generic"}
+    reference : path-like, optional
+        A canonical reference table (canonical logs), or a CAN file for ``sensorlog``.
+    can : path-like, optional
+        The vehicle's CAN-bus CSV (``sensorlog``): its speed becomes ``speed_reference``.
+    mapping : path-like, optional
+        The TOML column mapping (``generic``).
+    mounting : str, optional
+        Sensor axes → body FRD, ``"x=-z,y=y,z=x"`` or ``"roll,pitch,yaw"`` (deg). For
+        ``sensorlog`` it replaces the reader's phone mounting; for the others it is applied after
+        reading.
+    """
+    from fuzzynav.mounting import apply_mounting, parse_mounting
+
+    path = Path(path)
+    if fmt not in FORMATS:
+        raise FuzzynavError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
+    if fmt == "auto":
+        fmt = "generic" if mapping is not None else detect_format(path)
+    if fmt == "sensorlog":
+        from fuzzynav.readers.ios_sensorlog import read_sensorlog
+
+        log = read_sensorlog(
+            path, can=can or reference, **({"mounting": mounting} if mounting else {})
+        )
+        mounting = None  # replaces the phone's default mounting rather than adding to it
+    elif fmt == "generic":
+        from fuzzynav.readers.generic import read_generic
+
+        if mapping is None:
+            raise FuzzynavError(f"{path}: the generic format needs a mapping file (--mapping)")
+        log = read_generic(path, mapping, reference=reference)
+    else:
+        from fuzzynav.tables import read_log
+
+        log = read_log(path, reference=reference)
+    if mounting is not None:
+        log = apply_mounting(log, parse_mounting(mounting))
+    return log
