@@ -31,17 +31,27 @@ def test_start_before_any_decision_takes_the_first_decided_state() -> None:
     assert not d.decided and d.moving.all()
 
 
-def test_rule_4_moves_at_once_then_holds_against_rule_2() -> None:
-    """Stopped for 2 s (armed after 1 s), a jolt: moving at once, held 2 s, then rule 2 again."""
-    rating = [0.05] * 60
-    jerk = [0.0] * 60
+def test_rule_4_moves_at_once_and_the_rating_confirms_it() -> None:
+    """Stopped 2 s (armed after 1 s), a jolt: moving at once; the rating leaves 0.05 within the
+    hold, so the state stays moving (rule 3) until rule 2 or 1 speak."""
+    rating = [0.05] * 25 + [0.3] * 10 + [0.95] * 5
+    jerk = [0.0] * 40
     jerk[20] = 5.0
     d = decide(rating, jerk)
     assert not d.moving[:20].any()
     assert d.rule[20] == 4
-    assert d.moving[20:40].all()
-    assert not d.moving[40:].any()
-    assert d.rule[40] == 2
+    assert d.moving[20:].all()
+
+
+def test_an_unconfirmed_jolt_is_undone() -> None:
+    """A jolt (a door, a passenger) with the rating staying at 0.05 for the whole 5-s hold:
+    stopped all along."""
+    rating = [0.05] * 100
+    jerk = [0.0] * 100
+    jerk[20] = 5.0
+    d = decide(rating, jerk)
+    assert not d.moving.any()
+    assert d.rule[70] == 2
 
 
 def test_rule_4_is_not_armed_right_after_a_stop() -> None:
@@ -77,3 +87,18 @@ def test_backdating_moves_the_onset_over_the_jerk_that_led_to_it() -> None:
 def test_intervals() -> None:
     assert intervals(np.array([1, 1, 0, 1, 0, 0, 1], bool)) == [(0, 1), (3, 3), (6, 6)]
     assert intervals(np.zeros(4, bool)) == []
+
+
+def test_a_creeping_start_does_not_restop_on_a_flickering_rating() -> None:
+    """After a rule-4 start the rating grazes Uncertainty and dips back to 0.05 (a real car
+    creeping off, ../shared/data): no new stop unless 0.05 persists for 1 s."""
+    rating = [0.05] * 40 + [0.05, 0.37, 0.05, 0.05, 0.37, 0.46, 0.05, 0.47, 0.5, 0.95] + [0.95] * 5
+    jerk = [0.0] * 55
+    jerk[20] = 1.5
+    d = decide(rating, jerk)
+    assert d.moving[20:].all()
+    rating = [0.05] * 30 + [0.4] * 5 + [0.05] * 30
+    jerk = [0.0] * 65
+    jerk[20] = 1.5
+    d = decide(rating, jerk)  # confirmed, then 0.05 persists: stopped again after 1 s of it
+    assert d.moving[20:36].all() and not d.moving[46:].any()

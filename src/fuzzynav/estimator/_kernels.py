@@ -151,38 +151,67 @@ def decide(
     stop_level: float,
     jerk_criterion: float,
     hold: float,
+    confirm: float,
+    confirm_level: float,
+    persist: float,
     arm: float,
 ):
     """Table 2: the motion state per sample and the rule that set it.
 
     Rule 4 is armed once the vehicle has been stopped for ``arm`` seconds (the span of the
-    forward jerk's data, so the easing-off of the braking that ended the stop does not count) and
-    keeps the state moving against rule 2 for ``hold`` seconds after it fires (the time the
-    accumulated jerk needs to see the motion). Returns ``moving`` (int8: 1 moving, 0
-    stopped, -1 undetermined before the first decision) and ``rule`` (int8: 1-4 as Table 2, 0
-    undetermined).
+    forward jerk's data, so the easing-off of the braking that ended the stop does not count).
+    After it fires the vehicle is starting: rule 2 stops it again only once ``hold`` seconds have
+    passed, the rating has risen above ``confirm_level`` (the accumulated jerk has seen the
+    motion) and has then stayed at the stop level for ``persist`` seconds; or, if the rating never
+    rose within ``confirm`` seconds, the jolt was not a start and the samples since are stopped
+    again. Returns ``moving`` (int8: 1 moving, 0 stopped, -1 undetermined before the first
+    decision) and ``rule`` (int8: 1-4 as Table 2, 0 undetermined).
     """
     n = rating.shape[0]
     moving = np.empty(n, dtype=np.int8)
     rule = np.zeros(n, dtype=np.int8)
     state = -1
-    hold_until = -np.inf
+    fired = -1  # index where rule 4 fired while the start is not settled, else -1
+    confirmed = False
     stopped_since = -np.inf
+    low_since = np.inf
     for i in range(n):
         r = rating[i]
+        low = r <= stop_level
+        if not low:
+            low_since = np.inf
+        elif low_since == np.inf:
+            low_since = t[i]
+        if fired >= 0 and r > confirm_level:
+            confirmed = True
         jolt = abs(forward_jerk[i]) > jerk_criterion and t[i] - stopped_since >= arm
         if state == 0 and jolt and not r >= move_level:
             state = 1
             rule[i] = 4
-            hold_until = t[i] + hold
+            fired, confirmed = i, False
         elif r >= move_level:
             state = 1
             rule[i] = 1
-        elif r <= stop_level and t[i] >= hold_until:
-            if state != 0:
-                stopped_since = t[i]
-            state = 0
-            rule[i] = 2
+            fired = -1
+        elif low:
+            stop = True
+            if fired >= 0:
+                elapsed = t[i] - t[fired]
+                settled = confirmed and elapsed >= hold and t[i] - low_since >= persist
+                stop = settled or (not confirmed and elapsed >= confirm)
+                if stop and not confirmed:  # a jolt, not a start: stopped all along
+                    for k in range(fired, i):
+                        moving[k] = 0
+                        rule[k] = 2
+                if stop:
+                    fired = -1
+            if stop:
+                if state != 0:
+                    stopped_since = t[i]
+                state = 0
+                rule[i] = 2
+            else:
+                rule[i] = 3
         elif state >= 0:
             rule[i] = 3
         moving[i] = state

@@ -8,9 +8,10 @@
 
 Rule 4 is armed once the stop has lasted twice ``forward_jerk_timescale_s`` (the span of the
 jerk's data: the easing-off of the braking that ended the stop is not a start); it takes
-precedence over rule 2 when both hold for a stopped vehicle, and keeps the state
-moving against rule 2 for ``move_hold_s`` after it fires: the accumulated jerk needs about its
-window to see the motion, and without the hold rule 2 would undo rule 4 at the next sample.
+precedence over rule 2 when both hold for a stopped vehicle, and its "moving" stands against
+rule 2 for ``move_hold_s``, longer while the rating has not left the stop level (up to
+``move_confirm_s``; never confirmed, the jolt is undone): the accumulated jerk needs time to see
+the motion, and without this rule 2 would undo rule 4 at the next sample.
 Samples before the first decision (the start of a log whose first ratings are in between) take
 the first decided state.
 """
@@ -43,8 +44,20 @@ class MotionSettings:
         Vibration, an oscillation, averages out over it; the build-up of a real start's
         acceleration (1-2 m/s² within about a second) does not.
     move_hold_s : float
-        How long (s) rule 4's "moving" stands against rule 2 (ours: the paper does not say how
-        rule 4 and rule 2 combine; default 2 s, the accumulated-jerk window plus margin).
+        How long (s) rule 4's "moving" stands against rule 2 at least (ours: the paper does not
+        say how rule 4 and rule 2 combine; default 2 s, the accumulated-jerk window plus margin).
+    move_confirm_s : float
+        How long (s) it stands at most while the rating has not yet left the stop level;
+        unconfirmed after that, the jolt was not a start and the samples since are stopped
+        again. Default 5 s: the real car of ../shared/data creeping off at 1-2 m/s stays below
+        the Low breakpoint for about 2 s.
+    move_confirm_rating : float
+        The rating that confirms rule 4's start (a clear Uncertainty, default 0.2; a still
+        vehicle's rating can graze 0.05 + tolerance).
+    restop_persistence_s : float
+        After a rule-4 start, rule 2 stops the vehicle again only when the rating has stayed at
+        the stop level this long (s): a car creeping off at 1-2 m/s makes the rating flicker
+        between 0.05 and Uncertainty.
     backdate_onset : bool
         Beyond the paper (batch): move each detected start of motion back over the contiguous
         samples before it whose |forward jerk| exceeds ``onset_jerk_level``, by at most
@@ -63,6 +76,9 @@ class MotionSettings:
     forward_jerk_criterion: float = 0.8
     forward_jerk_timescale_s: float = 0.5
     move_hold_s: float = 2.0
+    move_confirm_s: float = 5.0
+    move_confirm_rating: float = 0.2
+    restop_persistence_s: float = 1.0
     backdate_onset: bool = True
     onset_jerk_level: float = 0.3
     max_backdate_s: float = 2.0
@@ -104,6 +120,9 @@ def decide_motion(
         settings.stop_rating + settings.rating_tolerance,
         settings.forward_jerk_criterion,
         settings.move_hold_s,
+        settings.move_confirm_s,
+        settings.move_confirm_rating,
+        settings.restop_persistence_s,
         2.0 * settings.forward_jerk_timescale_s,
     )
     if settings.backdate_onset:

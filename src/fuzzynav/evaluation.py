@@ -1,0 +1,229 @@
+"""Evaluation against a reference the way the paper does: GNSS at ~1 Hz (or a CAN speed).
+
+Estimates and reference are put on a common clock at the reference's fixes (the paper downsampled
+to its 1 Hz DGPS). The reference heading is the GNSS course while moving, held while stopped (as
+the paper); lat/lon go to the local tangent plane with pymap3d, origin shifted to the reference's
+position at the estimate's first sample (the estimate's own origin). Speed is scored against the
+speed reference (a CAN bus) when the log has one, else the GNSS speed; stops are the reference's
+(speed below ``stop_speed`` for at least ``min_stop_s``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.rotations import wrap_angle
+from fuzzynav.runs import intervals
+from fuzzynav.scoring import StopScores, stop_scores
+from fuzzynav.sensorlog import SensorLog
+
+
+@dataclass(frozen=True)
+class EvaluationSettings:
+    """How the reference is read.
+
+    Parameters
+    ----------
+    moving_speed : float
+        The GNSS course is a heading reference only above this speed (m/s).
+    stop_speed : float
+        The reference counts the vehicle stopped below this speed (m/s) ...
+    min_stop_s : float
+        ... held for at least this long (s).
+    """
+
+    moving_speed: float = 2.0
+    stop_speed: float = 0.5
+    min_stop_s: float = 2.0
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Errors of one solution against the reference (degrees, m/s, m, %)."""
+
+    heading_mean_deg: float
+    heading_std_deg: float
+    heading_rms_deg: float
+    heading_max_deg: float
+    speed_mean: float
+    speed_std: float
+    speed_rms: float
+    final_position: float
+    final_position_percent: float
+    epochs: int
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """Fused and baseline metrics, stop detection and the error series over time."""
+
+    fused: Metrics
+    baseline: Metrics | None
+    stops: StopScores
+    series: pd.DataFrame
+    speed_source: str
+    distance: float
+
+    def to_dict(self) -> dict:
+        return {
+            "fused": self.fused.as_dict(),
+            "baseline": self.baseline.as_dict() if self.baseline else None,
+            "stops": asdict(self.stops),
+            "speed_source": self.speed_source,
+            "distance_m": self.distance,
+        }
+
+
+def reference_positions(reference: pd.DataFrame) -> NDArray[np.float64]:
+    """North/east (m) of the reference fixes: its own columns, or lat/lon to the tangent plane at
+    the first fix (pymap3d, WGS84)."""
+    if {"north", "east"} <= set(reference.columns):
+        return reference[["north", "east"]].to_numpy()
+    import pymap3d
+
+    lat, lon = reference["lat"].to_numpy(), reference["lon"].to_numpy()
+    alt = reference["alt"].to_numpy() if "alt" in reference else np.zeros_like(lat)
+    n, e, _ = pymap3d.geodetic2ned(lat, lon, alt, lat[0], lon[0], alt[0])
+    return np.stack([np.asarray(n), np.asarray(e)], axis=1)
+
+
+def reference_heading(reference: pd.DataFrame, moving_speed: float) -> NDArray[np.float64]:
+    """Course (rad) where the reference moves faster than ``moving_speed``, held while slower;
+    NaN before the first such fix."""
+    if "course" not in reference:
+        raise FuzzynavError("the reference has no course column: no heading reference")
+    course = reference["course"].to_numpy().astype(float)
+    fast = (
+        reference["speed"].to_numpy() >= moving_speed
+        if "speed" in reference
+        else np.ones(course.size, bool)
+    )
+    return pd.Series(np.where(fast, course, np.nan)).ffill().to_numpy()
+
+
+def _interp_angle(t: NDArray, t_src: NDArray, angle: NDArray) -> NDArray:
+    return wrap_angle(np.interp(t, t_src, np.unwrap(angle)))
+
+
+def _metrics(
+    estimates: pd.DataFrame,
+    epochs: NDArray,
+    heading_ref: NDArray,
+    speed_ref: NDArray,
+    position_ref: NDArray,
+    distance: float,
+) -> Metrics:
+    t = estimates["t"].to_numpy()
+    yaw = _interp_angle(epochs, t, estimates["yaw"].to_numpy())
+    ok = np.isfinite(heading_ref)
+    heading = np.degrees(wrap_angle(yaw[ok] - heading_ref[ok]))
+    speed = np.interp(epochs, t, estimates["speed"].to_numpy()) - speed_ref
+    north = np.interp(epochs, t, estimates["north"].to_numpy())
+    east = np.interp(epochs, t, estimates["east"].to_numpy())
+    final = float(np.hypot(north[-1] - position_ref[-1, 0], east[-1] - position_ref[-1, 1]))
+    nan = float("nan")
+    return Metrics(
+        heading_mean_deg=float(heading.mean()) if heading.size else nan,
+        heading_std_deg=float(heading.std()) if heading.size else nan,
+        heading_rms_deg=float(np.sqrt(np.mean(heading**2))) if heading.size else nan,
+        heading_max_deg=float(np.abs(heading).max()) if heading.size else nan,
+        speed_mean=float(speed.mean()),
+        speed_std=float(speed.std()),
+        speed_rms=float(np.sqrt(np.mean(speed**2))),
+        final_position=final,
+        final_position_percent=100.0 * final / distance if distance > 0 else nan,
+        epochs=int(epochs.size),
+    )
+
+
+def evaluate(
+    estimates: pd.DataFrame,
+    log: SensorLog,
+    *,
+    baseline: pd.DataFrame | None = None,
+    settings: EvaluationSettings | None = None,
+) -> Evaluation:
+    """Score ``estimates`` (and ``baseline``) against ``log``'s reference (and speed reference).
+
+    Raises
+    ------
+    FuzzynavError
+        The log has no reference, or the reference does not overlap the estimates.
+    """
+    settings = settings or EvaluationSettings()
+    ref = log.reference
+    if ref is None:
+        raise FuzzynavError(f"{log.metadata.source}: no reference to evaluate against")
+    t = estimates["t"].to_numpy()
+    inside = (ref["t"] >= t[0]) & (ref["t"] <= t[-1])
+    if inside.sum() < 2:
+        raise FuzzynavError(
+            f"{log.metadata.source}: the reference "
+            f"({ref['t'].iloc[0]:.1f}-{ref['t'].iloc[-1]:.1f} s) does not overlap the "
+            f"estimates ({t[0]:.1f}-{t[-1]:.1f} s)"
+        )
+    fixes = ref[inside].reset_index(drop=True)
+    epochs = fixes["t"].to_numpy()
+    positions = reference_positions(ref)
+    # the estimate starts at (0, 0) at t[0]: shift the reference there
+    origin = np.array([np.interp(t[0], ref["t"], positions[:, k]) for k in range(2)])
+    position_ref = positions[inside.to_numpy()] - origin
+    heading_ref = reference_heading(ref, settings.moving_speed)[inside.to_numpy()]
+    if log.speed_reference is not None:
+        source, speed_t, speed_v = (
+            "speed reference",
+            log.speed_reference["t"],
+            log.speed_reference["speed"],
+        )
+    elif "speed" in ref:
+        source, speed_t, speed_v = "GNSS speed", ref["t"], ref["speed"]
+    else:
+        raise FuzzynavError(f"{log.metadata.source}: the reference has no speed")
+    speed_ref = np.interp(epochs, speed_t, speed_v)
+    distance = float(np.hypot(*np.diff(position_ref, axis=0).T).sum())
+    fused = _metrics(estimates, epochs, heading_ref, speed_ref, position_ref, distance)
+    base = (
+        _metrics(baseline, epochs, heading_ref, speed_ref, position_ref, distance)
+        if baseline is not None
+        else None
+    )
+    # stops at the estimates' rate against the reference speed
+    speed_at_t = np.interp(t, speed_t, speed_v)
+    slow = speed_at_t < settings.stop_speed
+    true_stopped = np.zeros_like(slow)
+    for a, b in intervals(slow):
+        if t[b] - t[a] >= settings.min_stop_s:
+            true_stopped[a : b + 1] = True
+    stops = stop_scores(t, true_stopped, estimates["moving"].to_numpy() == 0)
+    yaw = _interp_angle(epochs, t, estimates["yaw"].to_numpy())
+    series = pd.DataFrame(
+        {
+            "t": epochs,
+            "heading_ref": heading_ref,
+            "heading_error": wrap_angle(yaw - heading_ref),
+            "speed_ref": speed_ref,
+            "speed_error": np.interp(epochs, t, estimates["speed"].to_numpy()) - speed_ref,
+            "north_ref": position_ref[:, 0],
+            "east_ref": position_ref[:, 1],
+            "position_error": np.hypot(
+                np.interp(epochs, t, estimates["north"].to_numpy()) - position_ref[:, 0],
+                np.interp(epochs, t, estimates["east"].to_numpy()) - position_ref[:, 1],
+            ),
+        }
+    )
+    return Evaluation(
+        fused=fused,
+        baseline=base,
+        stops=stops,
+        series=series,
+        speed_source=source,
+        distance=distance,
+    )
