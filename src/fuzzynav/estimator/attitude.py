@@ -51,6 +51,11 @@ class AttitudeSettings:
         first pass. The turn tails the smoothing and the turning threshold let through otherwise
         bias the rolls around a turn, and eq. 2's sin φ ω_z term turns a roll error δφ into a
         pitch error δφ·Δψ over the turn. False is the paper exactly.
+    error_rate_source : {"bracketing", "latest"}
+        Which eq. 13 error rate compensates a moving segment: ``latest``, the last stop's (the
+        paper); ``bracketing`` (beyond the paper, batch), the mean of the stops before and after
+        it, and the first stop's for a log that starts moving (the paper's method leaves that
+        first segment uncompensated: 36° of heading drift in the first 52 s of the real drive).
     """
 
     full_euler: bool = False
@@ -59,8 +64,14 @@ class AttitudeSettings:
     roll_smoothing_s: float = 2.0
     roll_during_turns: str = "gyro"
     centripetal_correction: bool = True
+    error_rate_source: str = "bracketing"
 
     def __post_init__(self) -> None:
+        if self.error_rate_source not in ("bracketing", "latest"):
+            raise FuzzynavError(
+                "error_rate_source must be 'bracketing' or 'latest' "
+                f"(got {self.error_rate_source!r})"
+            )
         if self.roll_during_turns not in ("gyro", "interpolate", "hold"):
             raise FuzzynavError(
                 "roll_during_turns must be 'gyro', 'interpolate' or 'hold' "

@@ -398,6 +398,7 @@ def _fused_attitude(
     error = (0.0, 0.0, 0.0)
     g = gravity0
     by_start = {s.start: s for s in solutions}
+    used = [s for s in solutions if s.used]
     pieces = sorted(
         [(a, b, False) for a, b in intervals(~stopped)]
         + [(s.start, s.end, True) for s in solutions]
@@ -421,7 +422,7 @@ def _fused_attitude(
             acc[lo : b + 1],
             gyr[lo : b + 1],
             tuple(state),
-            error,
+            _segment_error_rate(a, b, used, error, settings.attitude.error_rate_source),
             g,
             settings.attitude,
             rate,
@@ -433,6 +434,26 @@ def _fused_attitude(
         gravity[a : b + 1] = g
         state = attitude[b].copy()
     return attitude, turning, gravity
+
+
+def _segment_error_rate(
+    first: int,
+    last: int,
+    used: list[StopSolution],
+    latest: tuple[float, float, float],
+    source: str,
+) -> tuple[float, float, float]:
+    """Eq. 13's error rate for the moving samples ``first..last``: the latest stop's (the
+    paper), or in batch the mean of the stops before and after (the next one's before the
+    first stop)."""
+    if source == "latest":
+        return latest
+    before = [s.error_rate for s in used if s.end < first]
+    after = [s.error_rate for s in used if s.start > last]
+    rates = ([before[-1]] if before else []) + ([after[0]] if after else [])
+    if not rates:
+        return latest
+    return tuple(float(v) for v in np.mean(rates, axis=0))
 
 
 def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings):

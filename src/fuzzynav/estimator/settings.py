@@ -54,8 +54,8 @@ class EstimatorSettings:
     @classmethod
     def paper(cls) -> EstimatorSettings:
         """The paper's method exactly: no onset backdating, no centripetal correction of f_y,
-        roll interpolated across turns (the defaults go beyond the paper on these three points;
-        docs/estimator.md says why and by how much)."""
+        roll interpolated across turns, the latest stop's error rate (the defaults go beyond the
+        paper on these points; docs/estimator.md says why and by how much)."""
         return cls(
             motion=MotionSettings(backdate_onset=False),
             attitude=AttitudeSettings(

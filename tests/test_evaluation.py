@@ -1,0 +1,121 @@
+"""Evaluation against a reference, on hand-made cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fuzzynav import SensorLog
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.evaluation import evaluate, reference_heading
+from fuzzynav.mounting import apply_mounting, parse_mounting
+
+
+def _log(reference: pd.DataFrame, n: int = 201) -> SensorLog:
+    t = np.arange(n) * 0.1
+    acc = np.tile([0.0, 0.0, -9.81], (n, 1))
+    return SensorLog.from_arrays(t, acc, np.zeros((n, 3)), reference=reference)
+
+
+def _estimates(t, yaw, speed, north, east, moving):
+    return pd.DataFrame(
+        {
+            "t": t,
+            "roll": 0.0,
+            "pitch": 0.0,
+            "yaw": yaw,
+            "speed": speed,
+            "north": north,
+            "east": east,
+            "rating": 0.5,
+            "moving": moving,
+        }
+    )
+
+
+def test_heading_error_wraps_at_180_degrees() -> None:
+    t_ref = np.arange(0.0, 21.0)
+    ref = pd.DataFrame(
+        {"t": t_ref, "north": 10.0 * t_ref, "east": 0.0, "speed": 10.0, "course": np.radians(179.0)}
+    )
+    log = _log(ref)
+    t = log.t
+    est = _estimates(t, np.radians(-179.0), 10.0, 10.0 * t, 0.0, 1)
+    ev = evaluate(est, log)
+    assert ev.fused.heading_mean_deg == pytest.approx(2.0, abs=1e-9)  # -179 - 179 = +2 wrapped
+    assert ev.fused.speed_rms == pytest.approx(0.0, abs=1e-12)
+    assert ev.fused.final_position == pytest.approx(0.0, abs=1e-9)
+
+
+def test_reference_that_starts_later_and_has_gaps() -> None:
+    t_ref = np.array([5.0, 6.0, 7.0, 12.0, 13.0, 14.0])  # starts at 5 s, a 5-s gap
+    ref = pd.DataFrame({"t": t_ref, "north": 2.0 * t_ref, "east": 0.0, "speed": 2.0, "course": 0.0})
+    log = _log(ref)
+    t = log.t
+    est = _estimates(t, 0.0, 2.0, 2.0 * t + 1.0, 0.0, 1)  # 1 m ahead all along
+    ev = evaluate(est, log)
+    assert ev.fused.epochs == 6
+    # origin shifted to the reference at the estimate's first sample (extrapolated at t=0: 10 m)
+    assert ev.fused.final_position == pytest.approx(1.0 + 10.0, abs=1e-9)
+    assert ev.fused.heading_std_deg == pytest.approx(0.0)
+
+
+def test_heading_reference_is_held_while_slow() -> None:
+    ref = pd.DataFrame(
+        {
+            "t": [0, 1, 2, 3],
+            "north": 0.0,
+            "east": 0.0,
+            "speed": [0.5, 5.0, 0.3, 0.2],
+            "course": [1.0, 0.4, 2.0, 3.0],
+        }
+    )
+    heading = reference_heading(ref, moving_speed=2.0)
+    assert np.isnan(heading[0]) and list(heading[1:]) == [0.4, 0.4, 0.4]
+
+
+def test_stops_are_scored_against_the_reference_speed() -> None:
+    t_ref = np.arange(0.0, 21.0)
+    speed = np.where((t_ref >= 5) & (t_ref <= 12), 0.0, 5.0)
+    ref = pd.DataFrame({"t": t_ref, "north": 0.0, "east": 0.0, "speed": speed, "course": 0.0})
+    log = _log(ref)
+    t = log.t
+    moving = ~((t >= 5.5) & (t <= 12.0))
+    ev = evaluate(_estimates(t, 0.0, 0.0, 0.0, 0.0, moving.astype(int)), log)
+    assert ev.stops.true_stops == 1 and ev.stops.missed == 0 and ev.stops.false_stops == 0
+    assert ev.stops.precision == pytest.approx(1.0)
+
+
+def test_no_reference_or_no_overlap() -> None:
+    log = SensorLog.from_arrays(
+        np.arange(50) * 0.1, np.tile([0, 0, -9.81], (50, 1)), np.zeros((50, 3))
+    )
+    est = _estimates(log.t, 0.0, 0.0, 0.0, 0.0, 1)
+    with pytest.raises(FuzzynavError, match="no reference"):
+        evaluate(est, log)
+    ref = pd.DataFrame(
+        {"t": [100.0, 101.0], "north": 0.0, "east": 0.0, "speed": 0.0, "course": 0.0}
+    )
+    with pytest.raises(FuzzynavError, match="does not overlap"):
+        evaluate(est, _log(ref, 50))
+
+
+def test_mounting_mapping_and_angles() -> None:
+    c = parse_mounting("x=-z,y=y,z=x")
+    np.testing.assert_array_equal(c @ [1.0, 2.0, 3.0], [-3.0, 2.0, 1.0])
+    np.testing.assert_allclose(
+        parse_mounting("0,0,90") @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15
+    )
+    for bad, message in (
+        ("x=z,y=y,z=x", "mirror"),
+        ("x=-z,y=y", "all three"),
+        ("x=q,y=y,z=x", "not like"),
+        ("1,2", "three angles"),
+        ("x=z,y=z,z=x", "once"),
+    ):
+        with pytest.raises(FuzzynavError, match=message):
+            parse_mounting(bad)
+    log = _log(pd.DataFrame({"t": [0.0, 1.0], "north": 0.0, "east": 0.0}))
+    rotated = apply_mounting(log, parse_mounting("x=-z,y=y,z=x"))
+    np.testing.assert_allclose(rotated.acc[0], [9.81, 0.0, 0.0])

@@ -1,0 +1,61 @@
+"""The real cloudpose drive (iPhone on a dashboard + CAN bus), read from ../shared/data.
+
+Skipped when that folder is absent (a user's fresh clone); CI has it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fuzzynav.estimator import estimate
+from fuzzynav.evaluation import evaluate
+from fuzzynav.readers import read
+from fuzzynav.runs import intervals
+
+pytestmark = pytest.mark.realdata
+
+
+@pytest.fixture(scope="module")
+def drive(cloudpose_dir: Path):
+    log = read(cloudpose_dir / "dataset1_phone.csv", can=cloudpose_dir / "dataset1_car.csv")
+    return log, estimate(log)
+
+
+def test_reader_maps_the_phone_to_body_axes(drive) -> None:
+    log, _ = drive
+    assert log.metadata.rate_hz == pytest.approx(10.0, rel=1e-3)
+    assert log.duration == pytest.approx(341.8, abs=0.5)
+    f = log.acc.mean(axis=0)
+    assert f[2] == pytest.approx(-9.77, abs=0.05)  # z down: specific force up
+    assert np.abs(f[:2]).max() < 0.5
+    assert len(log.reference) > 300 and log.speed_reference is not None
+    assert log.speed_reference["speed"].iloc[0] == pytest.approx(27.5, abs=0.5)  # starts at speed
+
+
+def test_the_three_can_stops_are_detected(drive) -> None:
+    """Each CAN stop (speed < 0.1 m/s for > 2 s) overlaps a detected stop for half its length."""
+    log, result = drive
+    t = log.t
+    can = np.interp(t, log.speed_reference["t"], log.speed_reference["speed"])
+    detected = result.estimates["moving"].to_numpy() == 0
+    stops = [(a, b) for a, b in intervals(can < 0.1) if t[b] - t[a] > 2.0]
+    assert len(stops) == 3
+    for a, b in stops:
+        assert detected[a : b + 1].mean() >= 0.5
+    # the log starts at 27 m/s: the warm-up of the first window does not read as a stop
+    assert not detected[t < 30.0].any()
+
+
+def test_uncalibrated_magnetometer_is_reported_and_fusion_beats_the_baseline(drive) -> None:
+    log, result = drive
+    assert any("magnetometer not used" in note for note in result.notes)
+    assert any("initial speed" in note for note in result.notes)
+    evaluation = evaluate(result.estimates, log, baseline=result.baseline)
+    assert evaluation.speed_source == "speed reference"
+    fused, base = evaluation.fused, evaluation.baseline
+    assert fused.heading_rms_deg < base.heading_rms_deg / 5
+    assert fused.speed_rms < base.speed_rms / 5
+    assert fused.final_position < base.final_position / 5
