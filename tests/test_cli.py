@@ -166,3 +166,75 @@ def test_demo_calibrates_on_one_drive_and_scores_another(tmp_path, capsys) -> No
     ):
         assert label in out
     assert "6/6 found, 0 false" in out
+
+
+def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
+    cal_dir, drive_dir = tmp_path / "cal", tmp_path / "drive"
+    assert (
+        main(["-q", "simulate", "--scenario", "calibration", "--seed", "5", "--out", str(cal_dir)])
+        == 0
+    )
+    assert (
+        main(["-q", "simulate", "--scenario", "paper", "--seed", "6", "--out", str(drive_dir)]) == 0
+    )
+    capsys.readouterr()
+    assert main(["settings", "--dump"]) == 0
+    dumped = capsys.readouterr().out
+    settings = tmp_path / "settings.toml"
+    settings.write_text(dumped)
+    assert "window_s = 1.0  # Length of the accumulation window (s)" in dumped
+    calibration = tmp_path / "calibration.toml"
+    assert (
+        main(
+            ["-q", "calibrate", str(cal_dir), "--config", str(settings), "--out", str(calibration)]
+        )
+        == 0
+    )
+    assert "heading coverage 360°" in capsys.readouterr().out
+    out = tmp_path / "estimates"
+    assert (
+        main(
+            [
+                "-q",
+                "run",
+                str(drive_dir),
+                "--calibration",
+                str(calibration),
+                "--config",
+                str(settings),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    printed = capsys.readouterr().out
+    assert "heading error std (deg)" in printed and "6/6 found, 0 false" in printed
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "baseline.csv",
+        "diagnostics.csv",
+        "estimates.csv",
+        "metrics.json",
+        "stops.csv",
+    ]
+    assert (
+        main(
+            [
+                "evaluate",
+                str(out / "estimates.csv"),
+                str(drive_dir / "reference.csv"),
+                "--baseline",
+                str(out / "baseline.csv"),
+            ]
+        )
+        == 0
+    )
+    assert "final 2D position error (m)" in capsys.readouterr().out
+
+
+def test_calibrate_refuses_a_drive_without_heading_diversity(tmp_path) -> None:
+    main(["-q", "simulate", "--scenario", "highway", "--out", str(tmp_path / "hw")])
+    result = run_cli("-q", "calibrate", str(tmp_path / "hw"), "--out", str(tmp_path / "c.toml"))
+    assert result.returncode == 2 and "too little heading diversity" in result.stderr
+    assert not (tmp_path / "c.toml").exists()

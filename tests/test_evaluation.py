@@ -119,3 +119,35 @@ def test_mounting_mapping_and_angles() -> None:
     log = _log(pd.DataFrame({"t": [0.0, 1.0], "north": 0.0, "east": 0.0}))
     rotated = apply_mounting(log, parse_mounting("x=-z,y=y,z=x"))
     np.testing.assert_allclose(rotated.acc[0], [9.81, 0.0, 0.0])
+
+
+def test_generic_csv_with_a_mapping(tmp_path) -> None:
+    from fuzzynav.readers import read
+    from fuzzynav.sim import simulate
+
+    imu = simulate("paper").log.imu.iloc[:400]
+    other = pd.DataFrame(
+        {
+            "time_ms": imu["t"] * 1000.0,
+            "ax": imu["acc_z"] / 9.80665,
+            "ay": imu["acc_y"] / 9.80665,
+            "az": -imu["acc_x"] / 9.80665,
+            "gx": np.degrees(imu["gyr_z"]),
+            "gy": np.degrees(imu["gyr_y"]),
+            "gz": -np.degrees(imu["gyr_x"]),
+        }
+    )
+    other.to_csv(tmp_path / "log.csv", index=False)
+    (tmp_path / "map.toml").write_text(
+        '[columns]\nt = "time_ms"\nacc_x = "ax"\nacc_y = "ay"\nacc_z = "az"\n'
+        'gyr_x = "gx"\ngyr_y = "gy"\ngyr_z = "gz"\n'
+        '[units]\nt = "ms"\nacc = "g"\ngyr = "deg/s"\n'
+        '[mounting]\naxes = "x=-z,y=y,z=x"\n'
+    )
+    log = read(tmp_path / "log.csv", mapping=tmp_path / "map.toml")
+    np.testing.assert_allclose(log.acc, imu[["acc_x", "acc_y", "acc_z"]].to_numpy(), atol=1e-9)
+    np.testing.assert_allclose(log.gyr, imu[["gyr_x", "gyr_y", "gyr_z"]].to_numpy(), atol=1e-12)
+    np.testing.assert_allclose(log.t, imu["t"].to_numpy(), atol=1e-12)
+    (tmp_path / "bad.toml").write_text('[columns]\naccel_x = "ax"\n')
+    with pytest.raises(FuzzynavError, match="not a canonical column"):
+        read(tmp_path / "log.csv", mapping=tmp_path / "bad.toml")

@@ -149,6 +149,76 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     check.set_defaults(handler=_cmd_check)
 
+    def add_log_options(command: argparse.ArgumentParser) -> None:
+        command.add_argument(
+            "log",
+            type=Path,
+            help="the log: canonical directory or imu.csv, "
+            "a SensorLog CSV, or a CSV with --mapping",
+        )
+        command.add_argument(
+            "--format",
+            default="auto",
+            dest="fmt",
+            help="auto (default), canonical, sensorlog, generic",
+        )
+        command.add_argument(
+            "--reference", type=Path, help="reference table (canonical) or CAN CSV (sensorlog)"
+        )
+        command.add_argument(
+            "--can", type=Path, help="the vehicle's CAN CSV (sensorlog): speed reference"
+        )
+        command.add_argument("--mapping", type=Path, help="column/unit/axis mapping TOML (generic)")
+        command.add_argument(
+            "--mounting", help="sensor axes to body FRD: 'x=-z,y=y,z=x' or 'roll,pitch,yaw' (deg)"
+        )
+
+    run = commands.add_parser(
+        "run",
+        help="estimate attitude, speed and track of a log (fused and gyro-only)",
+        description="Run the fuzzy expert-rule estimator and the gyro-only baseline on a log; "
+        "write estimates.csv, baseline.csv, stops.csv, diagnostics.csv and, with a reference, "
+        "metrics.json; print the key metrics.",
+    )
+    add_log_options(run)
+    run.add_argument("--calibration", type=Path, help="calibration TOML from 'fuzzynav calibrate'")
+    run.add_argument("--config", type=Path, help="settings TOML (see 'fuzzynav settings --dump')")
+    run.add_argument("--out", type=Path, required=True, help="output directory")
+    run.set_defaults(handler=_cmd_run)
+
+    cal = commands.add_parser(
+        "calibrate",
+        help="calibrate the magnetometer (hard/soft iron, eq. 6) and level tilt",
+        description="Fit hard and soft iron from a drive with heading diversity, eq. 6 against "
+        "the reference course, and the sensor's level tilt at the stops; write a calibration TOML.",
+    )
+    add_log_options(cal)
+    cal.add_argument("--config", type=Path, help="settings TOML (stop detection)")
+    cal.add_argument("--out", type=Path, required=True, help="calibration TOML to write")
+    cal.set_defaults(handler=_cmd_calibrate)
+
+    ev = commands.add_parser(
+        "evaluate",
+        help="score an estimates.csv against a reference",
+        description="Score estimates (DESIGN.md's estimates.csv) against a canonical reference "
+        "table: heading vs course while moving, speed, final position, stops.",
+    )
+    ev.add_argument("estimates", type=Path, help="estimates.csv")
+    ev.add_argument(
+        "reference", type=Path, help="reference.csv (t, lat/lon or north/east, speed, course)"
+    )
+    ev.add_argument("--baseline", type=Path, help="baseline.csv to score beside it")
+    ev.set_defaults(handler=_cmd_evaluate)
+
+    st = commands.add_parser(
+        "settings",
+        help="print the estimator's settings as TOML",
+        description="Print every estimator setting as TOML, with units in comments.",
+    )
+    st.add_argument("--dump", action="store_true", help="print the defaults (the only action)")
+    st.add_argument("--paper", action="store_true", help="the paper's method exactly")
+    st.set_defaults(handler=_cmd_settings)
+
     demo = commands.add_parser(
         "demo",
         help="simulate, calibrate and estimate the paper's drive; print the errors",
@@ -292,6 +362,164 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     for note in result.notes:
         console.result(f"note: {note}")
     console.result(f"wrote the drives, calibration.toml and the estimates under {out}")
+    return 0
+
+
+def _read(args: argparse.Namespace):
+    from fuzzynav.readers import read
+
+    return read(
+        args.log,
+        fmt=args.fmt,
+        reference=args.reference,
+        can=args.can,
+        mapping=args.mapping,
+        mounting=args.mounting,
+    )
+
+
+def _settings(path: Path | None):
+    from fuzzynav.estimator import EstimatorSettings
+
+    return EstimatorSettings.load(path) if path is not None else EstimatorSettings()
+
+
+def _metrics_table(evaluation) -> list[str]:
+    rows = [
+        ("heading error mean", "deg", "heading_mean_deg"),
+        ("heading error std", "deg", "heading_std_deg"),
+        ("heading error RMS", "deg", "heading_rms_deg"),
+        ("speed error mean", "m/s", "speed_mean"),
+        ("speed error std", "m/s", "speed_std"),
+        ("final 2D position error", "m", "final_position"),
+        ("final position / distance", "%", "final_position_percent"),
+    ]
+    fused = evaluation.fused.as_dict()
+    base = evaluation.baseline.as_dict() if evaluation.baseline else None
+    lines = [f"{'':30s}{'fused':>10s}{'gyro only':>12s}"]
+    for label, unit, key in rows:
+        other = f"{base[key]:>12.3f}" if base else f"{'-':>12s}"
+        lines.append(f"{label + ' (' + unit + ')':30s}{fused[key]:>10.3f}{other}")
+    stops = evaluation.stops
+    lines.append(
+        f"stops ({evaluation.speed_source}): {stops.true_stops - stops.missed}/{stops.true_stops} "
+        f"found, {stops.false_stops} false, sample F1 {stops.f1:.3f}, move-onset latency "
+        f"{stops.onset_latency_s:+.2f} s, stop latency {stops.stop_latency_s:+.2f} s"
+    )
+    return lines
+
+
+def _cmd_run(args: argparse.Namespace, console: Console) -> int:
+    import json
+
+    from fuzzynav.atomic import write_text_atomic
+    from fuzzynav.estimator import Calibration, estimate
+    from fuzzynav.evaluation import evaluate
+
+    console.progress(f"reading {args.log}")
+    log = _read(args)
+    settings = _settings(args.config)
+    calibration = Calibration.load(args.calibration) if args.calibration else None
+    console.progress(
+        f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
+    )
+    result = estimate(log, settings, calibration=calibration)
+    files = result.write(args.out)
+    for note in result.notes:
+        console.result(f"note: {note}")
+    console.result(
+        f"{len(result.stops)} stops detected, "
+        f"{int((result.estimates['moving'] == 0).sum() / log.metadata.rate_hz)} s stopped"
+    )
+    if log.reference is not None:
+        evaluation = evaluate(result.estimates, log, baseline=result.baseline)
+        write_text_atomic(args.out / "metrics.json", json.dumps(evaluation.to_dict(), indent=2))
+        files.append(args.out / "metrics.json")
+        for line in _metrics_table(evaluation):
+            console.result(line)
+    console.result("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:
+    from fuzzynav.estimator import calibrate, estimate
+
+    log = _read(args)
+    console.progress("detecting stops")
+    stopped = estimate(log, _settings(args.config)).estimates["moving"].to_numpy() == 0
+    console.progress("fitting")
+    calibration = calibrate(log, stopped=stopped)
+    calibration.save(args.out)
+    q = calibration.quality
+    console.result(
+        f"hard iron {', '.join(f'{v:.2f}' for v in calibration.hard_iron)} µT; field "
+        f"{calibration.field_magnitude:.1f} µT; heading coverage {q['heading_coverage_deg']:.0f}°; "
+        f"horizontal residual {q['horizontal_residual_uT']:.2f} µT RMS"
+    )
+    if "eq6_points" in q:
+        console.result(
+            f"eq. 6: bias {calibration.heading_bias * 57.29578:+.3f} deg, scale "
+            f"{calibration.heading_scale:+.5f}, from {q['eq6_points']} reference fixes, residual "
+            f"{q['eq6_residual_deg']:.2f} deg"
+        )
+    console.result(
+        f"level tilt: roll {calibration.level_roll * 57.29578:+.3f} deg, pitch "
+        f"{calibration.level_pitch * 57.29578:+.3f} deg"
+    )
+    for note in q.get("notes", []):
+        console.result(f"note: {note}")
+    console.result(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
+    import pandas as pd
+
+    from fuzzynav.conventions import ESTIMATE_COLUMNS
+    from fuzzynav.evaluation import evaluate
+    from fuzzynav.sensorlog import SensorLog
+    from fuzzynav.tables import read_table
+    from fuzzynav.validation import require_columns, require_numeric_finite
+
+    def table(path: Path) -> pd.DataFrame:
+        frame, origin = read_table(path)
+        require_columns(frame, list(ESTIMATE_COLUMNS), origin, what="estimates")
+        require_numeric_finite(frame, [c for c in ESTIMATE_COLUMNS if c != "rating"], origin)
+        return frame
+
+    estimates = table(args.estimates)
+    baseline = table(args.baseline) if args.baseline else None
+    reference, origin = read_table(args.reference)
+    n = len(estimates)
+    # a stand-in IMU table carries the reference into the evaluation (only its clock is used)
+    log = SensorLog.from_frames(
+        pd.DataFrame(
+            {
+                "t": estimates["t"],
+                "acc_x": 0.0,
+                "acc_y": 0.0,
+                "acc_z": [-9.81] * n,
+                "gyr_x": 0.0,
+                "gyr_y": 0.0,
+                "gyr_z": 0.0,
+            }
+        ),
+        reference=reference,
+        reference_origin=origin,
+        check_units=False,
+        max_gap_periods=None,
+    )
+    for line in _metrics_table(evaluate(estimates, log, baseline=baseline)):
+        console.result(line)
+    return 0
+
+
+def _cmd_settings(args: argparse.Namespace, console: Console) -> int:
+    from fuzzynav.estimator import EstimatorSettings
+    from fuzzynav.estimator.settings import settings_toml
+
+    settings = EstimatorSettings.paper() if args.paper else EstimatorSettings()
+    console.result(settings_toml(settings))
     return 0
 
 

@@ -117,3 +117,45 @@ class EstimatorSettings:
         except tomllib.TOMLDecodeError as exc:
             raise FuzzynavError(f"{path}: not valid TOML ({exc})") from None
         return cls.from_dict(data, source=str(path))
+
+
+def _field_docs(cls: type) -> dict[str, str]:
+    """First description line of each parameter in a numpydoc ``Parameters`` section."""
+    import inspect
+
+    lines = inspect.getdoc(cls).splitlines() if inspect.getdoc(cls) else []
+    docs, current = {}, None
+    for line in lines:
+        if line and not line.startswith(" ") and " : " in line:
+            current = line.split(" : ")[0].strip()
+            for name in current.split(","):
+                docs.setdefault(name.strip(), "")
+            continue
+        if current and line.startswith("    ") and line.strip():
+            for name in current.split(","):
+                if not docs[name.strip()]:
+                    docs[name.strip()] = line.strip()
+            current = None
+    return docs
+
+
+def settings_toml(settings: EstimatorSettings) -> str:
+    """The settings as TOML, each value with its docstring's first line (units) as a comment."""
+    data = settings.to_dict()
+    out = ["# fuzzynav estimator settings (load with --config); units are in the comments", ""]
+    out.append(f"min_rate_hz = {tomli_w.dumps({'v': data.pop('min_rate_hz')})[4:].strip()}")
+    fuzzy = data.pop("fuzzy")
+    for section, values in data.items():
+        docs = _field_docs(type(getattr(settings, section)))
+        out += ["", f"[{section}]"]
+        for key, value in values.items():
+            text = tomli_w.dumps({"v": value})[4:].strip()
+            comment = f"  # {docs[key]}" if docs.get(key) else ""
+            out.append(f"{key} = {text}{comment}")
+    out += [
+        "",
+        "# the fuzzy system: membership functions (trapezoids a, b, c, d; AJ in m/s^2)",
+        "# and Table 1's rules",
+        tomli_w.dumps({"fuzzy": fuzzy}),
+    ]
+    return "\n".join(out)
