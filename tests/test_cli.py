@@ -166,6 +166,8 @@ def test_demo_calibrates_on_one_drive_and_scores_another(tmp_path, capsys) -> No
     ):
         assert label in out
     assert "6/6 found, 0 false" in out
+    assert (tmp_path / "report.html").is_file() and (tmp_path / "fig11_speed.png").is_file()
+    assert (tmp_path / "report.html").is_file() and (tmp_path / "fig11_speed.png").is_file()
 
 
 def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
@@ -210,14 +212,21 @@ def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
     )
     printed = capsys.readouterr().out
     assert "heading error std (deg)" in printed and "6/6 found, 0 false" in printed
-    names = sorted(p.name for p in out.iterdir())
-    assert names == [
+    names = {p.name for p in out.iterdir()}
+    assert {
         "baseline.csv",
         "diagnostics.csv",
         "estimates.csv",
         "metrics.json",
         "stops.csv",
-    ]
+        "report.html",
+        "fig8_dynamics.png",
+        "fig9_heading.png",
+        "fig12_errors.png",
+        "track.png",
+    } <= names
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") == 9 and "Settings used" in page
     assert (
         main(
             [

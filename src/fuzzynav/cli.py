@@ -333,6 +333,18 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     drive = drives["paper"]
     result = estimate(drive.log, calibration=calibration)
     result.write(out / "paper" / "estimates")
+    from fuzzynav.evaluation import evaluate
+
+    evaluation = evaluate(result.estimates, drive.log, baseline=result.baseline)
+    report = _report(
+        out,
+        drive.log,
+        result,
+        evaluation,
+        drive.truth,
+        "fuzzynav demo: the paper's drive, simulated (mt9 grade)",
+        console,
+    )
     fused, base = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
     t = drive.truth["t"].to_numpy()
     stops = stop_scores(
@@ -362,6 +374,8 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     for note in result.notes:
         console.result(f"note: {note}")
     console.result(f"wrote the drives, calibration.toml and the estimates under {out}")
+    if report:
+        console.result(f"report: {report[0]}")
     return 0
 
 
@@ -431,14 +445,30 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         f"{len(result.stops)} stops detected, "
         f"{int((result.estimates['moving'] == 0).sum() / log.metadata.rate_hz)} s stopped"
     )
+    evaluation = None
     if log.reference is not None:
         evaluation = evaluate(result.estimates, log, baseline=result.baseline)
         write_text_atomic(args.out / "metrics.json", json.dumps(evaluation.to_dict(), indent=2))
         files.append(args.out / "metrics.json")
         for line in _metrics_table(evaluation):
             console.result(line)
+    files += _report(args.out, log, result, evaluation, None, f"fuzzynav run: {args.log}", console)
     console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
+
+
+def _report(out, log, result, evaluation, truth, title, console) -> list:
+    """The HTML report and figures, or a note saying how to get them."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        console.result("note: no report (matplotlib missing): pip install 'fuzzynav[plot]'")
+        return []
+    from fuzzynav.report import write_report
+
+    console.progress("drawing the report")
+    paths = write_report(out, log, result, evaluation=evaluation, truth=truth, title=title)
+    return [paths[-1]]
 
 
 def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:

@@ -1,0 +1,345 @@
+"""The report: the paper's figures for one run, as PNG files and one self-contained HTML page.
+
+Figures (numbered as the paper's): raw accelerometer, gyroscope and magnetometer (5-7); the
+dynamics rating and stop/move decision over the reference speed (8); heading of the fused
+estimate, the gyro-only baseline and the reference (9); pitch (10); forward speed (11); heading,
+speed and position errors (12); and the track on a north/east map with the stops marked.
+Needs matplotlib (``pip install 'fuzzynav[plot]'``).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fuzzynav.atomic import atomic_path, write_text_atomic
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.runs import intervals
+
+_COLORS = {"fused": "#1f77b4", "baseline": "#d62728", "reference": "#2ca02c", "truth": "#2ca02c"}
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise FuzzynavError("the report needs matplotlib: pip install 'fuzzynav[plot]'") from None
+    return plt
+
+
+def _shade_stops(ax, t: np.ndarray, moving: np.ndarray) -> None:
+    for a, b in intervals(moving == 0):
+        ax.axvspan(t[a], t[b], color="0.85", lw=0, zorder=0)
+
+
+def _degrees_wrapped(angle: np.ndarray) -> np.ndarray:
+    """Heading in degrees in [0, 360) with NaN at the wraps, so lines do not jump across."""
+    deg = np.mod(np.degrees(angle), 360.0)
+    out = deg.astype(float).copy()
+    jumps = np.flatnonzero(np.abs(np.diff(deg)) > 180.0)
+    out[jumps] = np.nan
+    return out
+
+
+def _save(fig, path: Path) -> Path:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+    return path
+
+
+def write_report(
+    directory: str | os.PathLike[str],
+    log,
+    result,
+    *,
+    evaluation=None,
+    truth: pd.DataFrame | None = None,
+    title: str = "fuzzynav report",
+) -> list[Path]:
+    """Write the figures (PNG) and ``report.html`` into ``directory``; return the paths."""
+    plt = _pyplot()
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    est, base = result.estimates, result.baseline
+    t = est["t"].to_numpy()
+    moving = est["moving"].to_numpy()
+    figures: list[tuple[str, str, Path]] = []
+
+    def figure(name: str, caption: str, rows: int = 1, height: float = 3.2):
+        fig, axes = plt.subplots(rows, 1, figsize=(9, height * rows), sharex=True, squeeze=False)
+        return fig, axes[:, 0], name, caption
+
+    def done(fig, name: str, caption: str) -> None:
+        path = _save(fig, directory / f"{name}.png")
+        plt.close(fig)
+        figures.append((name, caption, path))
+
+    for name, caption, values, unit, labels in (
+        (
+            "fig5_accelerometer",
+            "Fig. 5 - raw accelerometer (body axes)",
+            log.acc,
+            "m/s²",
+            ("f_x", "f_y", "f_z"),
+        ),
+        (
+            "fig6_gyroscope",
+            "Fig. 6 - raw gyroscope (body axes)",
+            log.gyr,
+            "rad/s",
+            ("ω_x", "ω_y", "ω_z"),
+        ),
+        (
+            "fig7_magnetometer",
+            "Fig. 7 - raw magnetometer (body axes)",
+            log.mag,
+            "µT",
+            ("m_x", "m_y", "m_z"),
+        ),
+    ):
+        if values is None:
+            continue
+        fig, axes, *_ = figure(name, caption, rows=3, height=1.8)
+        for k, ax in enumerate(axes):
+            _shade_stops(ax, t, moving)
+            ax.plot(log.t, values[:, k], lw=0.6, color="0.2")
+            ax.set_ylabel(f"{labels[k]} ({unit})")
+        axes[-1].set_xlabel("time (s)")
+        axes[0].set_title(caption + " - grey: detected stops")
+        done(fig, name, caption)
+
+    fig, axes, name, caption = figure("fig8_dynamics", "Fig. 8 - vehicle dynamics identification")
+    ax = axes[0]
+    ax.plot(t, est["rating"], lw=0.8, color=_COLORS["fused"], label="dynamics rating")
+    ax.step(t, moving, lw=1.0, color="k", where="post", label="decision (1 moving, 0 stopped)")
+    ax.set_ylim(-0.05, 1.1)
+    ax.set_ylabel("rating / decision")
+    speed_ref = _speed_reference(log, truth)
+    if speed_ref is not None:
+        right = ax.twinx()
+        right.plot(
+            speed_ref[0], speed_ref[1], color=_COLORS["reference"], lw=0.8, label="reference speed"
+        )
+        right.set_ylabel("reference speed (m/s)")
+        right.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_xlabel("time (s)")
+    ax.set_title(caption)
+    done(fig, name, caption)
+
+    fig, axes, name, caption = figure("fig9_heading", "Fig. 9 - heading")
+    ax = axes[0]
+    _shade_stops(ax, t, moving)
+    ax.plot(
+        t,
+        _degrees_wrapped(base["yaw"].to_numpy()),
+        color=_COLORS["baseline"],
+        lw=0.8,
+        label="gyro only (no aid)",
+    )
+    ax.plot(
+        t, _degrees_wrapped(est["yaw"].to_numpy()), color=_COLORS["fused"], lw=1.0, label="fused"
+    )
+    if evaluation is not None:
+        s = evaluation.series
+        ax.plot(
+            s["t"],
+            _degrees_wrapped(s["heading_ref"].to_numpy()),
+            ".",
+            ms=2.5,
+            color=_COLORS["reference"],
+            label="reference (GNSS course, held when stopped)",
+        )
+    elif truth is not None:
+        ax.plot(
+            truth["t"],
+            _degrees_wrapped(truth["yaw"].to_numpy()),
+            color=_COLORS["truth"],
+            lw=0.8,
+            label="truth",
+        )
+    ax.set_ylim(0, 360)
+    ax.set_ylabel("heading (deg from north)")
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(caption)
+    done(fig, name, caption)
+
+    fig, axes, name, caption = figure("fig10_pitch", "Fig. 10 - pitch")
+    ax = axes[0]
+    _shade_stops(ax, t, moving)
+    fused_pitch = np.degrees(est["pitch"].to_numpy())
+    ax.plot(
+        t,
+        np.degrees(base["pitch"].to_numpy()),
+        color=_COLORS["baseline"],
+        lw=0.8,
+        label="gyro only (no aid)",
+    )
+    ax.plot(t, fused_pitch, color=_COLORS["fused"], lw=1.0, label="fused")
+    if truth is not None:
+        ax.plot(
+            truth["t"], np.degrees(truth["pitch"]), color=_COLORS["truth"], lw=0.8, label="truth"
+        )
+    span = max(5.0, 2.0 * float(np.nanmax(np.abs(fused_pitch))))
+    ax.set_ylim(-span, span)
+    ax.set_ylabel("pitch (deg)")
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=8)
+    ax.set_title(caption + " (gyro-only clipped to the fused range)")
+    done(fig, name, caption)
+
+    fig, axes, name, caption = figure("fig11_speed", "Fig. 11 - forward speed")
+    ax = axes[0]
+    _shade_stops(ax, t, moving)
+    ax.plot(t, base["speed"], color=_COLORS["baseline"], lw=0.8, label="gyro only (no aid)")
+    ax.plot(t, est["speed"], color=_COLORS["fused"], lw=1.0, label="fused")
+    if speed_ref is not None:
+        ax.plot(speed_ref[0], speed_ref[1], color=_COLORS["reference"], lw=0.8, label="reference")
+    top = max(
+        float(np.nanmax(est["speed"])),
+        float(np.nanmax(speed_ref[1])) if speed_ref is not None else 0.0,
+    )
+    ax.set_ylim(-1.0, 1.3 * top + 1.0)
+    ax.set_ylabel("speed (m/s)")
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=8)
+    ax.set_title(caption + " (gyro-only clipped)")
+    done(fig, name, caption)
+
+    if evaluation is not None:
+        s = evaluation.series
+        fig, axes, name, caption = figure(
+            "fig12_errors",
+            "Fig. 12 - heading, speed and position errors (fused, 1 Hz)",
+            rows=3,
+            height=2.0,
+        )
+        for ax, column, label, scale in (
+            (axes[0], "heading_error", "heading error (deg)", 180.0 / np.pi),
+            (axes[1], "speed_error", "speed error (m/s)", 1.0),
+            (axes[2], "position_error", "2D position error (m)", 1.0),
+        ):
+            _shade_stops(ax, t, moving)
+            ax.plot(s["t"], s[column] * scale, color=_COLORS["fused"], lw=0.9)
+            ax.axhline(0.0, color="0.5", lw=0.5)
+            ax.set_ylabel(label)
+        axes[-1].set_xlabel("time (s)")
+        axes[0].set_title(caption)
+        done(fig, name, caption)
+
+    fig, ax = plt.subplots(figsize=(7, 7))
+    if evaluation is not None:
+        s = evaluation.series
+        ax.plot(
+            s["east_ref"], s["north_ref"], color=_COLORS["reference"], lw=1.5, label="reference"
+        )
+        extent = np.concatenate([s["east_ref"], s["north_ref"]])
+    elif truth is not None:
+        ax.plot(truth["east"], truth["north"], color=_COLORS["truth"], lw=1.5, label="truth")
+        extent = np.concatenate([truth["east"], truth["north"]])
+    else:
+        extent = np.concatenate([est["east"], est["north"]])
+    ax.plot(est["east"], est["north"], color=_COLORS["fused"], lw=1.0, label="fused")
+    ax.plot(
+        base["east"], base["north"], color=_COLORS["baseline"], lw=0.8, label="gyro only (clipped)"
+    )
+    for k, (a, _) in enumerate(intervals(moving == 0)):
+        ax.plot(
+            est["east"].iloc[a],
+            est["north"].iloc[a],
+            "ks",
+            ms=6,
+            label="detected stops" if k == 0 else None,
+        )
+    ax.plot(0, 0, "k^", ms=8, label="start")
+    lo, hi = float(np.nanmin(extent)), float(np.nanmax(extent))
+    margin = 0.25 * (hi - lo) + 20.0
+    ax.set_xlim(lo - margin, hi + margin)
+    ax.set_ylim(lo - margin, hi + margin)
+    ax.set_aspect("equal")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.legend(fontsize=8)
+    ax.set_title("Track (north/east, origin at the first sample)")
+    ax.grid(alpha=0.3)
+    done(fig, "track", "Track on a north/east map with the stops")
+
+    page = _html(title, figures, result, evaluation)
+    report = directory / "report.html"
+    write_text_atomic(report, page)
+    return [path for *_, path in figures] + [report]
+
+
+def _speed_reference(log, truth) -> tuple[np.ndarray, np.ndarray] | None:
+    if log.speed_reference is not None:
+        return log.speed_reference["t"].to_numpy(), log.speed_reference["speed"].to_numpy()
+    if log.reference is not None and "speed" in log.reference:
+        return log.reference["t"].to_numpy(), log.reference["speed"].to_numpy()
+    if truth is not None:
+        return truth["t"].to_numpy(), truth["speed"].to_numpy()
+    return None
+
+
+def _html(title: str, figures, result, evaluation) -> str:
+    from fuzzynav.estimator.settings import settings_toml
+
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'>",
+        f"<title>{html.escape(title)}</title>",
+        "<style>body{font-family:sans-serif;max-width:1000px;margin:auto;padding:1em}"
+        "table{border-collapse:collapse}"
+        "td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}"
+        "th:first-child,td:first-child{text-align:left}img{max-width:100%}pre{background:#f6f6f6;"
+        "padding:1em;overflow:auto;font-size:80%}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+    ]
+    if evaluation is not None:
+        fused = evaluation.fused.as_dict()
+        base = evaluation.baseline.as_dict() if evaluation.baseline else {}
+        rows = [
+            ("heading error mean (deg)", "heading_mean_deg"),
+            ("heading error std (deg)", "heading_std_deg"),
+            ("heading error RMS (deg)", "heading_rms_deg"),
+            ("speed error mean (m/s)", "speed_mean"),
+            ("speed error std (m/s)", "speed_std"),
+            ("final 2D position error (m)", "final_position"),
+            ("final position / distance (%)", "final_position_percent"),
+        ]
+        parts.append("<h2>Metrics</h2><table><tr><th></th><th>fused</th><th>gyro only</th></tr>")
+        for label, key in rows:
+            other = f"{base[key]:.3f}" if base else "-"
+            parts.append(f"<tr><td>{label}</td><td>{fused[key]:.3f}</td><td>{other}</td></tr>")
+        st = evaluation.stops
+        parts.append("</table>")
+        parts.append(
+            f"<p>Stops against the {html.escape(evaluation.speed_source)}: "
+            f"{st.true_stops - st.missed}/{st.true_stops} found, {st.false_stops} false, "
+            f"sample F1 {st.f1:.3f}, move-onset latency {st.onset_latency_s:+.2f} s.</p>"
+        )
+    if result.notes:
+        parts.append(
+            "<h2>Notes</h2><ul>"
+            + "".join(f"<li>{html.escape(n)}</li>" for n in result.notes)
+            + "</ul>"
+        )
+    parts.append("<h2>Figures</h2>")
+    for _, caption, path in figures:
+        data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+        parts.append(
+            f"<h3>{html.escape(caption)}</h3>"
+            f"<img alt='{html.escape(caption)}' src='data:image/png;base64,{data}'>"
+        )
+    parts.append(
+        "<h2>Settings used</h2><pre>" + html.escape(settings_toml(result.settings)) + "</pre>"
+    )
+    parts.append("</body></html>")
+    return "\n".join(parts)
