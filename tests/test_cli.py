@@ -247,3 +247,12 @@ def test_calibrate_refuses_a_drive_without_heading_diversity(tmp_path) -> None:
     result = run_cli("-q", "calibrate", str(tmp_path / "hw"), "--out", str(tmp_path / "c.toml"))
     assert result.returncode == 2 and "too little heading diversity" in result.stderr
     assert not (tmp_path / "c.toml").exists()
+
+
+def test_run_with_an_estimated_mounting(tmp_path, capsys) -> None:
+    drive = tmp_path / "tilted"
+    main(["-q", "simulate", "--scenario", "paper", "--mounting", "3,-5,12", "--out", str(drive)])
+    capsys.readouterr()
+    assert main(["-q", "run", str(drive), "--mounting", "auto", "--out", str(tmp_path / "e")]) == 0
+    out = capsys.readouterr().out
+    assert "mounting estimate" in out and "yaw +1" in out

@@ -170,7 +170,9 @@ def _build_parser() -> argparse.ArgumentParser:
         )
         command.add_argument("--mapping", type=Path, help="column/unit/axis mapping TOML (generic)")
         command.add_argument(
-            "--mounting", help="sensor axes to body FRD: 'x=-z,y=y,z=x' or 'roll,pitch,yaw' (deg)"
+            "--mounting",
+            help="sensor axes to body FRD: 'x=-z,y=y,z=x', 'roll,pitch,yaw' (deg), or 'auto' "
+            "(estimated from the drive)",
         )
 
     run = commands.add_parser(
@@ -379,17 +381,35 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     return 0
 
 
-def _read(args: argparse.Namespace):
+def _read(args: argparse.Namespace, console: Console):
+    """Read the log; ``--mounting auto`` estimates the mounting from the drive and applies it."""
     from fuzzynav.readers import read
 
-    return read(
+    auto = args.mounting == "auto"
+    log = read(
         args.log,
         fmt=args.fmt,
         reference=args.reference,
         can=args.can,
         mapping=args.mapping,
-        mounting=args.mounting,
+        mounting=None if auto else args.mounting,
     )
+    if auto:
+        from fuzzynav.estimator import estimate
+        from fuzzynav.mounting import apply_mounting, estimate_mounting
+
+        console.progress("estimating the mounting")
+        stopped = estimate(log, _settings(getattr(args, "config", None))).estimates["moving"]
+        m = estimate_mounting(log, stopped.to_numpy() == 0)
+        roll, pitch, yaw = m.angles_deg
+        console.result(
+            f"mounting estimate (the sensor in the vehicle, deg): roll {roll:+.2f}, pitch "
+            f"{pitch:+.2f}, yaw {yaw:+.2f}; down ±{m.down_uncertainty_deg:.2f}°, forward "
+            f"±{m.forward_uncertainty_deg:.2f}° (from {m.stopped_samples} stopped and "
+            f"{m.accelerating_samples} accelerating samples)"
+        )
+        log = apply_mounting(log, m.c_bs)
+    return log
 
 
 def _settings(path: Path | None):
@@ -431,7 +451,7 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.evaluation import evaluate
 
     console.progress(f"reading {args.log}")
-    log = _read(args)
+    log = _read(args, console)
     settings = _settings(args.config)
     calibration = Calibration.load(args.calibration) if args.calibration else None
     console.progress(
@@ -474,7 +494,7 @@ def _report(out, log, result, evaluation, truth, title, console) -> list:
 def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import calibrate, estimate
 
-    log = _read(args)
+    log = _read(args, console)
     console.progress("detecting stops")
     stopped = estimate(log, _settings(args.config)).estimates["moving"].to_numpy() == 0
     console.progress("fitting")
