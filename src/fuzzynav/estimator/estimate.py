@@ -411,7 +411,8 @@ def _fused_attitude(
             if stop.used:
                 heading = stop.heading if math.isfinite(stop.heading) else state[2]
                 state = np.array([stop.roll, stop.pitch, heading])
-                error = stop.error_rate
+                if stop.rate_used:
+                    error = stop.error_rate
                 g = settings.static.gravity or float(np.linalg.norm(acc[a : b + 1].mean(axis=0)))
             attitude[a : b + 1] = state
             gravity[a : b + 1] = g
@@ -448,8 +449,8 @@ def _segment_error_rate(
     first stop)."""
     if source == "latest":
         return latest
-    before = [s.error_rate for s in used if s.end < first]
-    after = [s.error_rate for s in used if s.start > last]
+    before = [s.error_rate for s in used if s.rate_used and s.end < first]
+    after = [s.error_rate for s in used if s.rate_used and s.start > last]
     rates = ([before[-1]] if before else []) + ([after[0]] if after else [])
     if not rates:
         return latest
@@ -469,7 +470,8 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings)
         span = slice(stop.start, stop.end + 1)
         if stop.used:
             values[span] = (stop.roll, stop.pitch, stop.heading)
-            error[stop.end + 1 :] = stop.error_rate
+            if stop.rate_used:
+                error[stop.end + 1 :] = stop.error_rate
             gravity[stop.start :] = settings.static.gravity or float(
                 np.linalg.norm(acc[span].mean(axis=0))
             )
@@ -488,6 +490,7 @@ def _stops_frame(solutions: list[StopSolution]) -> pd.DataFrame:
             "t_end": [s.t_end for s in solutions],
             "duration": [s.t_end - s.t_start for s in solutions],
             "used": [int(s.used) for s in solutions],
+            "rate_used": [int(s.rate_used) for s in solutions],
             "roll": [s.roll for s in solutions],
             "pitch": [s.pitch for s in solutions],
             "heading": [s.heading for s in solutions],

@@ -49,6 +49,11 @@ class StaticSettings:
         by 0.52 µT).
     full_euler : bool
         Error rates in the full eq. 1-3 form (else the simplified form used while moving).
+    min_rate_stop_s : float
+        Eq. 13's error rate is used only from stops at least this long (s): the least-squares
+        slope's noise falls as T^-3/2, and a 1-2 s stop's rate is mostly vibration (on the real
+        drive a 1.7-s stop gave a pitch rate 0.006 rad/s off the others). Shorter stops still
+        give tilt and heading.
     """
 
     min_stop_s: float = 1.0
@@ -57,6 +62,7 @@ class StaticSettings:
     field_tolerance: float = 0.1
     field_variation_max: float = 1.5
     full_euler: bool = False
+    min_rate_stop_s: float = 5.0
 
 
 @dataclass(frozen=True)
@@ -79,6 +85,7 @@ class StopSolution:
     heading_note: str
     error_rate: tuple[float, float, float]
     used: bool
+    rate_used: bool
 
 
 def field_heading(
@@ -185,4 +192,5 @@ def solve_stop(
         heading_note=note,
         error_rate=drift,
         used=duration >= settings.min_stop_s,
+        rate_used=duration >= max(settings.min_stop_s, settings.min_rate_stop_s),
     )
