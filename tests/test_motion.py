@@ -97,8 +97,11 @@ def test_a_creeping_start_does_not_restop_on_a_flickering_rating() -> None:
     jerk[20] = 1.5
     d = decide(rating, jerk)
     assert d.moving[20:].all()
-    rating = [0.05] * 30 + [0.4] * 5 + [0.05] * 30
+    rating = [0.05] * 30 + [0.95] * 5 + [0.05] * 30
     jerk = [0.0] * 65
     jerk[20] = 1.5
-    d = decide(rating, jerk)  # confirmed, then 0.05 persists: stopped again after 1 s of it
-    assert d.moving[20:36].all() and not d.moving[46:].any()
+    d = decide(rating, jerk)  # rule 1 takes over from rule 4; then rule 2 as the paper has it
+    assert d.moving[20:35].all() and not d.moving[35:].any()
+    rating = [0.05] * 30 + [0.44] * 5 + [0.05] * 80
+    d = decide(rating, [0.0] * 20 + [1.5] + [0.0] * 94)  # a settling jolt: Uncertainty only
+    assert not d.moving.any()

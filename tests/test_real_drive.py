@@ -24,6 +24,11 @@ def drive(cloudpose_dir: Path):
     return log, estimate(log)
 
 
+def test_can_lag_is_estimated_and_removed(drive) -> None:
+    log, _ = drive
+    assert "lag +0.30 s removed" in log.metadata.description
+
+
 def test_reader_maps_the_phone_to_body_axes(drive) -> None:
     log, _ = drive
     assert log.metadata.rate_hz == pytest.approx(10.0, rel=1e-3)
@@ -47,6 +52,11 @@ def test_the_three_can_stops_are_detected(drive) -> None:
         assert detected[a : b + 1].mean() >= 0.5
     # the log starts at 27 m/s: the warm-up of the first window does not read as a stop
     assert not detected[t < 30.0].any()
+    # exactly one detected stop per CAN stop, none elsewhere
+    assert len(intervals(detected)) == 3
+    slow = can < 0.5
+    for a, b in intervals(detected):
+        assert slow[a : b + 1].any()
 
 
 def test_uncalibrated_magnetometer_is_reported_and_fusion_beats_the_baseline(drive) -> None:

@@ -52,8 +52,9 @@ class MotionSettings:
         again. Default 5 s: the real car of ../shared/data creeping off at 1-2 m/s stays below
         the Low breakpoint for about 2 s.
     move_confirm_rating : float
-        The rating that confirms rule 4's start (a clear Uncertainty, default 0.2; a still
-        vehicle's rating can graze 0.05 + tolerance).
+        The rating that confirms rule 4's start (default 0.9: the accumulated jerk reaches Move).
+        A still vehicle's rating can graze 0.05 + tolerance, and the jolt of a car settling
+        after it stops raises it into Uncertainty (0.44 on the real drive) but not to Move.
     restop_persistence_s : float
         After a rule-4 start, rule 2 stops the vehicle again only when the rating has stayed at
         the stop level this long (s): a car creeping off at 1-2 m/s makes the rating flicker
@@ -77,7 +78,7 @@ class MotionSettings:
     forward_jerk_timescale_s: float = 0.5
     move_hold_s: float = 2.0
     move_confirm_s: float = 5.0
-    move_confirm_rating: float = 0.2
+    move_confirm_rating: float = 0.9
     restop_persistence_s: float = 1.0
     backdate_onset: bool = True
     onset_jerk_level: float = 0.3
