@@ -6,6 +6,7 @@ import subprocess
 import sys
 import tomllib
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -256,3 +257,60 @@ def test_run_with_an_estimated_mounting(tmp_path, capsys) -> None:
     assert main(["-q", "run", str(drive), "--mounting", "auto", "--out", str(tmp_path / "e")]) == 0
     out = capsys.readouterr().out
     assert "mounting estimate" in out and "yaw +1" in out
+
+
+def test_calibration_carries_the_estimated_mounting_to_run(tmp_path, capsys) -> None:
+    from fuzzynav.estimator import Calibration
+
+    for name, seed in (("calibration", 4), ("paper", 5)):
+        main(
+            [
+                "-q",
+                "simulate",
+                "--scenario",
+                name,
+                "--seed",
+                str(seed),
+                "--mounting",
+                "2,-3,8",
+                "--out",
+                str(tmp_path / name),
+            ]
+        )
+    cal = tmp_path / "cal.toml"
+    assert (
+        main(
+            [
+                "-q",
+                "calibrate",
+                str(tmp_path / "calibration"),
+                "--mounting",
+                "auto",
+                "--out",
+                str(cal),
+            ]
+        )
+        == 0
+    )
+    mounting = np.array(Calibration.load(cal).mounting)
+    from fuzzynav.rotations import dcm_from_euler
+
+    relative = mounting @ dcm_from_euler(*np.radians((2.0, -3.0, 8.0))).T
+    assert np.degrees(np.arccos((np.trace(relative) - 1) / 2)) < 1.0
+    capsys.readouterr()
+    assert (
+        main(
+            [
+                "-q",
+                "run",
+                str(tmp_path / "paper"),
+                "--calibration",
+                str(cal),
+                "--out",
+                str(tmp_path / "e"),
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "mounting from the calibration applied" in out and "6/6 found, 0 false" in out

@@ -382,7 +382,10 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
 
 
 def _read(args: argparse.Namespace, console: Console):
-    """Read the log; ``--mounting auto`` estimates the mounting from the drive and applies it."""
+    """Read the log; ``--mounting auto`` estimates the mounting from the drive and applies it.
+
+    Returns the log and the estimated ``C_bs`` (None unless ``auto``).
+    """
     from fuzzynav.readers import read
 
     auto = args.mounting == "auto"
@@ -408,8 +411,8 @@ def _read(args: argparse.Namespace, console: Console):
             f"±{m.forward_uncertainty_deg:.2f}° (from {m.stopped_samples} stopped and "
             f"{m.accelerating_samples} accelerating samples)"
         )
-        log = apply_mounting(log, m.c_bs)
-    return log
+        return apply_mounting(log, m.c_bs), m.c_bs
+    return log, None
 
 
 def _settings(path: Path | None):
@@ -451,9 +454,14 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.evaluation import evaluate
 
     console.progress(f"reading {args.log}")
-    log = _read(args, console)
+    log, _ = _read(args, console)
     settings = _settings(args.config)
     calibration = Calibration.load(args.calibration) if args.calibration else None
+    if calibration is not None and calibration.mounting is not None and args.mounting is None:
+        from fuzzynav.mounting import apply_mounting
+
+        log = apply_mounting(log, calibration.mounting)
+        console.result("note: mounting from the calibration applied")
     console.progress(
         f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
     )
@@ -494,11 +502,17 @@ def _report(out, log, result, evaluation, truth, title, console) -> list:
 def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import calibrate, estimate
 
-    log = _read(args, console)
+    log, mounting = _read(args, console)
     console.progress("detecting stops")
     stopped = estimate(log, _settings(args.config)).estimates["moving"].to_numpy() == 0
     console.progress("fitting")
     calibration = calibrate(log, stopped=stopped)
+    if mounting is not None:
+        from dataclasses import replace
+
+        calibration = replace(
+            calibration, mounting=tuple(tuple(float(v) for v in row) for row in mounting)
+        )
     calibration.save(args.out)
     q = calibration.quality
     console.result(

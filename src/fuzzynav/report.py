@@ -325,6 +325,17 @@ def _html(title: str, figures, result, evaluation) -> str:
             f"{st.true_stops - st.missed}/{st.true_stops} found, {st.false_stops} false, "
             f"sample F1 {st.f1:.3f}, move-onset latency {st.onset_latency_s:+.2f} s.</p>"
         )
+        if st.per_stop:
+            parts.append(
+                "<table><tr><th>reference stop</th><th>from (s)</th><th>to (s)</th>"
+                "<th>found</th><th>detected (%)</th></tr>"
+            )
+            for k, (a, b, hit, share) in enumerate(st.per_stop, start=1):
+                parts.append(
+                    f"<tr><td>{k}</td><td>{a:.1f}</td><td>{b:.1f}</td>"
+                    f"<td>{'yes' if hit else 'no'}</td><td>{100 * share:.0f}</td></tr>"
+                )
+            parts.append("</table>")
     if result.notes:
         parts.append(
             "<h2>Notes</h2><ul>"

@@ -33,6 +33,8 @@ class StopScores:
         Median delay (s) from a true move-off to the detected one (negative: early).
     stop_latency_s : float
         Median delay (s) from a true stop to its detection.
+    per_stop : tuple
+        Each true stop: (t_start, t_end, hit, fraction of it detected as stopped).
     """
 
     true_stops: int
@@ -44,6 +46,7 @@ class StopScores:
     f1: float
     onset_latency_s: float
     stop_latency_s: float
+    per_stop: tuple[tuple[float, float, bool, float], ...] = ()
 
 
 def stop_scores(
@@ -62,6 +65,15 @@ def stop_scores(
     recall = tp / max(1.0, float(true_stopped.sum()))
     f1 = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
     onset, stop = [], []
+    per_stop = tuple(
+        (
+            float(t[a]),
+            float(t[b]),
+            bool(overlaps((a, b), found_runs)),
+            float(np.mean(detected[a : b + 1])),
+        )
+        for a, b in truth_runs
+    )
     for run in truth_runs:
         match = overlaps(run, found_runs)
         if not match:
@@ -80,6 +92,7 @@ def stop_scores(
         f1=f1,
         onset_latency_s=float(np.median(onset)) if onset else float("nan"),
         stop_latency_s=float(np.median(stop)) if stop else float("nan"),
+        per_stop=per_stop,
     )
 
 

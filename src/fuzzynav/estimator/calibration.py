@@ -52,6 +52,9 @@ class Calibration:
         Roll and pitch (rad) the sensor reads at rest on level ground: its mounting and
         accelerometer misalignment. Subtracted from the reported attitude; the dead reckoning
         keeps the sensor's own tilt, whose pitch balances the accelerometer's x offset in eq. 7.
+    mounting : tuple of tuples or None
+        ``C_bs`` estimated from the calibration drive (``--mounting auto``) and applied to its
+        samples before the fit; ``fuzzynav run`` applies it to the installation's other drives.
     declination_included : bool
         Whether ψ̂ already had the declination added when eq. 6 was fitted (the World Magnetic
         Model was known); if not, b_ψ carries the declination.
@@ -71,6 +74,7 @@ class Calibration:
     heading_scale: float = 0.0
     level_roll: float = 0.0
     level_pitch: float = 0.0
+    mounting: tuple[tuple[float, float, float], ...] | None = None
     declination_included: bool = True
     quality: dict = field(default_factory=dict, compare=False)
 
@@ -87,6 +91,10 @@ class Calibration:
         """Write the calibration as TOML (atomically)."""
         data = asdict(self)
         data["soft_iron"] = [list(row) for row in self.soft_iron]
+        if self.mounting is None:
+            data.pop("mounting")
+        else:
+            data["mounting"] = [list(row) for row in self.mounting]
         data["hard_iron"] = list(self.hard_iron)
         data = {"magnetometer": {k: v for k, v in data.items() if v == v}}  # drop NaN
         write_text_atomic(path, tomli_w.dumps(data))
@@ -106,6 +114,9 @@ class Calibration:
                 heading_scale=float(table.get("heading_scale", 0.0)),
                 level_roll=float(table.get("level_roll", 0.0)),
                 level_pitch=float(table.get("level_pitch", 0.0)),
+                mounting=tuple(tuple(float(v) for v in row) for row in table["mounting"])
+                if "mounting" in table
+                else None,
                 declination_included=bool(table.get("declination_included", True)),
                 quality=dict(table.get("quality", {})),
             )
