@@ -69,3 +69,54 @@ def test_uncalibrated_magnetometer_is_reported_and_fusion_beats_the_baseline(dri
     assert fused.heading_rms_deg < base.heading_rms_deg / 5
     assert fused.speed_rms < base.speed_rms / 5
     assert fused.final_position < base.final_position / 5
+
+
+def test_the_drive_cannot_calibrate_its_magnetometer(cloudpose_dir: Path, tmp_path: Path) -> None:
+    """~160° of heading: the calibration refuses and says how much diversity there was."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "calibration.toml"
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fuzzynav",
+            "-q",
+            "calibrate",
+            str(cloudpose_dir / "dataset1_phone.csv"),
+            "--can",
+            str(cloudpose_dir / "dataset1_car.csv"),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert "too little heading diversity" in result.stderr and "of 360°" in result.stderr
+    assert not out.exists()
+
+
+def test_run_command_prints_the_metrics_table_and_writes_the_report(
+    cloudpose_dir: Path, tmp_path: Path
+) -> None:
+    from fuzzynav.cli import main
+
+    out = tmp_path / "cloudpose"
+    assert (
+        main(
+            [
+                "-q",
+                "run",
+                str(cloudpose_dir / "dataset1_phone.csv"),
+                "--can",
+                str(cloudpose_dir / "dataset1_car.csv"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert (out / "report.html").is_file() and (out / "metrics.json").is_file()

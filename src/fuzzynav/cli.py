@@ -480,9 +480,29 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         files.append(args.out / "metrics.json")
         for line in _metrics_table(evaluation):
             console.result(line)
-    files += _report(args.out, log, result, evaluation, None, f"fuzzynav run: {args.log}", console)
+    truth = _truth_beside(args.log)
+    if truth is not None and len(truth) == len(result.estimates):
+        from fuzzynav.scoring import score
+
+        fused, base = score(result.estimates, truth), score(result.baseline, truth)
+        console.result(
+            f"against truth.csv (simulated): pitch error std {fused.pitch_std_deg:.3f} deg "
+            f"(gyro only {base.pitch_std_deg:.3f}), roll error std {fused.roll_std_deg:.3f} deg "
+            f"(gyro only {base.roll_std_deg:.3f}), heading error std {fused.heading_std_deg:.3f} "
+            f"deg, speed error std {fused.speed_std:.3f} m/s"
+        )
+    files += _report(args.out, log, result, evaluation, truth, f"fuzzynav run: {args.log}", console)
     console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
+
+
+def _truth_beside(path: Path):
+    """The simulator's truth.csv next to a canonical log, if there is one."""
+    import pandas as pd
+
+    directory = path if path.is_dir() else path.parent
+    candidate = directory / "truth.csv"
+    return pd.read_csv(candidate) if candidate.is_file() else None
 
 
 def _report(out, log, result, evaluation, truth, title, console) -> list:
