@@ -71,22 +71,26 @@ def _stop(field_scale: float = 1.0, disturbance: float = 0.0):
     return t, acc, gyr, mag, (roll, pitch, yaw), float(np.linalg.norm(field_n))
 
 
-def test_solve_stop_gives_tilt_heading_and_drift() -> None:
-    t, acc, gyr, mag, (roll, pitch, yaw), field = _stop()
-    declination = np.arctan2(3.76, 15.8)
-    s = solve_stop(
+def _solve(t, acc, gyr, mag, end, field, declination):
+    return solve_stop(
         t,
         acc,
         gyr,
         mag,
         0,
-        t.size - 1,
+        end,
         settings=StaticSettings(),
         calibration=None,
         expected_field=field,
         declination=declination,
         rate=20.0,
     )
+
+
+def test_solve_stop_gives_tilt_heading_and_drift() -> None:
+    t, acc, gyr, mag, (roll, pitch, yaw), field = _stop()
+    declination = np.arctan2(3.76, 15.8)
+    s = _solve(t, acc, gyr, mag, t.size - 1, field, declination)
     assert s.used and s.heading_note == "magnetometer (no calibration)"
     assert np.degrees(s.roll - roll) == pytest.approx(0.0, abs=0.02)
     assert np.degrees(s.pitch - pitch) == pytest.approx(0.0, abs=0.02)
@@ -96,66 +100,18 @@ def test_solve_stop_gives_tilt_heading_and_drift() -> None:
 
 def test_uncalibrated_or_disturbed_magnetometer_is_not_used() -> None:
     t, acc, gyr, mag, _, field = _stop(field_scale=1.5)
-    s = solve_stop(
-        t,
-        acc,
-        gyr,
-        mag,
-        0,
-        t.size - 1,
-        settings=StaticSettings(),
-        calibration=None,
-        expected_field=field,
-        declination=0.0,
-        rate=20.0,
-    )
+    s = _solve(t, acc, gyr, mag, t.size - 1, field, 0.0)
     assert np.isnan(s.heading) and "uncalibrated or disturbed" in s.heading_note
     t, acc, gyr, mag, _, field = _stop(disturbance=8.0)
-    s = solve_stop(
-        t,
-        acc,
-        gyr,
-        mag,
-        0,
-        t.size - 1,
-        settings=StaticSettings(),
-        calibration=None,
-        expected_field=field,
-        declination=0.0,
-        rate=20.0,
-    )
+    s = _solve(t, acc, gyr, mag, t.size - 1, field, 0.0)
     assert np.isnan(s.heading) and "varies" in s.heading_note
-    s = solve_stop(
-        t,
-        acc,
-        gyr,
-        None,
-        0,
-        t.size - 1,
-        settings=StaticSettings(),
-        calibration=None,
-        expected_field=field,
-        declination=0.0,
-        rate=20.0,
-    )
+    s = _solve(t, acc, gyr, None, t.size - 1, field, 0.0)
     assert np.isnan(s.heading) and s.heading_note == "no magnetometer"
 
 
 def test_short_stop_is_not_used() -> None:
     t, acc, gyr, mag, _, field = _stop()
-    s = solve_stop(
-        t,
-        acc,
-        gyr,
-        mag,
-        0,
-        10,
-        settings=StaticSettings(),
-        calibration=None,
-        expected_field=field,
-        declination=0.0,
-        rate=20.0,
-    )
+    s = _solve(t, acc, gyr, mag, 10, field, 0.0)
     assert not s.used
 
 
