@@ -19,16 +19,35 @@ EXIT_INTERNAL_ERROR = 1
 
 
 class Console:
-    """Progress on standard error (silenced by ``--quiet``); results on standard output."""
+    """Progress on standard error (silenced by ``--quiet``); results on standard output.
+
+    Each command says how many stages it has (:meth:`expect`); every :meth:`progress` call then
+    draws a bar of the stages already done, the elapsed time and what is starting now.
+    """
+
+    BAR = 20
 
     def __init__(self, quiet: bool) -> None:
         self.quiet = quiet
         self._start = time.perf_counter()
+        self._total = 0
+        self._done = 0
+
+    def expect(self, stages: int) -> None:
+        """Announce how many :meth:`progress` stages are coming."""
+        self._total, self._done = stages, 0
 
     def progress(self, stage: str) -> None:
-        if not self.quiet:
-            elapsed = time.perf_counter() - self._start
-            print(f"[{elapsed:6.1f} s] {stage}", file=sys.stderr, flush=True)
+        self._done += 1
+        if self.quiet:
+            return
+        elapsed = time.perf_counter() - self._start
+        if self._total:
+            filled = round(self.BAR * min(self._done - 1, self._total) / self._total)
+            bar = f"[{'#' * filled}{'.' * (self.BAR - filled)}] {self._done}/{self._total} "
+        else:
+            bar = ""
+        print(f"{bar}{elapsed:6.1f} s  {stage}", file=sys.stderr, flush=True)
 
     def result(self, text: str) -> None:
         print(text, flush=True)
@@ -267,6 +286,7 @@ def _cmd_simulate(args: argparse.Namespace, console: Console) -> int:
         vibration=not args.no_vibration,
         disturbances=not args.no_disturbances,
     )
+    console.expect(4)
     drive = simulate(scenario, settings, progress=lambda s: console.progress(f"simulating {s}"))
     console.progress(f"writing {args.out}")
     files = drive.write(args.out)
@@ -322,6 +342,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.sim import SimulationSettings, simulate
 
     out = args.out
+    console.expect(5)
     drives = {}
     for name, seed in (("calibration", 2), ("paper", 1)):
         console.progress(f"simulating the {name} drive (sensor seed 0, run seed {seed})")
@@ -453,6 +474,7 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import Calibration, estimate
     from fuzzynav.evaluation import evaluate
 
+    console.expect(3 + (args.mounting == "auto"))
     console.progress(f"reading {args.log}")
     log, _ = _read(args, console)
     settings = _settings(args.config)
@@ -522,6 +544,7 @@ def _report(out, log, result, evaluation, truth, title, console) -> list:
 def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import calibrate, estimate
 
+    console.expect(2 + (args.mounting == "auto"))
     log, mounting = _read(args, console)
     console.progress("detecting stops")
     stopped = estimate(log, _settings(args.config)).estimates["moving"].to_numpy() == 0
