@@ -304,6 +304,7 @@ def estimate(
             expected_field=expected,
             declination=declination,
             rate=rate,
+            full_euler=settings.attitude.full_euler,
         )
         for a, b in intervals(stopped)
     ]

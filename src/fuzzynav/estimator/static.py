@@ -47,8 +47,6 @@ class StaticSettings:
         ... and its vector scatters by less than this (µT, RMS about its mean) during the stop:
         no transient disturbance such as a passing truck (white noise of 0.3 µT per axis scatters
         by 0.52 µT).
-    full_euler : bool
-        Error rates in the full eq. 1-3 form (else the simplified form used while moving).
     min_rate_stop_s : float
         Eq. 13's error rate is used only from stops at least this long (s): the least-squares
         slope's noise falls as T^-3/2, and a 1-2 s stop's rate is mostly vibration (on the real
@@ -61,7 +59,6 @@ class StaticSettings:
     gravity: float | None = None
     field_tolerance: float = 0.1
     field_variation_max: float = 1.5
-    full_euler: bool = False
     min_rate_stop_s: float = 5.0
 
 
@@ -130,8 +127,12 @@ def solve_stop(
     expected_field: float | None,
     declination: float,
     rate: float,
+    full_euler: bool = False,
 ) -> StopSolution:
-    """Static solution of the stop spanning samples ``start..end`` (inclusive); ``rate`` in Hz."""
+    """Static solution of the stop spanning samples ``start..end`` (inclusive); ``rate`` in Hz.
+
+    The error rates are in the Euler-rate form the moving attitude uses (``full_euler``).
+    """
     last = max(start + 1, end - round(settings.trim_end_s * rate))
     span = slice(start, last + 1)
     duration = float(t[end] - t[start])
@@ -142,7 +143,7 @@ def solve_stop(
         np.full(last + 1 - start, roll),
         np.full(last + 1 - start, pitch),
         gyr[span],
-        full=settings.full_euler,
+        full=full_euler,
         turning=np.zeros(last + 1 - start, bool),
     )
     drift = error_rate(t[span], rates) if last > start + 1 else (0.0, 0.0, 0.0)
