@@ -120,3 +120,28 @@ def test_run_command_prints_the_metrics_table_and_writes_the_report(
         == 0
     )
     assert (out / "report.html").is_file() and (out / "metrics.json").is_file()
+
+
+def test_bad_sensorlog_and_can_files_give_one_line_errors(
+    cloudpose_dir: Path, tmp_path: Path
+) -> None:
+    import pandas as pd
+
+    from fuzzynav.errors import LogFormatError
+
+    phone = pd.read_csv(cloudpose_dir / "dataset1_phone.csv", nrows=200)
+    broken = tmp_path / "phone.csv"
+    phone.drop(columns=["gyroRotationY(rad/s)"]).to_csv(broken, index=False)
+    with pytest.raises(LogFormatError, match=r"'gyroRotationY\(rad/s\)' is missing") as info:
+        read(broken, fmt="sensorlog")
+    assert "\n" not in str(info.value)
+    phone.to_csv(tmp_path / "ok.csv", index=False)
+    can = tmp_path / "can.csv"
+    pd.DataFrame({"Time": ["yesterday", "today"], "Speed (MPH)": [1.0, 2.0]}).to_csv(
+        can, index=False
+    )
+    with pytest.raises(LogFormatError, match="'Time' is not a date and time"):
+        read(tmp_path / "ok.csv", can=can)
+    pd.DataFrame({"Time": ["2018-04-08 10:31:37"], "Speed": [1.0]}).to_csv(can, index=False)
+    with pytest.raises(LogFormatError, match=r"CAN column 'Speed \(MPH\)' is missing"):
+        read(tmp_path / "ok.csv", can=can)
