@@ -228,7 +228,7 @@ def test_a_log_that_starts_moving_takes_its_initial_speed_from_the_reference() -
 
 
 def test_clamped_running_sum() -> None:
-    from fuzzynav.estimator.estimate import _clamped_cumsum
+    from fuzzynav.estimator.deadreckoning import _clamped_cumsum
 
     increments = np.array([1.0, -3.0, 1.0, 2.0, -0.5])
     expected, v = [], 0.5

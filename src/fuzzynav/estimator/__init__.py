@@ -2,7 +2,8 @@
 
 One stage, one module: :mod:`.features` (eq. 10-12), :mod:`.fuzzy` (Table 1), :mod:`.motion`
 (Table 2), :mod:`.static` (eq. 4-6, 13), :mod:`.calibration` (hard/soft iron, eq. 6),
-:mod:`.attitude` (eq. 1-3), dead reckoning (eq. 7-9) in :mod:`.estimate`, the entry point.
+:mod:`.attitude` (eq. 1-3), :mod:`.deadreckoning` (eq. 7-9), :mod:`.startup` (the first
+sample), :mod:`.baseline` (gyro only); :mod:`.estimate` runs them (the entry point).
 """
 
 from fuzzynav.estimator.calibration import Calibration, calibrate

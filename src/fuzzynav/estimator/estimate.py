@@ -20,13 +20,15 @@ from numpy.typing import NDArray
 from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.attitude import moving_average, moving_segment
+from fuzzynav.estimator.baseline import gyro_only
 from fuzzynav.estimator.calibration import Calibration, expected_field_for
-from fuzzynav.estimator.euler import tilt_from_specific_force
+from fuzzynav.estimator.deadreckoning import dead_reckon
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.motion import decide_motion
 from fuzzynav.estimator.settings import EstimatorSettings
-from fuzzynav.estimator.static import StopSolution, field_heading, solve_stop
+from fuzzynav.estimator.startup import initial_attitude, initial_speed
+from fuzzynav.estimator.static import StopSolution, solve_stop
 from fuzzynav.rotations import wrap_angle
 from fuzzynav.runs import intervals
 from fuzzynav.sensorlog import SensorLog
@@ -78,139 +80,7 @@ class Result:
         ]
 
 
-def _first_course(log: SensorLog, min_speed: float = 2.0) -> float | None:
-    ref = log.reference
-    if ref is None or "course" not in ref:
-        return None
-    fast = ref[ref["speed"] >= min_speed] if "speed" in ref else ref
-    return float(fast["course"].iloc[0]) if len(fast) else None
-
-
-def _initial_attitude(
-    log: SensorLog,
-    first_stop: StopSolution | None,
-    calibration: Calibration | None,
-    declination: float,
-    expected: float | None,
-    settings: EstimatorSettings,
-) -> tuple[tuple[float, float, float], float, list[str]]:
-    """Start-up (part 7): attitude at the first sample, the gravity used, and what was chosen."""
-    notes = []
-    if first_stop is not None and first_stop.used and first_stop.start == 0:
-        roll, pitch = first_stop.roll, first_stop.pitch
-        tilt_note = "tilt from the initial stop"
-        heading = first_stop.heading
-        heading_note = first_stop.heading_note
-        force = log.acc[first_stop.start : first_stop.end + 1].mean(axis=0)
-    else:
-        second = log.t <= log.t[0] + 1.0
-        force = log.acc[second].mean(axis=0)
-        tilt_note = (
-            "the log starts moving: tilt from the accelerometers averaged over the first second"
-        )
-        motion = _reference_motion(log, second)
-        if motion is not None:  # the vehicle's own acceleration is not gravity
-            accel, speed = motion
-            force = force - [accel, float(log.gyr[second, 2].mean()) * speed, 0.0]
-            tilt_note += " less the reference's forward and centripetal acceleration"
-        r, p = tilt_from_specific_force(force, settings.static.gravity)
-        roll, pitch = float(r[0]), float(p[0])
-        heading, heading_note = float("nan"), ""
-        if _first_course(log) is None and log.has_magnetometer:
-            mean_field = log.mag[second].mean(axis=0)
-            if calibration is not None:
-                mean_field = calibration.apply(mean_field[None, :])[0]
-            reference = calibration.field_magnitude if calibration is not None else expected
-            off = abs(np.linalg.norm(mean_field) / reference - 1.0) if reference else np.inf
-            if off <= settings.static.field_tolerance:
-                _, heading = field_heading(mean_field, roll, pitch, calibration, declination)
-                heading_note = "the magnetometer over the first second"
-    if not math.isfinite(heading):
-        course = _first_course(log)
-        if course is not None:
-            heading, heading_note = course, "the reference course (first fix above 2 m/s)"
-        else:
-            heading, heading_note = 0.0, "zero (no usable magnetometer and no reference course)"
-    notes.append(f"initial attitude: {tilt_note}; heading from {heading_note}")
-    gravity = settings.static.gravity or float(np.linalg.norm(force))
-    return (roll, pitch, heading), gravity, notes
-
-
-def _dead_reckon(
-    t: NDArray[np.float64],
-    force_x: NDArray[np.float64],
-    pitch: NDArray[np.float64],
-    yaw: NDArray[np.float64],
-    gravity: NDArray[np.float64],
-    stopped: NDArray[np.bool_],
-    non_negative: bool,
-    initial_speed: float = 0.0,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Eq. 7-9: forward speed from V̇ = A_x − g sin θ, zero while stopped, ``initial_speed`` (m/s)
-    at the first sample of a log that starts moving; north, east from it."""
-    accel = force_x - gravity * np.sin(pitch)
-    speed = np.zeros_like(t)
-    dt = np.diff(t)
-    for a, b in intervals(~stopped):
-        start = max(a - 1, 0)
-        v0 = initial_speed if a == 0 else 0.0
-        inc = 0.5 * (accel[start + 1 : b + 1] + accel[start:b]) * dt[start:b]
-        # clamped as it integrates for a vehicle that does not reverse
-        v = _clamped_cumsum(inc, v0) if non_negative else v0 + np.cumsum(inc)
-        speed[start] = v0 if a == 0 else speed[start]
-        speed[start + 1 : b + 1] = v
-    speed[stopped] = 0.0
-    ground = speed * np.cos(pitch)
-    north = np.concatenate(
-        [
-            [0.0],
-            np.cumsum(0.5 * (ground[1:] * np.cos(yaw[1:]) + ground[:-1] * np.cos(yaw[:-1])) * dt),
-        ]
-    )
-    east = np.concatenate(
-        [
-            [0.0],
-            np.cumsum(0.5 * (ground[1:] * np.sin(yaw[1:]) + ground[:-1] * np.sin(yaw[:-1])) * dt),
-        ]
-    )
-    return speed, north, east
-
-
-def _clamped_cumsum(increments: NDArray[np.float64], start: float = 0.0) -> NDArray[np.float64]:
-    """Running sum from ``start`` ≥ 0 that never goes below 0: v_k = max(0, v_{k-1} + Δ_k).
-
-    Vectorised: with the plain sums S_k, v_k = S_k − min(0, min_{j≤k} S_j).
-    """
-    total = start + np.cumsum(increments)
-    return total - np.minimum(0.0, np.minimum.accumulate(np.minimum(total, 0.0)))
-
-
-def _reference_motion(log: SensorLog, window: NDArray[np.bool_]) -> tuple[float, float] | None:
-    """Forward acceleration (m/s²) and speed (m/s) from the reference over the first seconds."""
-    ref = log.reference
-    if ref is None or "speed" not in ref:
-        return None
-    t0 = log.t[0]
-    near = ref[(ref["t"] >= t0 - 1.5) & (ref["t"] <= t0 + 2.5)]
-    if len(near) < 2:
-        return None
-    accel, _ = np.polyfit(near["t"] - t0, near["speed"], 1)
-    speed = float(np.interp(log.t[window].mean(), ref["t"], ref["speed"]))
-    return float(accel), speed
-
-
-def _initial_speed(log: SensorLog, starts_moving: bool) -> tuple[float, str | None]:
-    """Speed (m/s) at the first sample: 0 from a stop, else the reference's first fix."""
-    if not starts_moving:
-        return 0.0, None
-    ref = log.reference
-    if ref is not None and "speed" in ref and ref["t"].iloc[0] <= log.t[0] + 2.0:
-        speed = float(np.interp(log.t[0], ref["t"], ref["speed"]))
-        return speed, f"the log starts moving: initial speed {speed:.1f} m/s from the reference"
-    return 0.0, "the log starts moving and has no reference speed: initial speed taken as 0 m/s"
-
-
-def _frame(t, roll, pitch, yaw, speed, north, east, rating, moving) -> pd.DataFrame:
+def estimates_frame(t, roll, pitch, yaw, speed, north, east, rating, moving) -> pd.DataFrame:
     return pd.DataFrame(
         {
             "t": t,
@@ -308,7 +178,7 @@ def estimate(
         )
         for a, b in intervals(stopped)
     ]
-    initial, gravity0, start_notes = _initial_attitude(
+    initial, gravity0, start_notes = initial_attitude(
         log, solutions[0] if solutions else None, calibration, declination, expected, settings
     )
     notes += start_notes
@@ -323,7 +193,7 @@ def estimate(
             f"({unusable[0].heading_note}); heading carried by the drift-compensated gyros"
         )
 
-    v0, speed_note = _initial_speed(log, bool(decision.moving[0]))
+    v0, speed_note = initial_speed(log, bool(decision.moving[0]))
     if speed_note:
         notes.append(speed_note)
     passes = (
@@ -334,7 +204,7 @@ def estimate(
         attitude, turning, gravity = _fused_attitude(
             t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
         )
-        speed, north, east = _dead_reckon(
+        speed, north, east = dead_reckon(
             t,
             acc[:, 0],
             attitude[:, 1],
@@ -348,25 +218,11 @@ def estimate(
     if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
         reported[:, 0] -= calibration.level_roll
         reported[:, 1] -= calibration.level_pitch
-    estimates = _frame(t, *reported.T, speed, north, east, fuzzy.rating, decision.moving)
+    estimates = estimates_frame(t, *reported.T, speed, north, east, fuzzy.rating, decision.moving)
 
-    from fuzzynav.estimator._kernels import integrate_full
-
-    never = np.zeros(len(t), bool)
-    base_att = integrate_full(
-        t, gyr, np.zeros((len(t), 3)), never, np.zeros((len(t), 3)), np.array(initial)
+    baseline = gyro_only(
+        t, acc, gyr, initial, gravity0, v0, non_negative=settings.dead_reckoning.non_negative_speed
     )
-    b_speed, b_north, b_east = _dead_reckon(
-        t,
-        acc[:, 0],
-        base_att[:, 1],
-        base_att[:, 2],
-        np.full(len(t), gravity0),
-        never,
-        settings.dead_reckoning.non_negative_speed,
-        v0,
-    )
-    baseline = _frame(t, *base_att.T, b_speed, b_north, b_east, np.nan, np.ones(len(t)))
 
     return Result(
         estimates=estimates,
