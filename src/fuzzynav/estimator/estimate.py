@@ -247,6 +247,8 @@ def _fused_attitude(
     speed: NDArray[np.float64] | None,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
     """Attitude (n, 3), turning flags and the g of eq. 7 per sample, stop by stop."""
+    if settings.attitude.full_euler:
+        return _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate)
     n = len(t)
     attitude = np.empty((n, 3))
     turning = np.zeros(n, bool)
@@ -260,8 +262,6 @@ def _fused_attitude(
         [(a, b, False) for a, b in intervals(~stopped)]
         + [(s.start, s.end, True) for s in solutions]
     )
-    if settings.attitude.full_euler:
-        return _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings)
     for a, b, is_stop in pieces:
         if is_stop:
             stop = by_start[a]
@@ -314,7 +314,7 @@ def _segment_error_rate(
     return tuple(float(v) for v in np.mean(rates, axis=0))
 
 
-def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings):
+def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate):
     """Full eq. 1-3 integration with resets at stops (compiled kernel)."""
     from fuzzynav.estimator._kernels import integrate_full
 
@@ -334,8 +334,7 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings)
             )
     attitude = integrate_full(t, gyr, error, reset, values, np.array(initial, float))
     rate_z = moving_average(
-        gyr[:, 2] - error[:, 2],
-        max(1, round(settings.attitude.turn_smoothing_s / np.median(np.diff(t)))),
+        gyr[:, 2] - error[:, 2], max(1, round(settings.attitude.turn_smoothing_s * rate))
     )
     return attitude, np.abs(rate_z) > settings.attitude.turn_rate_threshold, gravity
 

@@ -39,6 +39,7 @@ def initial_attitude(
 ) -> tuple[tuple[float, float, float], float, list[str]]:
     """Start-up (part 7): attitude at the first sample, the gravity used, and what was chosen."""
     notes = []
+    course = first_course(log)
     if first_stop is not None and first_stop.used and first_stop.start == 0:
         roll, pitch = first_stop.roll, first_stop.pitch
         tilt_note = "tilt from the initial stop"
@@ -59,7 +60,7 @@ def initial_attitude(
         r, p = tilt_from_specific_force(force, settings.static.gravity)
         roll, pitch = float(r[0]), float(p[0])
         heading, heading_note = float("nan"), ""
-        if first_course(log) is None and log.has_magnetometer:
+        if course is None and log.has_magnetometer:
             mean_field = log.mag[second].mean(axis=0)
             if calibration is not None:
                 mean_field = calibration.apply(mean_field[None, :])[0]
@@ -69,7 +70,6 @@ def initial_attitude(
                 _, heading = field_heading(mean_field, roll, pitch, calibration, declination)
                 heading_note = "the magnetometer over the first second"
     if not math.isfinite(heading):
-        course = first_course(log)
         if course is not None:
             heading, heading_note = course, "the reference course (first fix above 2 m/s)"
         else:
