@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -121,3 +123,21 @@ def test_eq_6_correction() -> None:
     hat = np.mod(psi, 2 * np.pi)
     expected = np.angle(np.exp(1j * (hat + 0.02 - 0.01 * hat)))
     np.testing.assert_allclose(cal.correct_heading(psi), expected)
+
+
+def test_heading_closure_removes_a_linear_drift_and_wraps() -> None:
+    from fuzzynav.estimator.attitude import close_heading_on_stops
+
+    t = np.arange(0.0, 30.0, 0.1)  # stopped 0-10 s, moving 10-20 s, stopped 20-30 s
+    true = np.where(t < 10.0, 3.1, np.where(t < 20.0, 3.1 + 0.01 * (t - 10.0), 3.2))
+    first, last = 100, 199
+    yaw = true.copy()
+    yaw[first : last + 1] += 0.02 * (t[first : last + 1] - t[first - 1])  # drift 0.02 rad/s
+    arrival = math.remainder(true[last + 1], 2 * math.pi)  # the stop's heading, wrapped to ±π
+    assert arrival < 0  # 3.2 rad wraps: the mismatch must be taken modulo 2π
+    close_heading_on_stops(t, yaw, [(first, last)], {last + 1: arrival})
+    # the mismatch is taken one sample (0.1 s at 0.01 rad/s) before the stop's heading
+    np.testing.assert_allclose(yaw[first : last + 1], true[first : last + 1], atol=0.001 + 1e-12)
+    before = yaw.copy()
+    close_heading_on_stops(t, yaw, [(first, last)], {last + 1: math.nan})  # magnetometer unusable
+    np.testing.assert_array_equal(yaw, before)

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.estimator.attitude import moving_average, moving_segment
+from fuzzynav.estimator.attitude import close_heading_on_stops, moving_average, moving_segment
 from fuzzynav.estimator.baseline import gyro_only
 from fuzzynav.estimator.calibration import Calibration, expected_field_for
 from fuzzynav.estimator.deadreckoning import dead_reckon
@@ -291,7 +291,20 @@ def _fused_attitude(
         turning[lo : b + 1] = turns
         gravity[a : b + 1] = g
         state = attitude[b].copy()
+    if settings.attitude.heading_closure:
+        _close_heading(t, attitude, stopped, solutions)
     return attitude, turning, gravity
+
+
+def _close_heading(
+    t: NDArray[np.float64],
+    attitude: NDArray[np.float64],
+    stopped: NDArray[np.bool_],
+    solutions: list[StopSolution],
+) -> None:
+    """Heading closure of the moving segments on the used stops they arrive at (in place)."""
+    arrivals = {s.start: s.heading for s in solutions if s.used}
+    close_heading_on_stops(t, attitude[:, 2], intervals(~stopped), arrivals)
 
 
 def _segment_error_rate(
@@ -333,6 +346,8 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
                 np.linalg.norm(acc[span].mean(axis=0))
             )
     attitude = integrate_full(t, gyr, error, reset, values, np.array(initial, float))
+    if settings.attitude.heading_closure:
+        _close_heading(t, attitude, stopped, solutions)
     rate_z = moving_average(
         gyr[:, 2] - error[:, 2], max(1, round(settings.attitude.turn_smoothing_s * rate))
     )

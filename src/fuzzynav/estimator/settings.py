@@ -53,13 +53,19 @@ class EstimatorSettings:
 
     @classmethod
     def paper(cls) -> EstimatorSettings:
-        """The paper's method exactly: no onset backdating, no centripetal correction of f_y,
-        roll interpolated across turns, the latest stop's error rate (the defaults go beyond the
-        paper on these points; docs/estimator.md says why and by how much)."""
+        """The paper's method: no onset backdating, no centripetal correction of f_y, roll
+        interpolated across turns, the latest stop's error rate from every stop, no heading
+        closure (the defaults go beyond the paper on these points; docs/estimator.md says why and
+        by how much). Where the paper is silent (how rule 4 and rule 2 combine, the start-up of
+        a log that starts moving) the defaults stay."""
         return cls(
             motion=MotionSettings(backdate_onset=False),
+            static=StaticSettings(min_rate_stop_s=0.0),
             attitude=AttitudeSettings(
-                centripetal_correction=False, roll_during_turns="interpolate"
+                centripetal_correction=False,
+                roll_during_turns="interpolate",
+                error_rate_source="latest",
+                heading_closure=False,
             ),
         )
 
