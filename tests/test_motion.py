@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from fuzzynav.estimator.motion import MotionSettings, decide_motion
 from fuzzynav.runs import intervals
@@ -105,3 +106,25 @@ def test_a_creeping_start_does_not_restop_on_a_flickering_rating() -> None:
     rating = [0.05] * 30 + [0.44] * 5 + [0.05] * 80
     d = decide(rating, [0.0] * 20 + [1.5] + [0.0] * 94)  # a settling jolt: Uncertainty only
     assert not d.moving.any()
+
+
+def test_a_stop_onset_waits_for_the_brake_to_let_go() -> None:
+    """Rule 2 stops the car at 5 s, but it brakes steadily at 0.4 m/s² until 7 s: the onset
+    moves to where f_x settles on its value at rest (g sin θ = -0.2 m/s² on a slope)."""
+    rate = 10.0
+    t = np.arange(0.0, 20.0, 1 / rate)
+    rating = np.where(t < 5.0, 0.95, 0.05)
+    force_x = np.where(t < 7.0, -0.6, -0.2) + 0.02 * np.sin(7.0 * t)  # noise well below 0.1
+    settle = MotionSettings(backdate_onset=False, settle_stop_onset=True)
+    d = decide_motion(t, rating, np.zeros_like(t), settle, force_x)
+    ((a, b),) = intervals(~d.moving)
+    # the first 1-s mean within 0.1 of -0.2 holds at most 2 braking samples (2 · 0.4 / 10)
+    assert t[a] == pytest.approx(6.8) and b == t.size - 1
+    off = decide_motion(t, rating, np.zeros_like(t), MotionSettings(backdate_onset=False))
+    assert t[np.flatnonzero(~off.moving)[0]] == 5.0  # without f_x the paper's onset stays
+    still = decide_motion(t, rating, np.zeros_like(t), settle, np.full(t.size, -0.2))
+    assert t[np.flatnonzero(~still.moving)[0]] == 5.0  # already at rest: nothing moves
+    # never settling within max_settle_s: the onset is kept
+    slow = np.where(t < 12.0, -0.6, -0.2)
+    kept = decide_motion(t, rating, np.zeros_like(t), settle, slow)
+    assert t[np.flatnonzero(~kept.moving)[0]] == 5.0

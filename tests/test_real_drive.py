@@ -41,7 +41,8 @@ def test_reader_maps_the_phone_to_body_axes(drive) -> None:
 
 
 def test_the_three_can_stops_are_detected(drive) -> None:
-    """Each CAN stop (speed < 0.1 m/s for > 2 s) overlaps a detected stop for half its length."""
+    """Each CAN stop (speed < 0.1 m/s for > 2 s) overlaps a detected stop for half its length,
+    and no detected stop reaches outside the times where the CAN speed is below 0.5 m/s."""
     log, result = drive
     t = log.t
     can = np.interp(t, log.speed_reference["t"], log.speed_reference["speed"])
@@ -54,9 +55,19 @@ def test_the_three_can_stops_are_detected(drive) -> None:
     assert not detected[t < 30.0].any()
     # exactly one detected stop per CAN stop, none elsewhere
     assert len(intervals(detected)) == 3
-    slow = can < 0.5
-    for a, b in intervals(detected):
-        assert slow[a : b + 1].any()
+    assert (can[detected] < 0.5).all(), t[detected & (can >= 0.5)]
+
+
+def test_the_can_exports_ramps_across_standstills_are_held(drive) -> None:
+    """The CAN logger's export ramps linearly from 0 across each stop (to 0.28-0.56 m/s over
+    18-45 s, 7 m of creep at the third) while the phone's GNSS reads 0.00 m/s."""
+    log, _ = drive
+    assert "ramps across 3 standstills (18-45 s) held at 0" in log.metadata.description
+    can = log.speed_reference
+    gnss = log.reference
+    still = gnss["t"][(gnss["speed"] == 0.0) & (gnss["t"] > 265) & (gnss["t"] < 282)]
+    assert len(still) > 10
+    assert np.interp(still, can["t"], can["speed"]).max() == 0.0
 
 
 def test_uncalibrated_magnetometer_is_reported_and_fusion_beats_the_baseline(drive) -> None:

@@ -144,7 +144,7 @@ def estimate(
     fuzzy = FuzzyEngine(settings.fuzzy).evaluate(features.accumulated)
     forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))
     forward_jerk = jerk(t, acc[:, :1], forward_lag)[:, 0]
-    decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion)
+    decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
     stopped = ~decision.moving
     if not decision.decided:
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")

@@ -69,6 +69,21 @@ class MotionSettings:
         above the still vehicle's forward jerk (at most 0.2 m/s³ in simulated and real stops).
     max_backdate_s : float
         Largest backdating (s).
+    settle_stop_onset : bool
+        Beyond the paper (batch): move each detected stop's onset forward until the forward
+        specific force has settled to its value at rest. Steady braking has little jerk, so the
+        rating can read Stop while the car still rolls; at rest f_x is gravity's g sin θ alone,
+        while the brake still decelerates the car it is not (the real drive's second stop: the
+        rating reads Stop at 102.7 s, the car brakes gently at 0.3 m/s² until 104.9 s).
+    settle_tolerance : float
+        How close (m/s²) the mean of f_x over ``settle_window_s`` after a sample must come to the
+        stop's median f_x (over its samples after ``max_settle_s``) for the vehicle to be at rest
+        there (default 0.1: about 6 σ of the 1-s mean at rest on the real drive).
+    settle_window_s : float
+        The window (s) of that mean.
+    max_settle_s : float
+        Largest forward move (s); a stop whose f_x has not settled by then, or that is too short
+        to tell, keeps its onset.
     """
 
     move_rating: float = 0.95
@@ -83,6 +98,10 @@ class MotionSettings:
     backdate_onset: bool = True
     onset_jerk_level: float = 0.3
     max_backdate_s: float = 2.0
+    settle_stop_onset: bool = True
+    settle_tolerance: float = 0.1
+    settle_window_s: float = 1.0
+    max_settle_s: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -108,9 +127,10 @@ def decide_motion(
     rating: NDArray[np.float64],
     forward_jerk: NDArray[np.float64],
     settings: MotionSettings,
+    force_x: NDArray[np.float64] | None = None,
 ) -> MotionDecision:
     """Apply Table 2 at times ``t`` (s) to the ratings (NaN where undefined) and the forward jerk
-    (m/s³, NaN allowed)."""
+    (m/s³, NaN allowed); ``force_x`` (m/s², body x) settles the stop onsets when given."""
     from fuzzynav.estimator._kernels import decide
 
     state, rule = decide(
@@ -128,6 +148,8 @@ def decide_motion(
     )
     if settings.backdate_onset:
         _backdate(np.asarray(t, float), state, np.nan_to_num(np.abs(forward_jerk)), settings)
+    if settings.settle_stop_onset and force_x is not None:
+        _settle_stop_onsets(np.asarray(t, float), state, np.asarray(force_x, float), settings)
     decided = bool((state >= 0).any())
     if decided:
         first = int(np.flatnonzero(state >= 0)[0])
@@ -162,3 +184,29 @@ def _backdate(
         j = first + (int(np.flatnonzero(run)[-1]) + 1 if run.any() else 0)
         if j < k:
             state[max(first, j - lag) : k] = 1
+
+
+def _settle_stop_onsets(
+    t: NDArray[np.float64],
+    state: NDArray[np.int8],
+    force_x: NDArray[np.float64],
+    settings: MotionSettings,
+) -> None:
+    """Move each moving → stopped transition forward to where f_x has settled (in place)."""
+    rate = 1.0 / float(np.median(np.diff(t)))
+    window = max(1, round(settings.settle_window_s * rate))
+    longest = round(settings.max_settle_s * rate)
+    cumulative = np.concatenate([[0.0], np.cumsum(force_x)])
+    onsets = np.flatnonzero((state[1:] == 0) & (state[:-1] == 1)) + 1
+    for k in onsets:
+        end = k
+        while end + 1 < state.size and state[end + 1] == 0:
+            end += 1
+        if end + 1 - (k + longest) < window:  # too short to know the force at rest
+            continue
+        at_rest = float(np.median(force_x[k + longest : end + 1]))
+        starts = np.arange(k, k + longest + 1)
+        means = (cumulative[starts + window] - cumulative[starts]) / window
+        settled = np.flatnonzero(np.abs(means - at_rest) <= settings.settle_tolerance)
+        if settled.size and settled[0] > 0:
+            state[k : k + settled[0]] = 1

@@ -59,7 +59,7 @@ class EstimatorSettings:
         by how much). Where the paper is silent (how rule 4 and rule 2 combine, the start-up of
         a log that starts moving) the defaults stay."""
         return cls(
-            motion=MotionSettings(backdate_onset=False),
+            motion=MotionSettings(backdate_onset=False, settle_stop_onset=False),
             static=StaticSettings(min_rate_stop_s=0.0),
             attitude=AttitudeSettings(
                 centripetal_correction=False,

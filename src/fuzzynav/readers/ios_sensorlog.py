@@ -12,10 +12,8 @@ What the reader does, once, at the edge:
   fix's own time (``locationTimestamp_since1970``), ``lat lon alt speed course``; invalid speeds
   (−1) drop the fix, invalid courses (−1) hold the last valid one;
 * a CAN-bus CSV (``Time`` wall clock, ``Speed (MPH)``), when given, is joined on the shared wall
-  clock (``loggingTime(txt)``) and becomes ``speed_reference`` (m/s). A CAN speed is a filtered
-  wheel speed and lags: with ``can_lag="auto"`` the lag is the shift that best correlates the CAN
-  speed's rate with the phone's forward specific force (±2 s), and the CAN times are moved back
-  by it (0.30 s on the cloudpose drive, correlation 0.94).
+  clock (``loggingTime(txt)``) and becomes ``speed_reference`` (m/s), its lag and the export's
+  ramps across standstills removed (:mod:`fuzzynav.readers.can`).
 """
 
 from __future__ import annotations
@@ -29,6 +27,7 @@ import pandas as pd
 
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.errors import LogFormatError
+from fuzzynav.readers.can import read_can_speed, wall_seconds
 from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
 from fuzzynav.tables import read_table
 from fuzzynav.validation import require_columns, require_numeric_finite
@@ -47,13 +46,6 @@ _GNSS = [
     "locationSpeed(m/s)",
     "locationCourse(°)",
 ]
-_MPH = 0.44704
-
-
-def _seconds(wall: pd.Series) -> np.ndarray:
-    """Naive wall-clock timestamps as seconds since 1970 (reading the clock as UTC)."""
-    stamps = pd.to_datetime(wall, errors="coerce")
-    return ((stamps - pd.Timestamp("1970-01-01")) / pd.Timedelta(seconds=1)).to_numpy(dtype=float)
 
 
 def read_sensorlog(
@@ -77,7 +69,7 @@ def read_sensorlog(
     c_bs = parse_mounting(mounting)
     t_raw = frame[_TIME].to_numpy(dtype=float)
     t = t_raw - t_raw[0]
-    wall = _seconds(frame[_WALL])
+    wall = wall_seconds(frame[_WALL])
     if not np.isfinite(wall).all():
         row = int(np.flatnonzero(~np.isfinite(wall))[0])
         raise LogFormatError(f"{path}: {origin.at(row)}, column {_WALL!r} is not a date and time")
@@ -98,16 +90,11 @@ def read_sensorlog(
         for k, name in enumerate(names):
             imu[name] = values[:, k]
     reference, place = _gnss(frame, t, wall, path)
-    speed_reference = _can_speed(Path(can), wall[0], wall_to_t) if can is not None else None
-    lag_note = ""
-    if speed_reference is not None:
-        lag = (
-            _can_lag(t, imu["acc_x"].to_numpy(), speed_reference)
-            if can_lag == "auto"
-            else float(can_lag)
+    speed_reference, can_note = None, ""
+    if can is not None:
+        speed_reference, can_note = read_can_speed(
+            Path(can), wall[0], wall_to_t, t, imu["acc_x"].to_numpy(), can_lag
         )
-        speed_reference["t"] = speed_reference["t"] - lag
-        lag_note = f" (lag {lag:+.2f} s removed)"
     stamp = pd.to_datetime(frame[_WALL].iloc[0])
     metadata = LogMetadata(
         rate_hz=float("nan"),
@@ -117,7 +104,7 @@ def read_sensorlog(
         place=place,
         date=stamp.date(),
         description=f"iOS SensorLog export, mounting {mounting}"
-        + (f", CAN speed from {can}{lag_note}" if can is not None else ""),
+        + (f", CAN speed from {can} ({can_note})" if can is not None else ""),
     )
     return SensorLog.from_frames(
         imu,
@@ -169,35 +156,3 @@ def _gnss(
     if not math.isfinite(place.alt_m):
         place = Place(place.lat_deg, place.lon_deg, 0.0)
     return reference, place
-
-
-def _can_speed(path: Path, wall0: float, wall_to_t: float) -> pd.DataFrame:
-    frame, origin = read_table(path)
-    require_columns(frame, ["Time", "Speed (MPH)"], origin, what="CAN")
-    require_numeric_finite(frame, ["Speed (MPH)"], origin)
-    wall = _seconds(frame["Time"])
-    if not np.isfinite(wall).all():
-        row = int(np.flatnonzero(~np.isfinite(wall))[0])
-        raise LogFormatError(f"{path}: {origin.at(row)}, column 'Time' is not a date and time")
-    t = wall - wall0 + wall_to_t
-    keep = np.concatenate([[True], np.diff(t) > 0])
-    return pd.DataFrame(
-        {"t": t[keep], "speed": frame["Speed (MPH)"].to_numpy(dtype=float)[keep] * _MPH}
-    )
-
-
-def _can_lag(t: np.ndarray, forward_force: np.ndarray, speed: pd.DataFrame) -> float:
-    """Lag (s) of the CAN speed behind the IMU: the shift maximising the correlation of its rate
-    with the forward specific force (both 1-s means), searched over ±2 s in 0.05-s steps."""
-    step = 0.05
-    grid = np.arange(t[0] + 3.0, t[-1] - 3.0, step)
-    if grid.size < 100:
-        return 0.0
-    kernel = np.ones(round(1.0 / step)) / round(1.0 / step)
-    force = np.convolve(np.interp(grid, t, forward_force), kernel, mode="same")
-    lags = np.arange(-2.0, 2.0 + step / 2, step)
-    scores = []
-    for lag in lags:
-        rate = np.gradient(np.interp(grid + lag, speed["t"], speed["speed"]), grid)
-        scores.append(np.corrcoef(force, np.convolve(rate, kernel, mode="same"))[0, 1])
-    return float(lags[int(np.nanargmax(scores))])
