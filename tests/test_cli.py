@@ -168,7 +168,6 @@ def test_demo_calibrates_on_one_drive_and_scores_another(tmp_path, capsys) -> No
         assert label in out
     assert "6/6 found, 0 false" in out
     assert (tmp_path / "report.html").is_file() and (tmp_path / "fig11_speed.png").is_file()
-    assert (tmp_path / "report.html").is_file() and (tmp_path / "fig11_speed.png").is_file()
 
 
 def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
@@ -228,6 +227,10 @@ def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
     } <= names
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 9 and "Settings used" in page
+    assert "against truth.csv (simulated, at 1 Hz)" in printed
+    full = tmp_path / "full"
+    assert main(["-q", "run", str(drive_dir), "--full-rate", "--out", str(full)]) == 0
+    assert "against truth.csv (simulated, at every sample (20 Hz))" in capsys.readouterr().out
     assert (
         main(
             [

@@ -169,3 +169,35 @@ def test_mounting_is_estimated_from_the_drive() -> None:
     assert 0.0 <= m.down_uncertainty_deg < 0.5 and 0.0 <= m.forward_uncertainty_deg < 1.0
     with pytest.raises(FuzzynavError, match="no stop"):
         estimate_mounting(drive.log, np.zeros(len(drive.log), bool))
+
+
+def test_score_against_truth_at_1_hz_or_at_every_sample() -> None:
+    """Truth at 4 Hz over 0-2 s; the estimate's heading is 10° off at 0.25 s only, its speed
+    +1 m/s at whole seconds only. At 1 Hz (t = 0, 1, 2) the heading error vanishes and the speed
+    error is +1 at each epoch; at every sample each appears in its own 1 or 3 of 9 samples."""
+    from fuzzynav.scoring import score
+
+    t = np.arange(0.0, 2.01, 0.25)
+    truth = pd.DataFrame(
+        {
+            "t": t,
+            "roll": 0.0,
+            "pitch": 0.0,
+            "yaw": np.radians(179.0),
+            "speed": 5.0,
+            "north": 5.0 * t,
+            "east": 0.0,
+        }
+    )
+    estimates = truth.copy()
+    estimates.loc[1, "yaw"] = np.radians(-171.0)  # 10° past ±180°
+    whole = np.isclose(t % 1.0, 0.0)
+    estimates.loc[whole, "speed"] = 6.0
+    at_1hz = score(estimates, truth)
+    assert at_1hz.heading_max_deg == pytest.approx(0.0, abs=1e-9)
+    assert at_1hz.speed_mean == pytest.approx(1.0) and at_1hz.speed_std == pytest.approx(0.0)
+    every = score(estimates, truth, rate_hz=None)
+    assert every.heading_max_deg == pytest.approx(10.0)
+    assert every.heading_mean_deg == pytest.approx(10.0 / 9)
+    assert every.speed_mean == pytest.approx(3.0 / 9)
+    assert every.final_position == pytest.approx(0.0) and every.distance == pytest.approx(10.0)

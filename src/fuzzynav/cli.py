@@ -205,6 +205,12 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--calibration", type=Path, help="calibration TOML from 'fuzzynav calibrate'")
     run.add_argument("--config", type=Path, help="settings TOML (see 'fuzzynav settings --dump')")
     run.add_argument("--out", type=Path, required=True, help="output directory")
+    run.add_argument(
+        "--full-rate",
+        action="store_true",
+        help="score against a simulated truth at every sample instead of at 1 Hz (the paper's "
+        "DGPS rate)",
+    )
     run.set_defaults(handler=_cmd_run)
 
     cal = commands.add_parser(
@@ -254,6 +260,12 @@ def _build_parser() -> argparse.ArgumentParser:
         type=Path,
         default=Path("fuzzynav-demo"),
         help="output directory (default ./fuzzynav-demo)",
+    )
+    demo.add_argument(
+        "--full-rate",
+        action="store_true",
+        help="score against a simulated truth at every sample instead of at 1 Hz (the paper's "
+        "DGPS rate)",
     )
     demo.set_defaults(handler=_cmd_demo)
     return parser
@@ -368,7 +380,9 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
         "fuzzynav demo: the paper's drive, simulated (mt9 grade)",
         console,
     )
-    fused, base = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
+    rate = None if args.full_rate else 1.0
+    fused = score(result.estimates, drive.truth, rate_hz=rate)
+    base = score(result.baseline, drive.truth, rate_hz=rate)
     t = drive.truth["t"].to_numpy()
     stops = stop_scores(
         t, drive.truth["moving"].to_numpy() == 0, result.estimates["moving"].to_numpy() == 0
@@ -382,8 +396,9 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
         ("pitch error std", "deg", fused.pitch_std_deg, base.pitch_std_deg, float("nan")),
     ]
     console.result(
-        f"paper scenario ({t[-1]:.0f} s, {fused.distance:.0f} m), mt9 grade, errors vs truth at "
-        f"1 Hz; calibrated on a separate calibration drive of the same installation"
+        f"paper scenario ({t[-1]:.0f} s, {fused.distance:.0f} m), mt9 grade, errors vs truth "
+        f"{_at(args.full_rate, drive.log)}; calibrated on a separate calibration drive of the "
+        "same installation"
     )
     console.result(f"{'':26s}{'fused':>10s}{'gyro only':>12s}{'paper':>9s}")
     for label, unit, a, b, paper in rows:
@@ -506,9 +521,12 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     if truth is not None and len(truth) == len(result.estimates):
         from fuzzynav.scoring import score
 
-        fused, base = score(result.estimates, truth), score(result.baseline, truth)
+        rate = None if args.full_rate else 1.0
+        fused = score(result.estimates, truth, rate_hz=rate)
+        base = score(result.baseline, truth, rate_hz=rate)
         console.result(
-            f"against truth.csv (simulated): pitch error std {fused.pitch_std_deg:.3f} deg "
+            f"against truth.csv (simulated, {_at(args.full_rate, log)}): "
+            f"pitch error std {fused.pitch_std_deg:.3f} deg "
             f"(gyro only {base.pitch_std_deg:.3f}), roll error std {fused.roll_std_deg:.3f} deg "
             f"(gyro only {base.roll_std_deg:.3f}), heading error std {fused.heading_std_deg:.3f} "
             f"deg, speed error std {fused.speed_std:.3f} m/s"
@@ -516,6 +534,11 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     files += _report(args.out, log, result, evaluation, truth, f"fuzzynav run: {args.log}", console)
     console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
+
+
+def _at(full_rate: bool, log) -> str:
+    """Where errors against truth are taken, for a person to read."""
+    return f"at every sample ({log.metadata.rate_hz:g} Hz)" if full_rate else "at 1 Hz"
 
 
 def _truth_beside(path: Path):
