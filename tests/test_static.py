@@ -126,7 +126,7 @@ def test_eq_6_correction() -> None:
 
 
 def test_heading_closure_removes_a_linear_drift_and_wraps() -> None:
-    from fuzzynav.estimator.attitude import close_heading_on_stops
+    from fuzzynav.estimator.smoothing import close_heading_on_stops
 
     t = np.arange(0.0, 30.0, 0.1)  # stopped 0-10 s, moving 10-20 s, stopped 20-30 s
     true = np.where(t < 10.0, 3.1, np.where(t < 20.0, 3.1 + 0.01 * (t - 10.0), 3.2))

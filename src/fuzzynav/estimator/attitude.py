@@ -58,12 +58,12 @@ class AttitudeSettings:
         first segment uncompensated: 36° of heading drift in the first 52 s of the real drive).
     heading_closure : bool
         Beyond the paper (batch): a moving segment that ends at a stop whose magnetometer heading
-        is usable arrives there with the gyro drift eq. 13's compensation left over; that
-        mismatch is spread over the segment in proportion to the time since it began, so the
-        heading meets the stop instead of jumping to it (``paper`` scenario, mt9, seeds 1-10:
-        heading error std 0.60° → 0.44°). Pitch is not closed this way: its error comes in
-        steps at turns (eq. 2's sin φ ω_z term) rather than growing with time, and spreading it
-        raised the speed error std from 0.71 to 0.89 m/s.
+        is usable arrives there with the gyro drift eq. 13's compensation left over; the
+        mismatch is spread back over the segment (:mod:`fuzzynav.estimator.smoothing`), so the
+        heading meets the stop instead of jumping to it.
+    pitch_speed_closure : bool
+        Beyond the paper (batch): likewise for pitch, given both its mismatch with the stop's
+        static pitch and the speed eq. 7 reaches at a stop where the vehicle is at rest.
     """
 
     full_euler: bool = False
@@ -74,6 +74,7 @@ class AttitudeSettings:
     centripetal_correction: bool = True
     error_rate_source: str = "bracketing"
     heading_closure: bool = True
+    pitch_speed_closure: bool = True
 
     def __post_init__(self) -> None:
         if self.error_rate_source not in ("bracketing", "latest"):
@@ -133,31 +134,6 @@ def _roll_through_turns(
             roll[a : b + 1] = np.interp(
                 t[a : b + 1], [t[a - 1], t[min(b + 1, n - 1)]], [before, after]
             )
-
-
-def close_heading_on_stops(
-    t: NDArray[np.float64],
-    yaw: NDArray[np.float64],
-    moving: list[tuple[int, int]],
-    arrivals: dict[int, float],
-) -> None:
-    """Spread each moving segment's heading mismatch with the stop it arrives at over it.
-
-    ``yaw`` (n,) rad is changed in place. ``moving`` holds the moving runs ``(first, last)``;
-    ``arrivals`` maps the first sample of a used stop to its magnetometer heading (rad; NaN: not
-    usable). For a run ending just before such a stop, the mismatch δ = yaw[last] − heading
-    (wrapped to ±π) is removed as δ·(t − t₀)/(t_last − t₀), t₀ the stop sample before the run
-    (or the log's first sample).
-    """
-    for first, last in moving:
-        heading = arrivals.get(last + 1, math.nan)
-        origin = max(first - 1, 0)
-        if not math.isfinite(heading) or t[last] <= t[origin]:
-            continue
-        mismatch = math.remainder(yaw[last] - heading, 2.0 * math.pi)
-        yaw[first : last + 1] -= (
-            mismatch * (t[first : last + 1] - t[origin]) / (t[last] - t[origin])
-        )
 
 
 def _widen(mask: NDArray[np.bool_], margin: int) -> NDArray[np.bool_]:

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.estimator.attitude import close_heading_on_stops, moving_average, moving_segment
+from fuzzynav.estimator.attitude import moving_average, moving_segment
 from fuzzynav.estimator.baseline import gyro_only
 from fuzzynav.estimator.calibration import Calibration, expected_field_for
 from fuzzynav.estimator.deadreckoning import dead_reckon
@@ -27,6 +27,7 @@ from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.motion import decide_motion
 from fuzzynav.estimator.settings import EstimatorSettings
+from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
 from fuzzynav.estimator.startup import initial_attitude, initial_speed
 from fuzzynav.estimator.static import StopSolution, solve_stop
 from fuzzynav.rotations import wrap_angle
@@ -203,6 +204,25 @@ def estimate(
     for _ in range(passes):  # the second pass removes ω_z·V (first-pass speed) from f_y
         attitude, turning, gravity = _fused_attitude(
             t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
+        )
+        speed, north, east = dead_reckon(
+            t,
+            acc[:, 0],
+            attitude[:, 1],
+            attitude[:, 2],
+            gravity,
+            stopped,
+            settings.dead_reckoning.non_negative_speed,
+            v0,
+        )
+    if settings.attitude.pitch_speed_closure and solutions:
+        arrivals = {s.start: s.pitch for s in solutions if s.used}
+
+        def unclamped(pitch: NDArray[np.float64]) -> NDArray[np.float64]:
+            return dead_reckon(t, acc[:, 0], pitch, attitude[:, 2], gravity, stopped, False, v0)[0]
+
+        close_pitch_and_speed_on_stops(
+            t, attitude[:, 1], intervals(~stopped), arrivals, unclamped, gravity
         )
         speed, north, east = dead_reckon(
             t,

@@ -54,8 +54,8 @@ class EstimatorSettings:
     @classmethod
     def paper(cls) -> EstimatorSettings:
         """The paper's method: no onset backdating, no centripetal correction of f_y, roll
-        interpolated across turns, the latest stop's error rate from every stop, no heading
-        closure (the defaults go beyond the paper on these points; docs/estimator.md says why and
+        interpolated across turns, the latest stop's error rate from every stop, no closure on
+        the stops (the defaults go beyond the paper on these points; docs/estimator.md says why and
         by how much). Where the paper is silent (how rule 4 and rule 2 combine, the start-up of
         a log that starts moving) the defaults stay."""
         return cls(
@@ -66,6 +66,7 @@ class EstimatorSettings:
                 roll_during_turns="interpolate",
                 error_rate_source="latest",
                 heading_closure=False,
+                pitch_speed_closure=False,
             ),
         )
 

@@ -1,0 +1,96 @@
+"""Batch smoothing of the moving segments on the stops they arrive at (beyond the paper).
+
+A moving segment that ends at a stop arrives there with errors the stop then reveals: the gyro
+heading differs from the stop's magnetometer heading, the gyro pitch from the stop's
+accelerometer pitch, and the dead-reckoned speed is not zero. Modelling the attitude error as a
+random walk from the stop the segment began at (the gyro's angle random walk and bias drift,
+the steps a roll error makes through a turn), its conditional mean given those end
+measurements spreads them back over the segment:
+
+* **heading**, given its mismatch δψ(T) alone: the Brownian bridge, δψ̂(t) = δψ(T)·t/T;
+* **pitch and speed**, given the pitch mismatch δθ(T) and the speed V̂(T) the unclamped eq. 7
+  reaches (the vehicle is at rest, so V̂(T) = −g ∫ δθ dt): with Cov(δθ(t), δθ(T)) ∝ t and
+  Cov(δθ(t), −g∫δθ) ∝ −g(tT − t²/2), δθ̂(t) is a quadratic in t that meets both, and the
+  random walk's intensity cancels, so nothing is tuned.
+
+t is the time since the stop sample before the segment (or since the log's first sample).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def close_heading_on_stops(
+    t: NDArray[np.float64],
+    yaw: NDArray[np.float64],
+    moving: list[tuple[int, int]],
+    arrivals: dict[int, float],
+) -> None:
+    """Spread each moving segment's heading mismatch with the stop it arrives at over it.
+
+    ``yaw`` (n,) rad is changed in place. ``moving`` holds the moving runs ``(first, last)``;
+    ``arrivals`` maps the first sample of a used stop to its magnetometer heading (rad; NaN: not
+    usable). For a run ending just before such a stop, the mismatch δ = yaw[last] − heading
+    (wrapped to ±π) is removed as δ·t/T.
+    """
+    for first, last in moving:
+        heading = arrivals.get(last + 1, math.nan)
+        origin = max(first - 1, 0)
+        if not math.isfinite(heading) or t[last] <= t[origin]:
+            continue
+        mismatch = math.remainder(yaw[last] - heading, 2.0 * math.pi)
+        yaw[first : last + 1] -= (
+            mismatch * (t[first : last + 1] - t[origin]) / (t[last] - t[origin])
+        )
+
+
+def pitch_correction(
+    tau: NDArray[np.float64], pitch_mismatch: float, end_speed: float, gravity: float
+) -> NDArray[np.float64]:
+    """δθ̂ (rad) at times ``tau`` (s since the segment began, the last one its end T) given the
+    pitch mismatch δθ(T) (rad) and the unclamped end speed V̂(T) (m/s) of a vehicle at rest.
+
+    The conditional mean of a random walk δθ from 0 given δθ(T) and −g∫₀ᵀδθ dt = V̂(T).
+    """
+    duration = float(tau[-1])
+    g = gravity
+    gram = np.array(
+        [
+            [duration, -g * duration**2 / 2.0],
+            [-g * duration**2 / 2.0, g**2 * duration**3 / 3.0],
+        ]
+    )
+    weights = np.linalg.solve(gram, [pitch_mismatch, end_speed])
+    return weights[0] * tau - weights[1] * g * (tau * duration - tau**2 / 2.0)
+
+
+def close_pitch_and_speed_on_stops(
+    t: NDArray[np.float64],
+    pitch: NDArray[np.float64],
+    moving: list[tuple[int, int]],
+    arrivals: dict[int, float],
+    unclamped_speed: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    gravity: NDArray[np.float64],
+    iterations: int = 2,
+) -> None:
+    """Correct ``pitch`` (n,) rad in place so each segment meets its stop's pitch and speed 0.
+
+    ``arrivals`` maps the first sample of a used stop to its static pitch (rad);
+    ``unclamped_speed(pitch)`` is eq. 7 without the non-negative clamp (m/s, per sample);
+    ``gravity`` (n,) m/s². Eq. 7 is nonlinear in θ (sin θ), so the linear correction is
+    repeated ``iterations`` times.
+    """
+    closable = [(a, b) for a, b in moving if b + 1 in arrivals and t[b] > t[max(a - 1, 0)]]
+    for _ in range(iterations):
+        speed = unclamped_speed(pitch)
+        for first, last in closable:
+            origin = max(first - 1, 0)
+            tau = t[first : last + 1] - t[origin]
+            pitch[first : last + 1] -= pitch_correction(
+                tau, pitch[last] - arrivals[last + 1], float(speed[last]), float(gravity[last])
+            )

@@ -1,0 +1,54 @@
+"""The closures on the stops (estimator/smoothing.py) against hand-computed cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fuzzynav.estimator.smoothing import close_pitch_and_speed_on_stops, pitch_correction
+
+G = 9.80665
+
+
+def test_a_linear_pitch_drift_is_recovered_exactly() -> None:
+    """δθ = r·t gives δθ(T) = rT and V̂(T) = −g r T²/2: the correction is r·t itself."""
+    tau = np.linspace(0.0, 40.0, 401)
+    r = 0.002  # rad/s
+    correction = pitch_correction(tau, r * 40.0, -G * r * 40.0**2 / 2.0, G)
+    np.testing.assert_allclose(correction, r * tau, atol=1e-12)
+
+
+def test_the_correction_meets_the_pitch_and_the_speed_at_the_stop() -> None:
+    tau = np.linspace(0.0, 60.0, 60_001)
+    correction = pitch_correction(tau, np.radians(-1.0), 4.0, G)
+    assert correction[0] == 0.0
+    assert correction[-1] == pytest.approx(np.radians(-1.0), abs=1e-12)
+    speed_error = -G * np.trapezoid(correction, tau)
+    assert speed_error == pytest.approx(4.0, rel=1e-6)
+
+
+def test_a_segment_between_stops_is_closed_on_both() -> None:
+    """A bump of pitch error (random-walk-like, up and back) makes eq. 7's speed end at −7 m/s;
+    the closed pitch brings the unclamped speed to 0 and the pitch to the stop's at the end."""
+    t = np.arange(0.0, 80.0, 0.1)
+    moving = (t > 10.0) & (t < 70.0)
+    first, last = np.flatnonzero(moving)[[0, -1]]
+    true_pitch = np.full(t.size, 0.02)
+    error = np.where(moving, np.radians(1.5) * np.sin(np.pi * (t - 10.0) / 60.0) ** 2, 0.0)
+    pitch = true_pitch + error
+    force_x = G * np.sin(true_pitch)  # true speed stays 0 ... and eq. 7 should say so
+    gravity = np.full(t.size, G)
+
+    def unclamped(p):
+        accel = force_x - G * np.sin(p)
+        v = np.concatenate([[0.0], np.cumsum(0.5 * (accel[1:] + accel[:-1]) * 0.1)])
+        return np.where(moving, v - v[first - 1], 0.0)
+
+    assert unclamped(pitch)[last] < -7.0
+    close_pitch_and_speed_on_stops(t, pitch, [(first, last)], {last + 1: 0.02}, unclamped, gravity)
+    assert abs(unclamped(pitch)[last]) < 1e-3
+    assert pitch[last] == pytest.approx(0.02, abs=1e-6)
+    # δθ(T) = 0 makes the correction a parabola t(T − t) of the bump's area A·T/2, so its peak
+    # is 3A/4: a quarter of the bump's peak A is left at mid-segment
+    left = np.abs(pitch - true_pitch)[moving].max()
+    assert left == pytest.approx(0.25 * np.radians(1.5), rel=0.02)
