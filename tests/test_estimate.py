@@ -29,9 +29,10 @@ def test_fused_beats_the_gyro_only_baseline_by_a_wide_margin(paper_run) -> None:
     fused, base = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
     assert abs(fused.heading_mean_deg) < 1.0 and fused.heading_std_deg < 1.5
     assert fused.heading_std_deg * 5 < base.heading_std_deg
-    assert fused.speed_std < 1.0 and fused.speed_std * 5 < base.speed_std
+    # seeds 1-10 (benchmarks/accuracy.py): speed std 0.15-0.69 m/s, final position 6-30 m
+    assert fused.speed_std < 0.7 and fused.speed_std * 5 < base.speed_std
     assert abs(fused.speed_mean) * 5 < abs(base.speed_mean)
-    assert fused.final_position < 120.0 and fused.final_position * 5 < base.final_position
+    assert fused.final_position < 40.0 and fused.final_position * 5 < base.final_position
 
 
 def test_every_true_stop_is_detected_and_no_false_stop(paper_run) -> None:

@@ -80,6 +80,8 @@ def test_uncalibrated_magnetometer_is_reported_and_fusion_beats_the_baseline(dri
     assert fused.heading_rms_deg < base.heading_rms_deg / 5
     assert fused.speed_rms < base.speed_rms / 5
     assert fused.final_position < base.final_position / 5
+    # the closure on the stops: speed error RMS 4.9 m/s against CAN (9.4 without it)
+    assert fused.speed_rms < 6.0
 
 
 def test_the_drive_cannot_calibrate_its_magnetometer(cloudpose_dir: Path, tmp_path: Path) -> None:

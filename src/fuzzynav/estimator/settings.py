@@ -127,27 +127,35 @@ class EstimatorSettings:
 
 
 def _field_docs(cls: type) -> dict[str, str]:
-    """First description line of each parameter in a numpydoc ``Parameters`` section."""
+    """First sentence of each parameter's description in a numpydoc ``Parameters`` section."""
     import inspect
 
     lines = inspect.getdoc(cls).splitlines() if inspect.getdoc(cls) else []
-    docs, current = {}, None
+    texts: dict[str, list[str]] = {}
+    current: list[str] = []
     for line in lines:
         if line and not line.startswith(" ") and " : " in line:
-            current = line.split(" : ")[0].strip()
-            for name in current.split(","):
-                docs.setdefault(name.strip(), "")
-            continue
-        if current and line.startswith("    ") and line.strip():
-            for name in current.split(","):
-                if not docs[name.strip()]:
-                    docs[name.strip()] = line.strip()
-            current = None
+            current = [name.strip() for name in line.split(" : ")[0].split(",")]
+            for name in current:
+                texts.setdefault(name, [])
+        elif current and line.startswith("    ") and line.strip():
+            for name in current:
+                texts[name].append(line.strip())
+        elif not line.startswith(" "):
+            current = []
+    import re
+
+    sentence_end = re.compile(r"\.\s+(?=[A-Z])")  # not "eq. 13", not "e.g. the"
+    docs = {}
+    for name, words in texts.items():
+        text = " ".join(words)
+        end = sentence_end.search(text)
+        docs[name] = text[: end.start() + 1] if end else text
     return docs
 
 
 def settings_toml(settings: EstimatorSettings) -> str:
-    """The settings as TOML, each value with its docstring's first line (units) as a comment."""
+    """The settings as TOML, each value with its docstring's first sentence (units) as a comment."""
     data = settings.to_dict()
     out = ["# fuzzynav estimator settings (load with --config); units are in the comments", ""]
     out.append(f"min_rate_hz = {tomli_w.dumps({'v': data.pop('min_rate_hz')})[4:].strip()}")
