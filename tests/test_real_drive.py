@@ -133,6 +133,8 @@ def test_run_command_prints_the_metrics_table_and_writes_the_report(
         == 0
     )
     assert (out / "report.html").is_file() and (out / "metrics.json").is_file()
+    page = (out / "report.html").read_text()
+    assert "Read as: iOS SensorLog export" in page and "standstills (18-45 s) held at 0" in page
 
 
 def test_bad_sensorlog_and_can_files_give_one_line_errors(

@@ -492,6 +492,8 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     console.expect(3 + (args.mounting == "auto"))
     console.progress(f"reading {args.log}")
     log, _ = _read(args, console)
+    if log.metadata.description:
+        console.result(f"read: {log.metadata.description}")
     settings = _settings(args.config)
     calibration = Calibration.load(args.calibration) if args.calibration else None
     if calibration is not None and calibration.mounting is not None and args.mounting is None:

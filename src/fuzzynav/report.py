@@ -273,7 +273,7 @@ def write_report(
     ax.grid(alpha=0.3)
     done(fig, "track", "Track on a north/east map with the stops")
 
-    page = _html(title, figures, result, evaluation)
+    page = _html(title, figures, result, evaluation, log.metadata.description)
     report = directory / "report.html"
     write_text_atomic(report, page)
     return [path for *_, path in figures] + [report]
@@ -289,7 +289,7 @@ def _speed_reference(log, truth) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
-def _html(title: str, figures, result, evaluation) -> str:
+def _html(title: str, figures, result, evaluation, description: str = "") -> str:
     from fuzzynav.estimator.settings import settings_toml
 
     parts = [
@@ -302,6 +302,8 @@ def _html(title: str, figures, result, evaluation) -> str:
         "padding:1em;overflow:auto;font-size:80%}</style></head><body>",
         f"<h1>{html.escape(title)}</h1>",
     ]
+    if description:
+        parts.append(f"<p>Read as: {html.escape(description)}.</p>")
     if evaluation is not None:
         fused = evaluation.fused.as_dict()
         base = evaluation.baseline.as_dict() if evaluation.baseline else {}
