@@ -65,3 +65,9 @@ def test_read_can_speed_holds_the_standstill_and_keeps_the_rest(tmp_path) -> Non
     assert v[t == 29.5][0] == pytest.approx(0.5 * 1.25 * MPH, abs=1e-3)  # then up to the reading
     driving = (t < 10.0) | (t >= 30.0)
     np.testing.assert_allclose(v[driving], mph[driving] * MPH, atol=1e-5)  # µs wall clock
+
+
+def test_a_position_with_gaps_is_no_evidence_and_no_error() -> None:
+    t, mph, position = _export(creeping=True)
+    position[0:200] = np.nan  # no fix at the ramp's start: the position cannot tell
+    assert [(t[a], t[b]) for a, b in standstill_ramps(t, mph, position)] == [(10.0, 30.0)]

@@ -160,3 +160,11 @@ def test_bad_sensorlog_and_can_files_give_one_line_errors(
     pd.DataFrame({"Time": ["2018-04-08 10:31:37"], "Speed": [1.0]}).to_csv(can, index=False)
     with pytest.raises(LogFormatError, match=r"CAN column 'Speed \(MPH\)' is missing"):
         read(tmp_path / "ok.csv", can=can)
+    pd.DataFrame({"Time": [], "Speed (MPH)": []}).to_csv(can, index=False)
+    with pytest.raises(LogFormatError, match="the CAN file has 0 data rows"):
+        read(tmp_path / "ok.csv", can=can)
+    other_day = pd.read_csv(cloudpose_dir / "dataset1_car.csv", nrows=300)
+    other_day["Time"] = other_day["Time"].str.replace("2018-04-08", "2018-04-09")
+    other_day.to_csv(can, index=False)
+    with pytest.raises(LogFormatError, match="do not overlap the log .* is it the same drive"):
+        read(tmp_path / "ok.csv", can=can)

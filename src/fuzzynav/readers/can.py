@@ -58,19 +58,29 @@ def read_can_speed(
     """
     frame, origin = read_table(path)
     require_columns(frame, ["Time", "Speed (MPH)"], origin, what="CAN")
+    if len(frame) < 2:
+        raise LogFormatError(
+            f"{path}: the CAN file has {len(frame)} data rows; a speed needs 2 or more"
+        )
     require_numeric_finite(frame, ["Speed (MPH)"], origin)
     wall = wall_seconds(frame["Time"])
     if not np.isfinite(wall).all():
         row = int(np.flatnonzero(~np.isfinite(wall))[0])
         raise LogFormatError(f"{path}: {origin.at(row)}, column 'Time' is not a date and time")
     can_t = wall - wall0 + wall_to_t
+    if can_t.max() <= t[0] or can_t.min() >= t[-1]:
+        clock = [pd.Timestamp(w, unit="s").strftime("%Y-%m-%d %H:%M:%S") for w in wall[[0, -1]]]
+        start = pd.Timestamp(wall0 - wall_to_t + t[0], unit="s").strftime("%Y-%m-%d %H:%M:%S")
+        raise LogFormatError(
+            f"{path}: the CAN times ({clock[0]} to {clock[1]}) do not overlap the log "
+            f"({start} + {t[-1] - t[0]:.0f} s); is it the same drive?"
+        )
     keep = np.concatenate([[True], np.diff(can_t) > 0])
     mph = frame["Speed (MPH)"].to_numpy(dtype=float)[keep]
     can_t = can_t[keep]
     position = None
-    if _LAT in frame.columns and _LON in frame.columns:
-        require_numeric_finite(frame, [_LAT, _LON], origin)
-        position = frame[[_LAT, _LON]].to_numpy(dtype=float)[keep]
+    if _LAT in frame.columns and _LON in frame.columns:  # evidence only: gaps are no error
+        position = frame[[_LAT, _LON]].apply(pd.to_numeric, errors="coerce").to_numpy()[keep]
     ramps = standstill_ramps(can_t, mph, position)
     for first, last in ramps:
         mph[first:last] = np.interp(
@@ -96,8 +106,9 @@ def standstill_ramps(
 
     ``first`` is the 0 reading, ``last`` the first reading after the standstill; the samples in
     between lie on the straight line between them within the export's rounding for at least
-    2 s. With ``position`` (lat, lon in degrees) the logger must also have moved less than half
-    the distance the ramp implies.
+    2 s. With ``position`` (lat, lon in degrees; NaN where the logger had none) the logger must
+    also have moved less than half the distance the ramp implies, where it recorded a position
+    at both ends.
     """
     spans = []
     starts = np.flatnonzero((mph[:-1] <= _ROUNDING_MPH / 2) & (mph[1:] > mph[:-1]))
@@ -107,7 +118,7 @@ def standstill_ramps(
             last += 1
         if t[last] - t[first] < _MIN_RAMP_S:
             continue
-        if position is not None:
+        if position is not None and np.isfinite(position[[first, last]]).all():
             implied = 0.5 * (mph[first] + mph[last]) * MPH * (t[last] - t[first])
             if _moved(position[first], position[last]) >= 0.5 * implied:
                 continue
