@@ -97,8 +97,11 @@ def test_no_reference_or_no_overlap() -> None:
     ref = pd.DataFrame(
         {"t": [100.0, 101.0], "north": 0.0, "east": 0.0, "speed": 0.0, "course": 0.0}
     )
-    with pytest.raises(FuzzynavError, match="does not overlap"):
-        evaluate(est, _log(ref, 50))
+    with pytest.raises(FuzzynavError, match=r"do not overlap the log's .* same drive"):
+        _log(ref, 50)  # refused as the log is read, before any estimation
+    log = _log(ref.assign(t=[1.0, 2.0]), 50)
+    with pytest.raises(FuzzynavError, match="does not overlap the estimates"):
+        evaluate(est[est["t"] > 3.0], log)  # estimates of another stretch
 
 
 def test_mounting_mapping_and_angles() -> None:

@@ -166,5 +166,5 @@ def test_bad_sensorlog_and_can_files_give_one_line_errors(
     other_day = pd.read_csv(cloudpose_dir / "dataset1_car.csv", nrows=300)
     other_day["Time"] = other_day["Time"].str.replace("2018-04-08", "2018-04-09")
     other_day.to_csv(can, index=False)
-    with pytest.raises(LogFormatError, match="do not overlap the log .* is it the same drive"):
+    with pytest.raises(LogFormatError, match=r"do not overlap the log .* is it the same drive"):
         read(tmp_path / "ok.csv", can=can)
