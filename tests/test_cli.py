@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import tomllib
@@ -168,6 +169,9 @@ def test_demo_calibrates_on_one_drive_and_scores_another(tmp_path, capsys) -> No
         assert label in out
     assert "6/6 found, 0 false" in out
     assert (tmp_path / "report.html").is_file() and (tmp_path / "fig11_speed.png").is_file()
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["truth"]["compared"] == "at 1 Hz" and metrics["speed_source"] == "GNSS speed"
+    assert (tmp_path / "errors.csv").is_file()
 
 
 def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
@@ -216,6 +220,7 @@ def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
     assert {
         "baseline.csv",
         "diagnostics.csv",
+        "errors.csv",
         "estimates.csv",
         "metrics.json",
         "stops.csv",
@@ -228,6 +233,16 @@ def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 9 and "Settings used" in page
     assert "against truth.csv (simulated, at 1 Hz)" in printed
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["truth"]["compared"] == "at 1 Hz"
+    assert (
+        metrics["truth"]["fused"]["pitch_std_deg"] < metrics["truth"]["baseline"]["pitch_std_deg"]
+    )
+    assert metrics["stops"]["per_stop"][0]["found"] and metrics["units"]["final_position"] == "m"
+    errors = pd.read_csv(out / "errors.csv")
+    assert len(errors) == metrics["fused"]["epochs"]
+    assert errors["position_error_m"].iloc[-1] == pytest.approx(metrics["fused"]["final_position"])
+    assert {"heading_error_deg", "baseline_speed_error_mps"} <= set(errors.columns)
     full = tmp_path / "full"
     assert main(["-q", "run", str(drive_dir), "--full-rate", "--out", str(full)]) == 0
     assert "against truth.csv (simulated, at every sample (20 Hz))" in capsys.readouterr().out

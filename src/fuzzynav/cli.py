@@ -411,7 +411,11 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     )
     for note in result.notes:
         console.result(f"note: {note}")
-    console.result(f"wrote the drives, calibration.toml and the estimates under {out}")
+    _write_metrics(out, evaluation, fused, base, _at(args.full_rate, drive.log))
+    console.result(
+        f"wrote the drives, calibration.toml, the estimates, metrics.json and errors.csv "
+        f"under {out}"
+    )
     if report:
         console.result(f"report: {report[0]}")
     return 0
@@ -483,9 +487,6 @@ def _metrics_table(evaluation) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace, console: Console) -> int:
-    import json
-
-    from fuzzynav.atomic import write_text_atomic
     from fuzzynav.estimator import Calibration, estimate
     from fuzzynav.evaluation import evaluate
 
@@ -515,12 +516,16 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     evaluation = None
     if log.reference is not None:
         evaluation = evaluate(result.estimates, log, baseline=result.baseline)
-        write_text_atomic(args.out / "metrics.json", json.dumps(evaluation.to_dict(), indent=2))
-        files.append(args.out / "metrics.json")
         for line in _metrics_table(evaluation):
             console.result(line)
     truth = _truth_beside(args.log)
-    if truth is not None and len(truth) == len(result.estimates):
+    if truth is not None and len(truth) != len(result.estimates):
+        console.result(
+            f"note: truth.csv beside the log ignored: {len(truth)} rows for "
+            f"{len(result.estimates)} samples"
+        )
+        truth = None
+    if truth is not None:
         from fuzzynav.scoring import score
 
         rate = None if args.full_rate else 1.0
@@ -533,9 +538,38 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
             f"(gyro only {base.roll_std_deg:.3f}), heading error std {fused.heading_std_deg:.3f} "
             f"deg, speed error std {fused.speed_std:.3f} m/s"
         )
+    else:
+        fused = base = None
+    files += _write_metrics(args.out, evaluation, fused, base, _at(args.full_rate, log))
     files += _report(args.out, log, result, evaluation, truth, f"fuzzynav run: {args.log}", console)
     console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
+
+
+def _write_metrics(out: Path, evaluation, fused, base, compared: str) -> list[Path]:
+    """metrics.json (against the reference and, with scores, the simulated truth) and errors.csv
+    (the errors at each reference fix); the files written."""
+    import json
+    from dataclasses import asdict
+
+    from fuzzynav.atomic import write_text_atomic
+    from fuzzynav.tables import write_table
+
+    metrics, files = {}, []
+    if evaluation is not None:
+        metrics = evaluation.to_dict()
+        files.append(write_table(evaluation.errors_table(), out / "errors.csv"))
+    if fused is not None:
+        metrics["truth"] = {
+            "compared": compared,
+            "fused": asdict(fused),
+            "baseline": asdict(base),
+            "units": "deg for *_deg, m/s for speed_*, m for final_position and distance",
+        }
+    if metrics:
+        write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2))
+        files.append(out / "metrics.json")
+    return files
 
 
 def _at(full_rate: bool, log) -> str:

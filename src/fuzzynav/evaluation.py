@@ -73,13 +73,53 @@ class Evaluation:
     distance: float
 
     def to_dict(self) -> dict:
+        """metrics.json: the metrics, their units, and each reference stop as a record."""
+        stops = asdict(self.stops)
+        stops["per_stop"] = [
+            {"t_start": a, "t_end": b, "found": hit, "detected_fraction": share}
+            for a, b, hit, share in self.stops.per_stop
+        ]
         return {
             "fused": self.fused.as_dict(),
             "baseline": self.baseline.as_dict() if self.baseline else None,
-            "stops": asdict(self.stops),
+            "stops": stops,
             "speed_source": self.speed_source,
             "distance_m": self.distance,
+            "units": UNITS,
         }
+
+    def errors_table(self) -> pd.DataFrame:
+        """errors.csv: the reference and the errors at each reference epoch, in the units a person
+        reads (heading in degrees, speed m/s, position m), fused and ``baseline_``."""
+        out = self.series.copy()
+        for column in [c for c in out.columns if c.startswith(("heading", "baseline_heading"))]:
+            out[column] = np.degrees(out[column])
+        names = {
+            "t": "t_s",
+            "heading_ref": "heading_ref_deg",
+            "speed_ref": "speed_ref_mps",
+            "north_ref": "north_ref_m",
+            "east_ref": "east_ref_m",
+        }
+        for prefix in ("", "baseline_"):
+            names |= {
+                f"{prefix}heading_error": f"{prefix}heading_error_deg",
+                f"{prefix}speed_error": f"{prefix}speed_error_mps",
+                f"{prefix}position_error": f"{prefix}position_error_m",
+            }
+        return out.rename(columns=names)
+
+
+UNITS = {
+    "heading_*_deg": "deg",
+    "speed_mean, speed_std, speed_rms": "m/s",
+    "final_position": "m",
+    "final_position_percent": "% of distance_m",
+    "epochs": "reference fixes compared",
+    "onset_latency_s, stop_latency_s, t_start, t_end": "s",
+    "precision, recall, f1, detected_fraction": "fraction of samples",
+    "distance_m": "m",
+}
 
 
 def reference_positions(reference: pd.DataFrame) -> NDArray[np.float64]:
@@ -113,6 +153,25 @@ def _interp_angle(t: NDArray, t_src: NDArray, angle: NDArray) -> NDArray:
     return wrap_angle(np.interp(t, t_src, np.unwrap(angle)))
 
 
+def _errors(
+    estimates: pd.DataFrame,
+    epochs: NDArray,
+    heading_ref: NDArray,
+    speed_ref: NDArray,
+    position_ref: NDArray,
+) -> list[tuple[str, NDArray]]:
+    """Heading (rad, wrapped), speed (m/s) and 2D position (m) errors at the epochs."""
+    t = estimates["t"].to_numpy()
+    yaw = _interp_angle(epochs, t, estimates["yaw"].to_numpy())
+    north = np.interp(epochs, t, estimates["north"].to_numpy())
+    east = np.interp(epochs, t, estimates["east"].to_numpy())
+    return [
+        ("heading_error", wrap_angle(yaw - heading_ref)),
+        ("speed_error", np.interp(epochs, t, estimates["speed"].to_numpy()) - speed_ref),
+        ("position_error", np.hypot(north - position_ref[:, 0], east - position_ref[:, 1])),
+    ]
+
+
 def _metrics(
     estimates: pd.DataFrame,
     epochs: NDArray,
@@ -121,14 +180,11 @@ def _metrics(
     position_ref: NDArray,
     distance: float,
 ) -> Metrics:
-    t = estimates["t"].to_numpy()
-    yaw = _interp_angle(epochs, t, estimates["yaw"].to_numpy())
+    errors = dict(_errors(estimates, epochs, heading_ref, speed_ref, position_ref))
     ok = np.isfinite(heading_ref)
-    heading = np.degrees(wrap_angle(yaw[ok] - heading_ref[ok]))
-    speed = np.interp(epochs, t, estimates["speed"].to_numpy()) - speed_ref
-    north = np.interp(epochs, t, estimates["north"].to_numpy())
-    east = np.interp(epochs, t, estimates["east"].to_numpy())
-    final = float(np.hypot(north[-1] - position_ref[-1, 0], east[-1] - position_ref[-1, 1]))
+    heading = np.degrees(errors["heading_error"][ok])
+    speed = errors["speed_error"]
+    final = float(errors["position_error"][-1])
     nan = float("nan")
     return Metrics(
         heading_mean_deg=float(heading.mean()) if heading.size else nan,
@@ -203,22 +259,19 @@ def evaluate(
         if t[b] - t[a] >= settings.min_stop_s:
             true_stopped[a : b + 1] = True
     stops = stop_scores(t, true_stopped, estimates["moving"].to_numpy() == 0)
-    yaw = _interp_angle(epochs, t, estimates["yaw"].to_numpy())
     series = pd.DataFrame(
         {
             "t": epochs,
             "heading_ref": heading_ref,
-            "heading_error": wrap_angle(yaw - heading_ref),
             "speed_ref": speed_ref,
-            "speed_error": np.interp(epochs, t, estimates["speed"].to_numpy()) - speed_ref,
             "north_ref": position_ref[:, 0],
             "east_ref": position_ref[:, 1],
-            "position_error": np.hypot(
-                np.interp(epochs, t, estimates["north"].to_numpy()) - position_ref[:, 0],
-                np.interp(epochs, t, estimates["east"].to_numpy()) - position_ref[:, 1],
-            ),
         }
     )
+    for prefix, solution in (("", estimates), ("baseline_", baseline)):
+        if solution is not None:
+            for name, values in _errors(solution, epochs, heading_ref, speed_ref, position_ref):
+                series[prefix + name] = values
     return Evaluation(
         fused=fused,
         baseline=base,
