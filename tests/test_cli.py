@@ -254,11 +254,16 @@ def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
                 str(drive_dir / "reference.csv"),
                 "--baseline",
                 str(out / "baseline.csv"),
+                "--out",
+                str(tmp_path / "scored"),
             ]
         )
         == 0
     )
     assert "final 2D position error (m)" in capsys.readouterr().out
+    scored = json.loads((tmp_path / "scored" / "metrics.json").read_text())
+    assert scored["fused"] == pytest.approx(metrics["fused"])
+    assert (tmp_path / "scored" / "errors.csv").is_file()
 
 
 def test_calibrate_refuses_a_drive_without_heading_diversity(tmp_path) -> None:

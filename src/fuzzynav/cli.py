@@ -235,6 +235,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "reference", type=Path, help="reference.csv (t, lat/lon or north/east, speed, course)"
     )
     ev.add_argument("--baseline", type=Path, help="baseline.csv to score beside it")
+    ev.add_argument("--out", type=Path, help="directory to write metrics.json and errors.csv to")
     ev.set_defaults(handler=_cmd_evaluate)
 
     st = commands.add_parser(
@@ -675,8 +676,13 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
         check_units=False,
         max_gap_periods=None,
     )
-    for line in _metrics_table(evaluate(estimates, log, baseline=baseline)):
+    evaluation = evaluate(estimates, log, baseline=baseline)
+    for line in _metrics_table(evaluation):
         console.result(line)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        files = _write_metrics(args.out, evaluation, None, None, "")
+        console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
 
 
