@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from fuzzynav.runs import intervals
+
 
 @dataclass(frozen=True)
 class MotionSettings:
@@ -78,7 +80,8 @@ class MotionSettings:
     settle_tolerance : float
         How close (m/s²) the mean of f_x over ``settle_window_s`` after a sample must come to the
         stop's median f_x (over its samples after ``max_settle_s``) for the vehicle to be at rest
-        there (default 0.1: about 6 σ of the 1-s mean at rest on the real drive).
+        there (default 0.1: 6-8 σ of the 1-s mean at rest on the real drive, 0.013-0.018 m/s²;
+        its largest excursion there is 0.06).
     settle_window_s : float
         The window (s) of that mean.
     max_settle_s : float
@@ -173,12 +176,11 @@ def _backdate(
     """
     rate = 1.0 / float(np.median(np.diff(t)))
     lag = round(settings.forward_jerk_timescale_s * rate)
-    starts = np.flatnonzero((state[1:] == 1) & (state[:-1] == 0)) + 1
     quiet = jerk <= settings.onset_jerk_level
-    for k in starts:
-        stop_start = k - 1
-        while stop_start > 0 and state[stop_start - 1] == 0:
-            stop_start -= 1
+    for stop_start, stop_end in intervals(state == 0):
+        k = stop_end + 1
+        if k >= state.size or state[k] != 1:
+            continue
         first = max(stop_start + 1, int(np.searchsorted(t, t[k] - settings.max_backdate_s)))
         run = quiet[first:k]
         j = first + (int(np.flatnonzero(run)[-1]) + 1 if run.any() else 0)
@@ -197,11 +199,9 @@ def _settle_stop_onsets(
     window = max(1, round(settings.settle_window_s * rate))
     longest = round(settings.max_settle_s * rate)
     cumulative = np.concatenate([[0.0], np.cumsum(force_x)])
-    onsets = np.flatnonzero((state[1:] == 0) & (state[:-1] == 1)) + 1
-    for k in onsets:
-        end = k
-        while end + 1 < state.size and state[end + 1] == 0:
-            end += 1
+    for k, end in intervals(state == 0):
+        if k == 0 or state[k - 1] != 1:  # the log's start, or after an undecided stretch
+            continue
         if end + 1 - (k + longest) < window:  # too short to know the force at rest
             continue
         at_rest = float(np.median(force_x[k + longest : end + 1]))
