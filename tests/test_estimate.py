@@ -143,7 +143,8 @@ def test_uncalibrated_magnetometer_is_reported_and_gyro_heading_carries_on() -> 
     offset[["mag_x", "mag_y", "mag_z"]] += 2660.0  # like the cloudpose phone
     log = SensorLog.from_frames(offset, reference=drive.log.reference, metadata=drive.log.metadata)
     result = estimate(log)
-    assert any("magnetometer not used" in note for note in result.notes)
+    (note,) = [note for note in result.notes if "magnetometer not used" in note]
+    assert "Calibrating it may help: fuzzynav calibrate (this drive covers 290°)" in note
     assert result.stops["heading"].isna().all()
     assert score(result.estimates, drive.truth).heading_std_deg < 5.0
 

@@ -72,7 +72,8 @@ def test_the_can_exports_ramps_across_standstills_are_held(drive) -> None:
 
 def test_uncalibrated_magnetometer_is_reported_and_fusion_beats_the_baseline(drive) -> None:
     log, result = drive
-    assert any("magnetometer not used" in note for note in result.notes)
+    (note,) = [note for note in result.notes if "magnetometer not used" in note]
+    assert "covers 180° of 360°, too little to calibrate the magnetometer from it" in note
     assert any("initial speed" in note for note in result.notes)
     evaluation = evaluate(result.estimates, log, baseline=result.baseline)
     assert evaluation.speed_source == "speed reference"

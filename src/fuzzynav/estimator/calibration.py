@@ -251,6 +251,11 @@ def calibrate(
     return calibration
 
 
+def heading_coverage_deg(yaw: NDArray[np.float64]) -> float:
+    """How much of the compass (deg of 360, in 10° bins) the headings ``yaw`` (rad) visit."""
+    return 10.0 * np.unique(np.floor(np.mod(np.degrees(yaw), 360.0) / 10.0)).size
+
+
 def _require_heading_diversity(log: SensorLog, stopped: NDArray[np.bool_] | None) -> None:
     """Refuse a drive whose gyro-integrated heading covers less than 270° (10° bins).
 
@@ -262,7 +267,7 @@ def _require_heading_diversity(log: SensorLog, stopped: NDArray[np.bool_] | None
     yaw = np.concatenate(
         [[0.0], np.cumsum(0.5 * (rate_z[1:] + rate_z[:-1] - 2 * bias) * np.diff(t))]
     )
-    coverage = 10.0 * np.unique(np.floor(np.mod(np.degrees(yaw), 360.0) / 10.0)).size
+    coverage = heading_coverage_deg(yaw)
     if coverage < MIN_HEADING_COVERAGE_DEG:
         raise FuzzynavError(
             f"{log.metadata.source}: too little heading diversity for a hard/soft-iron fit: the "

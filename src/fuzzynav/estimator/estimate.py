@@ -21,7 +21,12 @@ from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.attitude import moving_average, moving_segment
 from fuzzynav.estimator.baseline import gyro_only
-from fuzzynav.estimator.calibration import Calibration, expected_field_for
+from fuzzynav.estimator.calibration import (
+    MIN_HEADING_COVERAGE_DEG,
+    Calibration,
+    expected_field_for,
+    heading_coverage_deg,
+)
 from fuzzynav.estimator.deadreckoning import dead_reckon
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
@@ -187,12 +192,6 @@ def estimate(
         notes.append("no stop detected: gyro drift is not compensated")
     elif len(solutions) == 1 and solutions[0].start == 0 and solutions[0].end == len(t) - 1:
         notes.append("the vehicle never moved")
-    unusable = [s for s in solutions if s.used and mag is not None and not math.isfinite(s.heading)]
-    if unusable:
-        notes.append(
-            f"magnetometer not used at {len(unusable)} of {sum(s.used for s in solutions)} stops "
-            f"({unusable[0].heading_note}); heading carried by the drift-compensated gyros"
-        )
 
     v0, speed_note = initial_speed(log, bool(decision.moving[0]))
     if speed_note:
@@ -234,6 +233,9 @@ def estimate(
             settings.dead_reckoning.non_negative_speed,
             v0,
         )
+    unusable = [s for s in solutions if s.used and mag is not None and not math.isfinite(s.heading)]
+    if unusable:
+        notes.append(_unusable_magnetometer_note(unusable, solutions, attitude[:, 2], calibration))
     reported = attitude.copy()
     if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
         reported[:, 0] -= calibration.level_roll
@@ -314,6 +316,31 @@ def _fused_attitude(
     if settings.attitude.heading_closure:
         _close_heading(t, attitude, stopped, solutions)
     return attitude, turning, gravity
+
+
+def _unusable_magnetometer_note(
+    unusable: list[StopSolution],
+    solutions: list[StopSolution],
+    yaw: NDArray[np.float64],
+    calibration: Calibration | None,
+) -> str:
+    """Why the stops' magnetometer was not used, and whether this drive could calibrate it."""
+    note = (
+        f"magnetometer not used at {len(unusable)} of {sum(s.used for s in solutions)} stops "
+        f"({unusable[0].heading_note}); heading carried by the drift-compensated gyros"
+    )
+    if calibration is not None:
+        return note
+    coverage = heading_coverage_deg(yaw)
+    if coverage < MIN_HEADING_COVERAGE_DEG:
+        return (
+            f"{note}. This drive's heading covers {coverage:.0f}° of 360°, too little to "
+            f"calibrate the magnetometer from it ({MIN_HEADING_COVERAGE_DEG:.0f}° needed): "
+            "calibrate it on a drive with full circles (fuzzynav calibrate)"
+        )
+    return (
+        f"{note}. Calibrating it may help: fuzzynav calibrate (this drive covers {coverage:.0f}°)"
+    )
 
 
 def _close_heading(
