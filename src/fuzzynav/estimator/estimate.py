@@ -199,40 +199,35 @@ def estimate(
     passes = (
         2 if settings.attitude.centripetal_correction and not settings.attitude.full_euler else 1
     )
+
+    def reckon(
+        attitude: NDArray[np.float64],
+        gravity: NDArray[np.float64],
+        non_negative: bool = settings.dead_reckoning.non_negative_speed,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Eq. 7-9 on this attitude: speed, north, east."""
+        return dead_reckon(
+            t, acc[:, 0], attitude[:, 1], attitude[:, 2], gravity, stopped, non_negative, v0
+        )
+
     speed = None
     for _ in range(passes):  # the second pass removes ω_z·V (first-pass speed) from f_y
         attitude, turning, gravity = _fused_attitude(
             t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
         )
-        speed, north, east = dead_reckon(
-            t,
-            acc[:, 0],
-            attitude[:, 1],
-            attitude[:, 2],
-            gravity,
-            stopped,
-            settings.dead_reckoning.non_negative_speed,
-            v0,
-        )
+        speed, north, east = reckon(attitude, gravity)
     if settings.attitude.pitch_speed_closure and solutions:
         arrivals = {s.start: s.pitch for s in solutions if s.used}
 
         def unclamped(pitch: NDArray[np.float64]) -> NDArray[np.float64]:
-            return dead_reckon(t, acc[:, 0], pitch, attitude[:, 2], gravity, stopped, False, v0)[0]
+            return reckon(np.column_stack([attitude[:, 0], pitch, attitude[:, 2]]), gravity, False)[
+                0
+            ]
 
         close_pitch_and_speed_on_stops(
             t, attitude[:, 1], intervals(~stopped), arrivals, unclamped, gravity
         )
-        speed, north, east = dead_reckon(
-            t,
-            acc[:, 0],
-            attitude[:, 1],
-            attitude[:, 2],
-            gravity,
-            stopped,
-            settings.dead_reckoning.non_negative_speed,
-            v0,
-        )
+        speed, north, east = reckon(attitude, gravity)
     unusable = [s for s in solutions if s.used and mag is not None and not math.isfinite(s.heading)]
     if unusable:
         notes.append(_unusable_magnetometer_note(unusable, solutions, attitude[:, 2], calibration))
