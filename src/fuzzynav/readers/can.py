@@ -113,9 +113,7 @@ def standstill_ramps(
     spans = []
     starts = np.flatnonzero((mph[:-1] <= _ROUNDING_MPH / 2) & (mph[1:] > mph[:-1]))
     for first in starts:
-        last = first + 1
-        while last + 1 < t.size and _linear(t, mph, first, last + 1):
-            last += 1
+        last = _longest_line(t, mph, int(first))
         if t[last] - t[first] < _MIN_RAMP_S:
             continue
         if position is not None and np.isfinite(position[[first, last]]).all():
@@ -124,6 +122,22 @@ def standstill_ramps(
                 continue
         spans.append((int(first), int(last)))
     return spans
+
+
+def _longest_line(t: np.ndarray, v: np.ndarray, first: int) -> int:
+    """The last sample of the longest straight run from ``first`` (galloping, then bisection:
+    a run that is straight to some sample is straight to every one before it)."""
+    good, step = first + 1, 1
+    while good + step < t.size and _linear(t, v, first, good + step):
+        good, step = good + step, 2 * step
+    bad = min(good + step, t.size)
+    while bad - good > 1:
+        middle = (good + bad) // 2
+        if _linear(t, v, first, middle):
+            good = middle
+        else:
+            bad = middle
+    return good
 
 
 def _linear(t: np.ndarray, v: np.ndarray, first: int, last: int) -> bool:
