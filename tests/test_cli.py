@@ -232,6 +232,7 @@ def test_run_calibrate_evaluate_and_settings(tmp_path, capsys) -> None:
     } <= names
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 9 and "Settings used" in page
+    assert "Against the simulated truth (at 1 Hz)" in page and "pitch error std (deg)" in page
     assert "against truth.csv (simulated, at 1 Hz)" in printed
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["truth"]["compared"] == "at 1 Hz"

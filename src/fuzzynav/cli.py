@@ -372,6 +372,9 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.evaluation import evaluate
 
     evaluation = evaluate(result.estimates, drive.log, baseline=result.baseline)
+    rate = None if args.full_rate else 1.0
+    fused = score(result.estimates, drive.truth, rate_hz=rate)
+    base = score(result.baseline, drive.truth, rate_hz=rate)
     report = _report(
         out,
         drive.log,
@@ -380,10 +383,8 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
         drive.truth,
         "fuzzynav demo: the paper's drive, simulated (mt9 grade)",
         console,
+        (fused, base, _at(args.full_rate, drive.log)),
     )
-    rate = None if args.full_rate else 1.0
-    fused = score(result.estimates, drive.truth, rate_hz=rate)
-    base = score(result.baseline, drive.truth, rate_hz=rate)
     t = drive.truth["t"].to_numpy()
     stops = stop_scores(
         t, drive.truth["moving"].to_numpy() == 0, result.estimates["moving"].to_numpy() == 0
@@ -542,7 +543,9 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     else:
         fused = base = None
     files += _write_metrics(args.out, evaluation, fused, base, _at(args.full_rate, log))
-    files += _report(args.out, log, result, evaluation, truth, f"fuzzynav run: {args.log}", console)
+    scores = None if fused is None else (fused, base, _at(args.full_rate, log))
+    title = f"fuzzynav run: {args.log}"
+    files += _report(args.out, log, result, evaluation, truth, title, console, scores)
     console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
 
@@ -587,7 +590,7 @@ def _truth_beside(path: Path):
     return pd.read_csv(candidate) if candidate.is_file() else None
 
 
-def _report(out, log, result, evaluation, truth, title, console) -> list:
+def _report(out, log, result, evaluation, truth, title, console, truth_scores=None) -> list:
     """The HTML report and figures, or a note saying how to get them."""
     try:
         import matplotlib  # noqa: F401
@@ -597,7 +600,15 @@ def _report(out, log, result, evaluation, truth, title, console) -> list:
     from fuzzynav.report import write_report
 
     console.progress("drawing the report")
-    paths = write_report(out, log, result, evaluation=evaluation, truth=truth, title=title)
+    paths = write_report(
+        out,
+        log,
+        result,
+        evaluation=evaluation,
+        truth=truth,
+        title=title,
+        truth_scores=truth_scores,
+    )
     return [paths[-1]]
 
 

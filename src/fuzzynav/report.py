@@ -63,8 +63,12 @@ def write_report(
     evaluation=None,
     truth: pd.DataFrame | None = None,
     title: str = "fuzzynav report",
+    truth_scores: tuple | None = None,
 ) -> list[Path]:
-    """Write the figures (PNG) and ``report.html`` into ``directory``; return the paths."""
+    """Write the figures (PNG) and ``report.html`` into ``directory``; return the paths.
+
+    ``truth_scores`` = (fused, baseline, where compared), :class:`fuzzynav.scoring.Scores` against
+    a simulated truth, adds their table to the page."""
     plt = _pyplot()
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -273,7 +277,7 @@ def write_report(
     ax.grid(alpha=0.3)
     done(fig, "track", "Track on a north/east map with the stops")
 
-    page = _html(title, figures, result, evaluation, log.metadata.description)
+    page = _html(title, figures, result, evaluation, log.metadata.description, truth_scores)
     report = directory / "report.html"
     write_text_atomic(report, page)
     return [path for *_, path in figures] + [report]
@@ -289,7 +293,7 @@ def _speed_reference(log, truth) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
-def _html(title: str, figures, result, evaluation, description: str = "") -> str:
+def _html(title: str, figures, result, evaluation, description: str = "", truth_scores=None) -> str:
     from fuzzynav.estimator.settings import settings_toml
 
     parts = [
@@ -338,6 +342,27 @@ def _html(title: str, figures, result, evaluation, description: str = "") -> str
                     f"<td>{'yes' if hit else 'no'}</td><td>{100 * share:.0f}</td></tr>"
                 )
             parts.append("</table>")
+    if truth_scores is not None:
+        fused, base, compared = truth_scores
+        parts.append(
+            f"<h2>Against the simulated truth ({html.escape(compared)})</h2>"
+            "<table><tr><th></th><th>fused</th><th>gyro only</th></tr>"
+        )
+        for label, key in (
+            ("heading error mean (deg)", "heading_mean_deg"),
+            ("heading error std (deg)", "heading_std_deg"),
+            ("pitch error mean (deg)", "pitch_mean_deg"),
+            ("pitch error std (deg)", "pitch_std_deg"),
+            ("roll error std (deg)", "roll_std_deg"),
+            ("speed error mean (m/s)", "speed_mean"),
+            ("speed error std (m/s)", "speed_std"),
+            ("final 2D position error (m)", "final_position"),
+        ):
+            parts.append(
+                f"<tr><td>{label}</td><td>{getattr(fused, key):.3f}</td>"
+                f"<td>{getattr(base, key):.3f}</td></tr>"
+            )
+        parts.append("</table>")
     if result.notes:
         parts.append(
             "<h2>Notes</h2><ul>"
