@@ -320,7 +320,11 @@ def _html(title: str, figures, result, evaluation, description: str = "", truth_
             ("final 2D position error (m)", "final_position"),
             ("final position / distance (%)", "final_position_percent"),
         ]
-        parts.append("<h2>Metrics</h2><table><tr><th></th><th>fused</th><th>gyro only</th></tr>")
+        parts.append(
+            "<h2>Against the reference (GNSS course and position, "
+            f"{html.escape(evaluation.speed_source)})</h2>"
+            "<table><tr><th></th><th>fused</th><th>gyro only</th></tr>"
+        )
         for label, key in rows:
             other = f"{base[key]:.3f}" if base else "-"
             parts.append(f"<tr><td>{label}</td><td>{fused[key]:.3f}</td><td>{other}</td></tr>")
