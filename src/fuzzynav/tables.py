@@ -10,7 +10,6 @@ from __future__ import annotations
 import datetime as _dt
 import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -24,6 +23,7 @@ from fuzzynav.atomic import atomic_path, write_text_atomic
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
 from fuzzynav.errors import LogFormatError
 from fuzzynav.sensorlog import IDENTITY_MOUNTING, LogMetadata, Place, SensorLog
+from fuzzynav.tomlfile import read_toml
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
 
 #: Accepted source units and their factor to SI (m/s², rad/s, µT).
@@ -251,10 +251,7 @@ def read_metadata(path: Path, *, default_source: str) -> LogMetadata:
     """Read ``log.toml`` if it exists, else metadata naming ``default_source``."""
     if not path.is_file():
         return LogMetadata(rate_hz=float("nan"), source=default_source)
-    try:
-        table = tomllib.loads(path.read_text(encoding="utf-8")).get("log", {})
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise LogFormatError(f"{path}: not valid TOML ({exc})") from None
+    table = read_toml(path, "metadata file", LogFormatError).get("log", {})
     place = table.get("place")
     date = table.get("date")
     if isinstance(date, str):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ from fuzzynav.estimator.features import FeatureSettings
 from fuzzynav.estimator.fuzzy import FuzzySettings
 from fuzzynav.estimator.motion import MotionSettings
 from fuzzynav.estimator.static import StaticSettings
+from fuzzynav.tomlfile import read_toml
 
 
 @dataclass(frozen=True)
@@ -116,14 +116,7 @@ class EstimatorSettings:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> EstimatorSettings:
         """Read settings written by :meth:`save` (or any subset of them)."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise FuzzynavError(f"{path}: no such settings file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise FuzzynavError(f"{path}: not valid TOML ({exc})") from None
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(read_toml(path, "settings file"), source=str(Path(path)))
 
 
 def _field_docs(cls: type) -> dict[str, str]:

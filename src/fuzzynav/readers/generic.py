@@ -17,13 +17,13 @@ axes = "x=-z,y=y,z=x"   # or angles = [roll, pitch, yaw] (deg); default: already
 from __future__ import annotations
 
 import os
-import tomllib
 from pathlib import Path
 
 from fuzzynav.conventions import IMU_COLUMNS
 from fuzzynav.errors import LogFormatError
 from fuzzynav.sensorlog import LogMetadata, SensorLog
 from fuzzynav.tables import convert_units, read_table
+from fuzzynav.tomlfile import read_toml
 from fuzzynav.validation import require_columns
 
 _TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
@@ -39,12 +39,7 @@ def read_generic(
     from fuzzynav.mounting import apply_mounting, parse_mounting
 
     path, mapping = Path(path), Path(mapping)
-    try:
-        spec = tomllib.loads(mapping.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise LogFormatError(f"{mapping}: no such mapping file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise LogFormatError(f"{mapping}: not valid TOML ({exc})") from None
+    spec = read_toml(mapping, "mapping file", LogFormatError)
     columns = spec.get("columns", {})
     unknown = [k for k in columns if k not in IMU_COLUMNS]
     if unknown:

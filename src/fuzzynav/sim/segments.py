@@ -13,13 +13,13 @@ import datetime as _dt
 import difflib
 import math
 import os
-import tomllib
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from fuzzynav.errors import ScenarioError
 from fuzzynav.sensorlog import Place
+from fuzzynav.tomlfile import read_toml
 
 #: Segment kinds and what each one does.
 SEGMENT_KINDS: dict[str, str] = {
@@ -205,10 +205,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(f"{path}: no such file")
     suffix = path.suffix.lower()
     if suffix == ".toml":
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+        data = read_toml(path, "file", ScenarioError)
         for key in data:
             if key not in ("scenario", "segment", *SIMULATION_OUTPUT_TABLES):
                 raise _unknown(key, ("scenario", "segment"), str(path))
