@@ -168,6 +168,14 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     check.set_defaults(handler=_cmd_check)
 
+    def add_full_rate_option(command: argparse.ArgumentParser) -> None:
+        command.add_argument(
+            "--full-rate",
+            action="store_true",
+            help="score against a simulated truth at every sample instead of at 1 Hz (the "
+            "paper's DGPS rate)",
+        )
+
     def add_log_options(command: argparse.ArgumentParser) -> None:
         command.add_argument(
             "log",
@@ -205,12 +213,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--calibration", type=Path, help="calibration TOML from 'fuzzynav calibrate'")
     run.add_argument("--config", type=Path, help="settings TOML (see 'fuzzynav settings --dump')")
     run.add_argument("--out", type=Path, required=True, help="output directory")
-    run.add_argument(
-        "--full-rate",
-        action="store_true",
-        help="score against a simulated truth at every sample instead of at 1 Hz (the paper's "
-        "DGPS rate)",
-    )
+    add_full_rate_option(run)
     run.set_defaults(handler=_cmd_run)
 
     cal = commands.add_parser(
@@ -262,12 +265,7 @@ def _build_parser() -> argparse.ArgumentParser:
         default=Path("fuzzynav-demo"),
         help="output directory (default ./fuzzynav-demo)",
     )
-    demo.add_argument(
-        "--full-rate",
-        action="store_true",
-        help="score against a simulated truth at every sample instead of at 1 Hz (the paper's "
-        "DGPS rate)",
-    )
+    add_full_rate_option(demo)
     demo.set_defaults(handler=_cmd_demo)
     return parser
 
@@ -554,7 +552,6 @@ def _write_metrics(out: Path, evaluation, fused, base, compared: str) -> list[Pa
     """metrics.json (against the reference and, with scores, the simulated truth) and errors.csv
     (the errors at each reference fix); the files written."""
     import json
-    from dataclasses import asdict
 
     from fuzzynav.atomic import write_text_atomic
     from fuzzynav.tables import write_table
@@ -566,8 +563,8 @@ def _write_metrics(out: Path, evaluation, fused, base, compared: str) -> list[Pa
     if fused is not None:
         metrics["truth"] = {
             "compared": compared,
-            "fused": asdict(fused),
-            "baseline": asdict(base),
+            "fused": fused.as_dict(),
+            "baseline": base.as_dict(),
             "units": "deg for *_deg, m/s for speed_*, m for final_position and distance",
         }
     if metrics:
