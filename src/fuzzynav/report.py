@@ -283,6 +283,18 @@ def write_report(
     return [path for *_, path in figures] + [report]
 
 
+def _comparison_table(heading: str, rows: list[tuple[str, str]], fused: dict, base: dict) -> str:
+    """An h2 and a table of ``rows`` (label, key): fused beside gyro-only ("-" without it)."""
+    cells = [
+        f"<h2>{html.escape(heading)}</h2>",
+        "<table><tr><th></th><th>fused</th><th>gyro only</th></tr>",
+    ]
+    for label, key in rows:
+        other = f"{base[key]:.3f}" if base else "-"
+        cells.append(f"<tr><td>{label}</td><td>{fused[key]:.3f}</td><td>{other}</td></tr>")
+    return "".join(cells) + "</table>"
+
+
 def _speed_reference(log, truth) -> tuple[np.ndarray, np.ndarray] | None:
     if log.speed_reference is not None:
         return log.speed_reference["t"].to_numpy(), log.speed_reference["speed"].to_numpy()
@@ -321,15 +333,14 @@ def _html(title: str, figures, result, evaluation, description: str = "", truth_
             ("final position / distance (%)", "final_position_percent"),
         ]
         parts.append(
-            "<h2>Against the reference (GNSS course and position, "
-            f"{html.escape(evaluation.speed_source)})</h2>"
-            "<table><tr><th></th><th>fused</th><th>gyro only</th></tr>"
+            _comparison_table(
+                f"Against the reference (GNSS course and position, {evaluation.speed_source})",
+                rows,
+                fused,
+                base,
+            )
         )
-        for label, key in rows:
-            other = f"{base[key]:.3f}" if base else "-"
-            parts.append(f"<tr><td>{label}</td><td>{fused[key]:.3f}</td><td>{other}</td></tr>")
         st = evaluation.stops
-        parts.append("</table>")
         parts.append(
             f"<p>Stops against the {html.escape(evaluation.speed_source)}: "
             f"{st.true_stops - st.missed}/{st.true_stops} found, {st.false_stops} false, "
@@ -349,24 +360,22 @@ def _html(title: str, figures, result, evaluation, description: str = "", truth_
     if truth_scores is not None:
         fused, base, compared = truth_scores
         parts.append(
-            f"<h2>Against the simulated truth ({html.escape(compared)})</h2>"
-            "<table><tr><th></th><th>fused</th><th>gyro only</th></tr>"
-        )
-        for label, key in (
-            ("heading error mean (deg)", "heading_mean_deg"),
-            ("heading error std (deg)", "heading_std_deg"),
-            ("pitch error mean (deg)", "pitch_mean_deg"),
-            ("pitch error std (deg)", "pitch_std_deg"),
-            ("roll error std (deg)", "roll_std_deg"),
-            ("speed error mean (m/s)", "speed_mean"),
-            ("speed error std (m/s)", "speed_std"),
-            ("final 2D position error (m)", "final_position"),
-        ):
-            parts.append(
-                f"<tr><td>{label}</td><td>{getattr(fused, key):.3f}</td>"
-                f"<td>{getattr(base, key):.3f}</td></tr>"
+            _comparison_table(
+                f"Against the simulated truth ({compared})",
+                [
+                    ("heading error mean (deg)", "heading_mean_deg"),
+                    ("heading error std (deg)", "heading_std_deg"),
+                    ("pitch error mean (deg)", "pitch_mean_deg"),
+                    ("pitch error std (deg)", "pitch_std_deg"),
+                    ("roll error std (deg)", "roll_std_deg"),
+                    ("speed error mean (m/s)", "speed_mean"),
+                    ("speed error std (m/s)", "speed_std"),
+                    ("final 2D position error (m)", "final_position"),
+                ],
+                fused.as_dict(),
+                base.as_dict(),
             )
-        parts.append("</table>")
+        )
     if result.notes:
         parts.append(
             "<h2>Notes</h2><ul>"
