@@ -10,10 +10,10 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
-from fuzzynav.errors import LogFormatError
 from fuzzynav.validation import (
     DEFAULT_MAX_GAP_PERIODS,
     Origin,
+    require_overlap,
     validate_imu_frame,
     validate_reference_frame,
     validate_speed_frame,
@@ -107,11 +107,11 @@ class SensorLog:
         if reference is not None:
             reference_origin = reference_origin or Origin("SensorLog.reference")
             reference = validate_reference_frame(reference, reference_origin)
-            _require_overlap(reference["t"].to_numpy(), t, reference_origin)
+            require_overlap(reference["t"].to_numpy(), t, reference_origin)
         if speed_reference is not None:
             speed_origin = speed_origin or Origin("SensorLog.speed_reference")
             speed_reference = validate_speed_frame(speed_reference, speed_origin)
-            _require_overlap(speed_reference["t"].to_numpy(), t, speed_origin)
+            require_overlap(speed_reference["t"].to_numpy(), t, speed_origin)
         rate = 1.0 / float(np.median(np.diff(imu["t"].to_numpy())))
         metadata = replace(metadata or LogMetadata(rate_hz=rate), rate_hz=rate)
         return cls(imu=imu, metadata=metadata, reference=reference, speed_reference=speed_reference)
@@ -190,13 +190,4 @@ class SensorLog:
             f"SensorLog({len(self)} samples, {self.duration:.1f} s at "
             f"{self.metadata.rate_hz:.4g} Hz, "
             f"{mag}, {ref}, source={self.metadata.source!r})"
-        )
-
-
-def _require_overlap(t_ref: np.ndarray, t: np.ndarray, origin: Origin) -> None:
-    """A reference with no time inside the log's is another drive's (or another clock's)."""
-    if ((t_ref >= t[0]) & (t_ref <= t[-1])).sum() == 0:
-        raise LogFormatError(
-            f"{origin.name}: its times ({t_ref[0]:.1f}-{t_ref[-1]:.1f} s) do not overlap the "
-            f"log's ({t[0]:.1f}-{t[-1]:.1f} s); is it the same drive, on the same clock?"
         )

@@ -296,3 +296,12 @@ def _require_range(
             f"{origin.name}: {origin.at(row)}, column {column!r}: {values[row]:g} is out of range; "
             f"expected {meaning}{_count_others(bad.size)}"
         )
+
+
+def require_overlap(t_ref: np.ndarray, t: np.ndarray, origin: Origin) -> None:
+    """A reference with no time inside the log's is another drive's (or another clock's)."""
+    if ((t_ref >= t[0]) & (t_ref <= t[-1])).sum() == 0:
+        raise LogFormatError(
+            f"{origin.name}: its times ({t_ref[0]:.1f}-{t_ref[-1]:.1f} s) do not overlap the "
+            f"log's ({t[0]:.1f}-{t[-1]:.1f} s); is it the same drive, on the same clock?"
+        )
