@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator.adaptation import adapt_to_vibration
 from fuzzynav.estimator.attitude import moving_average, moving_segment
 from fuzzynav.estimator.baseline import gyro_only
 from fuzzynav.estimator.calibration import (
@@ -27,6 +28,7 @@ from fuzzynav.estimator.calibration import (
     expected_field_for,
     heading_coverage_deg,
 )
+from fuzzynav.estimator.confirmation import Candidate, confirm_stops
 from fuzzynav.estimator.deadreckoning import dead_reckon
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
@@ -39,6 +41,26 @@ from fuzzynav.rotations import wrap_angle
 from fuzzynav.runs import intervals
 from fuzzynav.sensorlog import SensorLog
 from fuzzynav.tables import write_table
+
+#: ``stops.csv``: every candidate stop, confirmed or rejected (s, rad, rad/s, µT).
+STOP_COLUMNS = (
+    "t_start",
+    "t_end",
+    "duration",
+    "rejected_because",
+    "used",
+    "rate_used",
+    "roll",
+    "pitch",
+    "heading",
+    "magnetic_heading",
+    "field_uT",
+    "field_std_uT",
+    "roll_rate_error",
+    "pitch_rate_error",
+    "yaw_rate_error",
+    "heading_source",
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,13 +169,33 @@ def estimate(
         )
     notes: list[str] = []
     features = compute_features(t, acc, settings.features)
-    fuzzy = FuzzyEngine(settings.fuzzy).evaluate(features.accumulated)
+    adaptation = adapt_to_vibration(
+        gyr, features.accumulated, rate, settings.fuzzy, settings.vibration
+    )
+    if adaptation.scale < 1.0:
+        notes.append(
+            "a quiet vehicle: its moving samples' accumulated jerk (median "
+            f"{adaptation.active_level:.2f} m/s² over {adaptation.active_s:.0f} s of certain "
+            "motion) is below Table 1's High, so the membership breakpoints are scaled by "
+            f"{adaptation.scale:.2f}"
+        )
+    fuzzy = FuzzyEngine(adaptation.apply(settings.fuzzy)).evaluate(features.accumulated)
     forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))
     forward_jerk = jerk(t, acc[:, :1], forward_lag)[:, 0]
     decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
-    stopped = ~decision.moving
     if not decision.decided:
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
+    candidates = _check_stops(log, decision.moving, settings)
+    rejected = [c for c in candidates if not c.confirmed]
+    moving = decision.moving.copy()
+    for c in rejected:
+        moving[c.start : c.end + 1] = True
+    stopped = ~moving
+    if rejected:
+        notes.append(
+            f"{len(rejected)} of {len(candidates)} candidate stops rejected by the physical "
+            "checks (stops.csv says why); their samples count as moving"
+        )
 
     wmm = expected_field_for(log)
     declination = wmm[1] if wmm is not None else 0.0
@@ -193,7 +235,7 @@ def estimate(
     elif len(solutions) == 1 and solutions[0].start == 0 and solutions[0].end == len(t) - 1:
         notes.append("the vehicle never moved")
 
-    v0, speed_note = initial_speed(log, bool(decision.moving[0]))
+    v0, speed_note = initial_speed(log, bool(moving[0]))
     if speed_note:
         notes.append(speed_note)
     passes = (
@@ -235,7 +277,7 @@ def estimate(
     if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
         reported[:, 0] -= calibration.level_roll
         reported[:, 1] -= calibration.level_pitch
-    estimates = estimates_frame(t, *reported.T, speed, north, east, fuzzy.rating, decision.moving)
+    estimates = estimates_frame(t, *reported.T, speed, north, east, fuzzy.rating, moving)
 
     baseline = gyro_only(
         t, acc, gyr, initial, gravity0, v0, non_negative=settings.dead_reckoning.non_negative_speed
@@ -244,8 +286,10 @@ def estimate(
     return Result(
         estimates=estimates,
         baseline=baseline,
-        stops=_stops_frame(solutions),
-        diagnostic_columns=_diagnostics(features, forward_jerk, fuzzy, decision, turning, settings),
+        stops=_stops_frame(solutions, rejected, t),
+        diagnostic_columns=_diagnostics(
+            features, forward_jerk, fuzzy, decision, moving, turning, settings
+        ),
         notes=tuple(notes),
         settings=settings,
     )
@@ -396,29 +440,73 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
     return attitude, np.abs(rate_z) > settings.attitude.turn_rate_threshold, gravity
 
 
-def _stops_frame(solutions: list[StopSolution]) -> pd.DataFrame:
-    return pd.DataFrame(
-        {
-            "t_start": [s.t_start for s in solutions],
-            "t_end": [s.t_end for s in solutions],
-            "duration": [s.t_end - s.t_start for s in solutions],
-            "used": [int(s.used) for s in solutions],
-            "rate_used": [int(s.rate_used) for s in solutions],
-            "roll": [s.roll for s in solutions],
-            "pitch": [s.pitch for s in solutions],
-            "heading": [s.heading for s in solutions],
-            "magnetic_heading": [s.magnetic_heading for s in solutions],
-            "field_uT": [s.field for s in solutions],
-            "field_std_uT": [s.field_variation for s in solutions],
-            "roll_rate_error": [s.error_rate[0] for s in solutions],
-            "pitch_rate_error": [s.error_rate[1] for s in solutions],
-            "yaw_rate_error": [s.error_rate[2] for s in solutions],
-            "heading_source": [s.heading_note for s in solutions],
-        }
+def _check_stops(
+    log: SensorLog, moving: NDArray[np.bool_], settings: EstimatorSettings
+) -> list[Candidate]:
+    """Table 2's stops tested against physics (:mod:`.confirmation`)."""
+    candidates = intervals(~moving)
+    speed0, tilt0 = None, (0.0, 0.0)
+    if moving[0]:
+        ref = log.reference
+        if ref is not None and "speed" in ref:
+            speed0, _ = initial_speed(log, True)
+        tilt0 = initial_attitude(log, None, None, 0.0, None, settings)[0][:2]
+    return confirm_stops(
+        log.t,
+        log.acc,
+        log.gyr,
+        candidates,
+        settings.stop_checks,
+        rate_hz=log.metadata.rate_hz,
+        initial_speed=speed0,
+        initial_tilt=tilt0,
     )
 
 
-def _diagnostics(features, forward_jerk, fuzzy, decision, turning, settings) -> dict[str, NDArray]:
+def _stops_frame(
+    solutions: list[StopSolution], rejected: list[Candidate], t: NDArray[np.float64]
+) -> pd.DataFrame:
+    """One row per candidate stop, in time order: the confirmed ones with their static
+    solution, the rejected ones with ``rejected_because`` and NaN elsewhere."""
+    rows = [
+        {
+            "t_start": s.t_start,
+            "t_end": s.t_end,
+            "duration": s.t_end - s.t_start,
+            "rejected_because": "",
+            "used": int(s.used),
+            "rate_used": int(s.rate_used),
+            "roll": s.roll,
+            "pitch": s.pitch,
+            "heading": s.heading,
+            "magnetic_heading": s.magnetic_heading,
+            "field_uT": s.field,
+            "field_std_uT": s.field_variation,
+            "roll_rate_error": s.error_rate[0],
+            "pitch_rate_error": s.error_rate[1],
+            "yaw_rate_error": s.error_rate[2],
+            "heading_source": s.heading_note,
+        }
+        for s in solutions
+    ]
+    rows += [
+        {
+            "t_start": float(t[c.start]),
+            "t_end": float(t[c.end]),
+            "duration": float(t[c.end] - t[c.start]),
+            "rejected_because": c.reason,
+            "used": 0,
+            "rate_used": 0,
+        }
+        for c in rejected
+    ]
+    frame = pd.DataFrame(rows, columns=STOP_COLUMNS)
+    return frame.sort_values("t_start", kind="stable").reset_index(drop=True)
+
+
+def _diagnostics(
+    features, forward_jerk, fuzzy, decision, moving, turning, settings
+) -> dict[str, NDArray]:
     columns = {
         "AJx": features.accumulated[:, 0],
         "AJy": features.accumulated[:, 1],
@@ -431,6 +519,7 @@ def _diagnostics(features, forward_jerk, fuzzy, decision, turning, settings) -> 
     for k, (name, _) in enumerate(settings.fuzzy.output.terms):
         columns[name.lower()] = fuzzy.set_strength[:, k]
     columns["table2_rule"] = decision.rule
-    columns["moving"] = decision.moving.astype(np.int8)
+    columns["table2_moving"] = decision.moving.astype(np.int8)
+    columns["moving"] = moving.astype(np.int8)
     columns["turning"] = turning.astype(np.int8)
     return columns

@@ -12,7 +12,9 @@ import tomli_w
 
 from fuzzynav.atomic import write_text_atomic
 from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator.adaptation import VibrationAdaptationSettings
 from fuzzynav.estimator.attitude import AttitudeSettings
+from fuzzynav.estimator.confirmation import StopCheckSettings
 from fuzzynav.estimator.features import FeatureSettings
 from fuzzynav.estimator.fuzzy import FuzzySettings
 from fuzzynav.estimator.motion import MotionSettings
@@ -45,7 +47,9 @@ class EstimatorSettings:
 
     features: FeatureSettings = field(default_factory=FeatureSettings)
     fuzzy: FuzzySettings = field(default_factory=FuzzySettings)
+    vibration: VibrationAdaptationSettings = field(default_factory=VibrationAdaptationSettings)
     motion: MotionSettings = field(default_factory=MotionSettings)
+    stop_checks: StopCheckSettings = field(default_factory=StopCheckSettings)
     static: StaticSettings = field(default_factory=StaticSettings)
     attitude: AttitudeSettings = field(default_factory=AttitudeSettings)
     dead_reckoning: DeadReckoningSettings = field(default_factory=DeadReckoningSettings)
@@ -53,13 +57,16 @@ class EstimatorSettings:
 
     @classmethod
     def paper(cls) -> EstimatorSettings:
-        """The paper's method: no onset backdating, no centripetal correction of f_y, roll
+        """The paper's method: fixed membership breakpoints, every Table 2 stop a stop (no
+        physical checks), no onset backdating, no centripetal correction of f_y, roll
         interpolated across turns, the latest stop's error rate from every stop, no closure on
         the stops (the defaults go beyond the paper on these points; docs/estimator.md says why and
         by how much). Where the paper is silent (how rule 4 and rule 2 combine, the start-up of
         a log that starts moving) the defaults stay."""
         return cls(
+            vibration=VibrationAdaptationSettings(enabled=False),
             motion=MotionSettings(backdate_onset=False, settle_stop_onset=False),
+            stop_checks=StopCheckSettings(enabled=False),
             static=StaticSettings(min_rate_stop_s=0.0),
             attitude=AttitudeSettings(
                 centripetal_correction=False,

@@ -1,0 +1,128 @@
+"""The fuzzy inputs adapted to each log's own vibration level (beyond the paper).
+
+The accumulated jerk measures vibration, and vehicles and sensors differ by ×10: a smooth sedan
+cruising reads as little accumulated jerk as a compact idling at a light. Table 1 and its
+membership functions stay as they are; their breakpoints are scaled by one factor per log,
+
+    s = clip(median ΣAJ over the samples that certainly move / ΣAJ at the start of High, s_min, 1),
+
+where ΣAJ = AJx + AJy + AJz and "the start of High" is the sum of the inputs' breakpoints above
+which only High holds (p5). The samples that certainly move are found without the accelerometers:
+a vehicle at rest does not rotate, while a moving one pitches and rolls on its suspension, so
+they are the samples whose gyro rates, averaged over ``rate_smoothing_s`` (which removes engine
+vibration), scatter over 1 s by more than ``active_rate_std``. The scale only ever lowers the
+breakpoints (a rough vehicle keeps Table 1's), and a log with too little certain motion keeps
+them too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fuzzynav.estimator.attitude import moving_average
+from fuzzynav.estimator.fuzzy import FuzzySettings, Trapezoid
+
+
+@dataclass(frozen=True)
+class VibrationAdaptationSettings:
+    """How the membership breakpoints follow the log's vibration (docs/estimator.md).
+
+    Parameters
+    ----------
+    enabled : bool
+        Scale the breakpoints (False is the paper's fixed Figure 3).
+    active_rate_std : float
+        1-s scatter (rad/s, the norm of the three axes' standard deviations) of the averaged
+        gyro rates above which a sample certainly moves; default 0.012 rad/s: twice the 99th
+        percentile of simulated stops (0.006-0.008) and 2.4-4 times the real drives' stopped
+        medians (0.003-0.005), below the moving medians (0.017-0.053).
+    rate_smoothing_s : float
+        Moving average (s) applied to the gyro rates before their scatter is taken.
+    min_active_s : float
+        Certain motion (s) a log needs before its breakpoints are scaled.
+    min_scale : float
+        Smallest scale factor.
+    """
+
+    enabled: bool = True
+    active_rate_std: float = 0.012
+    rate_smoothing_s: float = 0.2
+    min_active_s: float = 10.0
+    min_scale: float = 0.25
+
+
+def rate_scatter(
+    gyr: NDArray[np.float64], rate_hz: float, smoothing_s: float, window_s: float = 1.0
+) -> NDArray[np.float64]:
+    """Norm over the axes of the centred ``window_s`` standard deviation of the gyro rates
+    averaged over ``smoothing_s`` (rad/s), per sample."""
+    smooth = moving_average(gyr, max(1, round(smoothing_s * rate_hz)))
+    window = max(2, round(window_s * rate_hz))
+    mean = moving_average(smooth, window)
+    square = moving_average(smooth**2, window)
+    return np.sqrt(np.maximum(square - mean**2, 0.0).sum(axis=1))
+
+
+def high_onset(settings: FuzzySettings) -> float:
+    """Σ over the inputs of the level (m/s²) above which only High holds (Medium's end)."""
+    return float(sum(variable.term("Medium").d for variable in settings.inputs))
+
+
+def scaled(settings: FuzzySettings, scale: float) -> FuzzySettings:
+    """``settings`` with every input breakpoint multiplied by ``scale``."""
+    inputs = tuple(
+        replace(
+            variable,
+            terms=tuple(
+                (name, Trapezoid(*(scale * p for p in mf.as_list()))) for name, mf in variable.terms
+            ),
+        )
+        for variable in settings.inputs
+    )
+    return replace(settings, inputs=inputs)
+
+
+@dataclass(frozen=True)
+class Adaptation:
+    """The scale chosen for a log and what it was measured on.
+
+    Attributes
+    ----------
+    scale : float
+        Factor applied to the breakpoints (1: Table 1's own).
+    active_s : float
+        Seconds of certain motion found.
+    active_level : float
+        Median ΣAJ (m/s²) over them (NaN when none).
+    """
+
+    scale: float
+    active_s: float
+    active_level: float
+
+    def apply(self, settings: FuzzySettings) -> FuzzySettings:
+        return settings if self.scale == 1.0 else scaled(settings, self.scale)
+
+
+def adapt_to_vibration(
+    gyr: NDArray[np.float64],
+    accumulated: NDArray[np.float64],
+    rate_hz: float,
+    fuzzy: FuzzySettings,
+    settings: VibrationAdaptationSettings,
+) -> Adaptation:
+    """The breakpoint scale for a log from its gyro rates (rad/s) and accumulated jerk (m/s²)."""
+    if not settings.enabled:
+        return Adaptation(1.0, 0.0, float("nan"))
+    active = rate_scatter(gyr, rate_hz, settings.rate_smoothing_s) > settings.active_rate_std
+    total = accumulated.sum(axis=1)
+    active &= np.isfinite(total)
+    active_s = float(active.sum()) / rate_hz
+    if active_s < settings.min_active_s:
+        return Adaptation(1.0, active_s, float("nan"))
+    level = float(np.median(total[active]))
+    scale = float(np.clip(level / high_onset(fuzzy), settings.min_scale, 1.0))
+    return Adaptation(scale, active_s, level)

@@ -1,0 +1,298 @@
+"""Stops that physics confirms (beyond the paper): the rules propose a stop, the sensors dispose.
+
+Table 2 turns the fuzzy rating into candidate stops. A quiet vehicle on a smooth road can read
+"Stop" while it cruises, so each candidate is tested against what a vehicle at rest must show,
+in the spirit of the zero-velocity detectors of inertial navigation (Skog et al. 2010):
+
+* **rotation**: a vehicle at rest does not turn. Its gyros read their bias alone, so the
+  candidate's mean rate on every axis must agree with the bias the other candidates show (a
+  duration-weighted median, robust to a minority of false ones) within ``max_residual_rate``;
+  a log with one candidate compares it with ``max_gyro_bias``, the band a MEMS turn-on bias lies
+  in;
+* **stillness**: a moving vehicle pitches and rolls on its suspension; the scatter of its gyro
+  rates, averaged over 0.2 s against engine vibration, over 1 s (:func:`.adaptation.rate_scatter`)
+  has a median over the candidate of at most ``max_rate_scatter``;
+* **centripetal force**: where the candidate's yaw rate varies, the lateral force of a moving
+  vehicle follows it, f_y ≈ V ω_z; the least-squares V over the candidate must stay below
+  ``max_centripetal_speed``;
+* **the motion model**: speed reaches zero only by braking. The forward force since the last
+  confirmed rest (or the log's start, at a known initial speed), less gravity along a pitch the
+  gyros carry from there, integrates to the speed the vehicle arrives with (eq. 7); it must be
+  below ``max_arrival_speed`` plus ``arrival_sigmas`` times the integration's own uncertainty,
+  which grows with the time since that rest.
+
+A rejected candidate is reported with its reason and its samples count as moving: it never
+gives a tilt, a heading or a drift rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fuzzynav.conventions import STANDARD_GRAVITY
+from fuzzynav.estimator.adaptation import rate_scatter
+from fuzzynav.estimator.attitude import moving_average
+from fuzzynav.estimator.euler import tilt_from_specific_force
+
+
+@dataclass(frozen=True)
+class StopCheckSettings:
+    """The physical checks a candidate stop must pass (docs/estimator.md gives the
+    distributions behind each default).
+
+    Parameters
+    ----------
+    enabled : bool
+        Apply the checks (False is the paper: every Table 2 stop is a stop).
+    max_residual_rate : float
+        Largest |mean rate − bias| (rad/s) on any gyro axis during a stop; default 0.3 °/s. At
+        rest the residual is the in-run bias change and noise: at most 0.06 °/s over simulated
+        mt9 and phone stops and 0.03 °/s between the real drives' stops; a turn is above 1 °/s.
+    max_gyro_bias : float
+        With a single candidate there is no other stop to compare with: its mean rate (rad/s) must
+        lie within this band of plausible MEMS turn-on biases (default 1.5 °/s, three times the
+        mt9 grade's 0.5 °/s 1σ).
+    max_rate_scatter : float
+        Largest median 1-s scatter (rad/s, norm over the axes) of the 0.2-s averaged gyro rates
+        during a stop; default 0.008 rad/s: the 99th percentile of simulated stopped samples and
+        twice the largest median of a real or simulated stop (0.0016-0.0044); the real drives'
+        moving medians are 0.017-0.053, and the smooth comma2k19 highway minute's false
+        candidates (fixed breakpoints) 0.012-0.013.
+    min_yaw_spread : float
+        The centripetal test applies where the yaw rate, averaged over ``yaw_smoothing_s``,
+        scatters by at least this much (rad/s, std) during the candidate; default 0.5 °/s, five
+        times what a still gyro's 0.5-s means scatter by.
+    yaw_smoothing_s : float
+        Averaging of the yaw rate and lateral force for the centripetal test (s).
+    max_centripetal_speed : float
+        Largest speed (m/s) that the lateral force's response to the yaw rate may show
+        (f_y ≈ V ω_z); default 1 m/s.
+    max_arrival_speed : float
+        Largest speed (m/s) the motion model may arrive at a stop with, before its uncertainty
+        is added (default 1.5 m/s).
+    arrival_accel_uncertainty : float
+        1σ error (m/s²) of the forward force less gravity: accelerometer bias and the tilt of the
+        last rest (default 0.05 m/s²: phone bias, 0.3° of tilt).
+    arrival_rate_uncertainty : float
+        1σ error (rad/s) of the pitch rate carried from the last rest (default 0.05 °/s: the
+        grades' in-run bias change plus what eq. 13 cannot see).
+    arrival_sigmas : float
+        How many σ of that uncertainty the arrival speed may exceed ``max_arrival_speed`` by.
+    """
+
+    enabled: bool = True
+    max_residual_rate: float = math.radians(0.3)
+    max_gyro_bias: float = math.radians(1.5)
+    max_rate_scatter: float = 0.008
+    min_yaw_spread: float = math.radians(0.5)
+    yaw_smoothing_s: float = 0.5
+    max_centripetal_speed: float = 1.0
+    max_arrival_speed: float = 1.5
+    arrival_accel_uncertainty: float = 0.05
+    arrival_rate_uncertainty: float = math.radians(0.05)
+    arrival_sigmas: float = 3.0
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One candidate stop ``start..end`` (sample indices, inclusive) and the checks' verdict.
+
+    ``reason`` is empty for a confirmed stop; ``residual_rate``, ``rate_scatter`` (rad/s),
+    ``centripetal_speed`` and ``arrival_speed`` (m/s) are what the checks measured (NaN where a
+    check did not apply).
+    """
+
+    start: int
+    end: int
+    reason: str
+    residual_rate: float
+    rate_scatter: float
+    centripetal_speed: float
+    arrival_speed: float
+
+    @property
+    def confirmed(self) -> bool:
+        return not self.reason
+
+
+def _bias_reference(means: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray:
+    """Duration-weighted median of the candidates' mean rates, per axis (rad/s)."""
+    out = np.empty(means.shape[1])
+    for k in range(means.shape[1]):
+        order = np.argsort(means[:, k])
+        cumulative = np.cumsum(weights[order])
+        out[k] = means[order[np.searchsorted(cumulative, 0.5 * cumulative[-1])], k]
+    return out
+
+
+def angle_random_walk(t: NDArray[np.float64], rate: NDArray[np.float64]) -> float:
+    """Angle random walk (rad/√s) of one gyro axis from its sample-to-sample differences: for
+    white rate noise of density N, std(Δω) = N √(2/Δt). Over a whole drive this also counts the
+    vibration a log sampled below its bandwidth aliases, which integrates like noise too."""
+    if rate.size < 3:
+        return 0.0
+    dt = float(np.median(np.diff(t)))
+    return float(np.std(np.diff(rate))) * math.sqrt(dt / 2.0)
+
+
+def _centripetal_speed(
+    lateral: NDArray[np.float64], yaw_rate: NDArray[np.float64], min_spread: float
+) -> float:
+    """Least-squares V of f_y ≈ V ω_z + c over a candidate (m/s); NaN where ω_z barely varies."""
+    spread = float(np.std(yaw_rate))
+    if yaw_rate.size < 3 or spread < min_spread:
+        return math.nan
+    dw = yaw_rate - yaw_rate.mean()
+    return abs(float(dw @ (lateral - lateral.mean()) / (dw @ dw)))
+
+
+def confirm_stops(
+    t: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    candidates: list[tuple[int, int]],
+    settings: StopCheckSettings,
+    *,
+    rate_hz: float,
+    initial_speed: float | None,
+    initial_tilt: tuple[float, float],
+) -> list[Candidate]:
+    """Test each candidate stop against the rotation, centripetal and motion-model checks.
+
+    Parameters
+    ----------
+    t, acc, gyr : ndarray
+        Times (s), specific force (m/s²) and body rates (rad/s), body axes.
+    candidates : list of (int, int)
+        Table 2's stops, in time order.
+    settings : StopCheckSettings
+    rate_hz : float
+        The log's rate (Hz).
+    initial_speed : float or None
+        Speed (m/s) at the first sample of a log that starts moving, when the reference gives
+        it; None where it is unknown (the motion model then starts at the first confirmed stop).
+    initial_tilt : (float, float)
+        Roll and pitch (rad) at the first sample of a log that starts moving.
+    """
+    if not candidates:
+        return []
+    if not settings.enabled:
+        return [Candidate(a, b, "", math.nan, math.nan, math.nan, math.nan) for a, b in candidates]
+    means = np.array([gyr[a : b + 1].mean(axis=0) for a, b in candidates])
+    durations = np.array([t[b] - t[a] + 1.0 / rate_hz for a, b in candidates])
+    if len(candidates) == 1:
+        bias = np.zeros(3)
+        band = settings.max_gyro_bias
+    else:
+        keep = np.ones(len(candidates), bool)
+        for _ in range(3):  # the median of the candidates that agree with it
+            bias = _bias_reference(means[keep], durations[keep])
+            keep = np.abs(means - bias).max(axis=1) <= settings.max_residual_rate
+            if not keep.any():
+                keep[np.argmax(durations)] = True
+        band = settings.max_residual_rate
+    scatter = rate_scatter(gyr, rate_hz, 0.2)
+    walk = angle_random_walk(t, gyr[:, 1])
+    smoothing = max(1, round(settings.yaw_smoothing_s * rate_hz))
+    yaw_rate = moving_average(gyr[:, 2], smoothing)
+    lateral = moving_average(acc[:, 1], smoothing)
+
+    out: list[Candidate] = []
+    rest_end = None  # last sample of the last confirmed stop
+    speed0 = initial_speed
+    for (a, b), mean in zip(candidates, means, strict=True):
+        residual = float(np.abs(mean - bias).max())
+        shaking = float(np.median(scatter[a : b + 1]))
+        centripetal = _centripetal_speed(
+            lateral[a : b + 1], yaw_rate[a : b + 1], settings.min_yaw_spread
+        )
+        arrival, allowed = _arrival_speed(
+            t, acc, gyr, bias, a, rest_end, speed0, initial_tilt, walk, settings
+        )
+        reasons = []
+        if residual > band:
+            reasons.append(
+                f"rotating: {math.degrees(residual):.2f} °/s beyond the gyro bias "
+                f"(stop_checks.{'max_gyro_bias' if len(candidates) == 1 else 'max_residual_rate'}"
+                f" = {math.degrees(band):.2f} °/s)"
+            )
+        if shaking > settings.max_rate_scatter:
+            reasons.append(
+                f"rotation scatters by {shaking:.3f} rad/s as a moving vehicle's does "
+                f"(stop_checks.max_rate_scatter = {settings.max_rate_scatter:g} rad/s)"
+            )
+        if math.isfinite(centripetal) and centripetal > settings.max_centripetal_speed:
+            reasons.append(
+                f"centripetal force of {centripetal:.1f} m/s in the turn "
+                f"(stop_checks.max_centripetal_speed = {settings.max_centripetal_speed:g} m/s)"
+            )
+        if math.isfinite(arrival) and arrival > allowed:
+            reasons.append(
+                f"arrives at {arrival:.1f} m/s without braking to rest "
+                f"(allowed {allowed:.1f} m/s by stop_checks.max_arrival_speed and its uncertainty)"
+            )
+        candidate = Candidate(a, b, "; ".join(reasons), residual, shaking, centripetal, arrival)
+        out.append(candidate)
+        if candidate.confirmed:
+            rest_end, speed0 = b, 0.0
+    return out
+
+
+def _arrival_speed(
+    t: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    bias: NDArray[np.float64],
+    start: int,
+    rest_end: int | None,
+    speed0: float | None,
+    initial_tilt: tuple[float, float],
+    pitch_walk: float,
+    settings: StopCheckSettings,
+) -> tuple[float, float]:
+    """Speed (m/s) eq. 7 reaches at sample ``start`` from the last rest, and the largest one a
+    vehicle at rest there may show given the integration's uncertainty (NaN, inf: unknown).
+
+    The tilt is carried from the rest by the full eq. 1-3 on the bias-compensated gyros. Its
+    error is a constant rate (``arrival_rate_uncertainty``) and a random walk of intensity
+    ``pitch_walk`` (rad/√s); eq. 7 integrates them into the speed's 1σ.
+    """
+    from fuzzynav.estimator._kernels import integrate_full
+
+    if speed0 is None:
+        return math.nan, math.inf
+    first = 0 if rest_end is None else rest_end
+    if start <= first:
+        return math.nan, math.inf
+    span = slice(first, start + 1)
+    if rest_end is None:
+        (roll0, pitch0), g = initial_tilt, STANDARD_GRAVITY
+    else:  # the rest's own tilt and g, from its averaged specific force (eq. 4-5)
+        second = int(np.searchsorted(t, t[rest_end] - 1.0))
+        rest = acc[second : rest_end + 1].mean(axis=0)
+        g = float(np.linalg.norm(rest))
+        roll, pitch = tilt_from_specific_force(rest)
+        roll0, pitch0 = float(roll[0]), float(pitch[0])
+    n = start + 1 - first
+    attitude = integrate_full(
+        np.ascontiguousarray(t[span]),
+        np.ascontiguousarray(gyr[span] - bias),
+        np.zeros((n, 3)),
+        np.zeros(n, np.bool_),
+        np.zeros((n, 3)),
+        np.array([roll0, pitch0, 0.0]),
+    )
+    dt = np.diff(t[span])
+    accel = acc[span, 0] - g * np.sin(attitude[:, 1])
+    speed = speed0 + float(np.sum(0.5 * (accel[1:] + accel[:-1]) * dt))
+    elapsed = float(t[start] - t[first])
+    sigma = (
+        settings.arrival_accel_uncertainty * elapsed
+        + 0.5 * g * settings.arrival_rate_uncertainty * elapsed**2
+        + g * pitch_walk * elapsed**1.5 / math.sqrt(3.0)
+    )
+    return speed, settings.max_arrival_speed + settings.arrival_sigmas * sigma
