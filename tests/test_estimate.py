@@ -50,7 +50,7 @@ def test_every_true_stop_is_detected_and_no_false_stop(paper_run) -> None:
 def test_result_tables_have_canonical_columns_and_write(paper_run, tmp_path) -> None:
     _, result = paper_run
     columns = ["t", "roll", "pitch", "yaw", "speed", "north", "east", "rating", "moving"]
-    assert list(result.estimates.columns) == columns
+    assert list(result.estimates.columns) == [*columns, "quality"]
     assert list(result.baseline.columns) == columns
     rating = result.estimates["rating"].dropna()
     assert rating.between(0.05 - 1e-12, 0.95 + 1e-12).all()

@@ -81,7 +81,7 @@ def _solve(t, acc, gyr, mag, end, field, declination):
         mag,
         0,
         end,
-        settings=StaticSettings(),
+        settings=StaticSettings(use_uncalibrated_magnetometer=True),
         calibration=None,
         expected_field=field,
         declination=declination,
@@ -141,3 +141,24 @@ def test_heading_closure_removes_a_linear_drift_and_wraps() -> None:
     before = yaw.copy()
     close_heading_on_stops(t, yaw, [(first, last)], {last + 1: math.nan})  # magnetometer unusable
     np.testing.assert_array_equal(yaw, before)
+
+
+def test_an_uncalibrated_magnetometer_gives_no_heading_by_default() -> None:
+    t, acc, gyr, mag, _, field = _stop()
+    s = solve_stop(
+        t,
+        acc,
+        gyr,
+        mag,
+        0,
+        t.size - 1,
+        settings=StaticSettings(),
+        calibration=None,
+        expected_field=field,
+        declination=0.0,
+        rate=20.0,
+    )
+    assert (
+        np.isnan(s.heading)
+        and s.heading_note == "magnetometer not calibrated: not used for heading"
+    )

@@ -64,6 +64,12 @@ class AttitudeSettings:
     pitch_speed_closure : bool
         Beyond the paper (batch): likewise for pitch, given both its mismatch with the stop's
         static pitch and the speed eq. 7 reaches at a stop where the vehicle is at rest.
+    max_simplified_turn : float
+        Beyond the paper: a moving segment with a continuous turn of more than this (rad) is
+        carried by the full eq. 1-3 instead of the simplified form (``integrity`` must be
+        enabled). The simplified pitch turns a roll error δφ into a pitch error δφ·Δψ, which
+        grows without bound while a vehicle circles (the real roundabout drive: pitch to 146°);
+        default 180°, where a 1° roll error becomes 3° of pitch.
     """
 
     full_euler: bool = False
@@ -75,6 +81,7 @@ class AttitudeSettings:
     error_rate_source: str = "bracketing"
     heading_closure: bool = True
     pitch_speed_closure: bool = True
+    max_simplified_turn: float = math.pi
 
     def __post_init__(self) -> None:
         if self.error_rate_source not in ("bracketing", "latest"):

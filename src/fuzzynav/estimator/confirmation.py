@@ -17,11 +17,14 @@ in the spirit of the zero-velocity detectors of inertial navigation (Skog et al.
   ``max_centripetal_speed``;
 * **the motion model**: speed reaches zero only by braking. The forward force since the last
   confirmed rest (or the log's start, at a known initial speed), less gravity along a pitch the
-  gyros carry from there, integrates to the speed the vehicle arrives with (eq. 7); it must be
+  gyros carry from there (their bias taken as the candidate's mean rate, as it is if the
+  vehicle is at rest), integrates to the speed the vehicle arrives with (eq. 7); it must be
   below ``max_arrival_speed`` plus ``arrival_sigmas`` times the integration's own uncertainty,
   which grows with the time since that rest.
 
-A rejected candidate is reported with its reason and its samples count as moving: it never
+Before the checks, each candidate loses the samples at its ends that rotate (``trim_rate``): a
+vehicle creeping off turns before its accumulated jerk rises. A rejected candidate is reported
+with its reason and its samples count as moving: it never
 gives a tilt, a heading or a drift rate.
 """
 
@@ -37,6 +40,7 @@ from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.estimator.adaptation import rate_scatter
 from fuzzynav.estimator.attitude import moving_average
 from fuzzynav.estimator.euler import tilt_from_specific_force
+from fuzzynav.runs import intervals
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,15 @@ class StopCheckSettings:
         With a single candidate there is no other stop to compare with: its mean rate (rad/s) must
         lie within this band of plausible MEMS turn-on biases (default 1.5 °/s, three times the
         mt9 grade's 0.5 °/s 1σ).
+    trim_rate : float
+        A candidate's first and last samples whose gyro rates, averaged over
+        ``yaw_smoothing_s``, differ from the candidate's median by more than this (rad/s, any
+        axis) are moving: the vehicle turns as it creeps off or rolls in (default 1 °/s, ten
+        times the 0.5-s averaged rate noise of a still mt9 gyro, 0.07 °/s, and three times the
+        real drives' idling scatter).
+    trim_still_s : float
+        The trimmed stop begins and ends with a still run at least this long (s); a brief jolt
+        inside a stop (a door, a hand on the phone) stays inside it.
     max_rate_scatter : float
         Largest median 1-s scatter (rad/s, norm over the axes) of the 0.2-s averaged gyro rates
         during a stop; default 0.008 rad/s: the 99th percentile of simulated stopped samples and
@@ -87,6 +100,8 @@ class StopCheckSettings:
     enabled: bool = True
     max_residual_rate: float = math.radians(0.3)
     max_gyro_bias: float = math.radians(1.5)
+    trim_rate: float = math.radians(1.0)
+    trim_still_s: float = 1.0
     max_rate_scatter: float = 0.008
     min_yaw_spread: float = math.radians(0.5)
     yaw_smoothing_s: float = 0.5
@@ -117,6 +132,19 @@ class Candidate:
     @property
     def confirmed(self) -> bool:
         return not self.reason
+
+
+def _trim(
+    a: int, b: int, smooth_rates: NDArray[np.float64], band: float, least: int
+) -> tuple[int, int]:
+    """``a..b`` from its first to its last run of at least ``least`` samples that do not rotate
+    beyond ``band`` (rad/s) from the candidate's median rate: what rotates at its ends moves.
+    A candidate without such a run keeps its span (the checks then judge it)."""
+    residual = np.abs(smooth_rates[a : b + 1] - np.median(smooth_rates[a : b + 1], axis=0))
+    runs = [run for run in intervals(residual.max(axis=1) <= band) if run[1] - run[0] + 1 >= least]
+    if not runs:
+        return a, b
+    return a + runs[0][0], a + runs[-1][1]
 
 
 def _bias_reference(means: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray:
@@ -182,6 +210,10 @@ def confirm_stops(
         return []
     if not settings.enabled:
         return [Candidate(a, b, "", math.nan, math.nan, math.nan, math.nan) for a, b in candidates]
+    smoothing = max(1, round(settings.yaw_smoothing_s * rate_hz))
+    smooth_rates = moving_average(gyr, smoothing)
+    least = max(1, round(settings.trim_still_s * rate_hz))
+    candidates = [_trim(a, b, smooth_rates, settings.trim_rate, least) for a, b in candidates]
     means = np.array([gyr[a : b + 1].mean(axis=0) for a, b in candidates])
     durations = np.array([t[b] - t[a] + 1.0 / rate_hz for a, b in candidates])
     if len(candidates) == 1:
@@ -197,8 +229,7 @@ def confirm_stops(
         band = settings.max_residual_rate
     scatter = rate_scatter(gyr, rate_hz, 0.2)
     walk = angle_random_walk(t, gyr[:, 1])
-    smoothing = max(1, round(settings.yaw_smoothing_s * rate_hz))
-    yaw_rate = moving_average(gyr[:, 2], smoothing)
+    yaw_rate = smooth_rates[:, 2]
     lateral = moving_average(acc[:, 1], smoothing)
 
     out: list[Candidate] = []
@@ -211,7 +242,7 @@ def confirm_stops(
             lateral[a : b + 1], yaw_rate[a : b + 1], settings.min_yaw_spread
         )
         arrival, allowed = _arrival_speed(
-            t, acc, gyr, bias, a, rest_end, speed0, initial_tilt, walk, settings
+            t, acc, gyr, mean, a, rest_end, speed0, initial_tilt, walk, settings
         )
         reasons = []
         if residual > band:

@@ -22,9 +22,12 @@ def dead_reckon(
     stopped: NDArray[np.bool_],
     non_negative: bool,
     initial_speed: float = 0.0,
+    *,
+    max_speed: float = np.inf,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Eq. 7-9: forward speed from V̇ = A_x − g sin θ, zero while stopped, ``initial_speed`` (m/s)
-    at the first sample of a log that starts moving; north, east from it."""
+    at the first sample of a log that starts moving, at most ``max_speed`` (m/s); north, east
+    from it."""
     accel = force_x - gravity * np.sin(pitch)
     speed = np.zeros_like(t)
     dt = np.diff(t)
@@ -37,6 +40,7 @@ def dead_reckon(
         speed[start] = v0 if a == 0 else speed[start]
         speed[start + 1 : b + 1] = v
     speed[stopped] = 0.0
+    np.minimum(speed, max_speed, out=speed)
     ground = speed * np.cos(pitch)
     north = np.concatenate(
         [

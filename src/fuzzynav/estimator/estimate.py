@@ -10,7 +10,7 @@ from __future__ import annotations
 import functools
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +32,16 @@ from fuzzynav.estimator.confirmation import Candidate, confirm_stops
 from fuzzynav.estimator.deadreckoning import dead_reckon
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
+from fuzzynav.estimator.integrity import (
+    GYRO_ATTITUDE,
+    NO_DRIFT_RATE,
+    QUALITY_BITS,
+    SPEED_AT_ZERO,
+    SPEED_LIMITED,
+    TILT_HELD,
+    heading_disagreement,
+    screen_drift_rates,
+)
 from fuzzynav.estimator.motion import decide_motion
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
@@ -83,6 +93,9 @@ class Result:
     notes : tuple of str
         Limitations and choices a user should know (initial heading source, magnetometer state...).
     settings : EstimatorSettings
+    integrity : dict
+        What the integrity checks found: rejected stops and drift rates, seconds flagged per
+        ``quality`` bit, the fused vs gyro-only heading disagreement (:mod:`.integrity`).
     """
 
     estimates: pd.DataFrame
@@ -91,6 +104,7 @@ class Result:
     diagnostic_columns: dict[str, NDArray]
     notes: tuple[str, ...]
     settings: EstimatorSettings
+    integrity: dict = field(default_factory=dict)
 
     @functools.cached_property
     def diagnostics(self) -> pd.DataFrame:
@@ -187,9 +201,10 @@ def estimate(
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
     candidates = _check_stops(log, decision.moving, settings)
     rejected = [c for c in candidates if not c.confirmed]
-    moving = decision.moving.copy()
-    for c in rejected:
-        moving[c.start : c.end + 1] = True
+    moving = np.ones(len(t), bool) if candidates else decision.moving.copy()
+    for c in candidates:
+        if c.confirmed:
+            moving[c.start : c.end + 1] = False
     stopped = ~moving
     if rejected:
         notes.append(
@@ -226,6 +241,8 @@ def estimate(
         )
         for a, b in intervals(stopped)
     ]
+    solutions, rate_notes = screen_drift_rates(solutions, settings.integrity)
+    notes += rate_notes
     initial, gravity0, start_notes = initial_attitude(
         log, solutions[0] if solutions else None, calibration, declination, expected, settings
     )
@@ -254,7 +271,7 @@ def estimate(
 
     speed = None
     for _ in range(passes):  # the second pass removes ω_z·V (first-pass speed) from f_y
-        attitude, turning, gravity = _fused_attitude(
+        attitude, turning, gravity, quality, applied = _fused_attitude(
             t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
         )
         speed, north, east = reckon(attitude, gravity)
@@ -273,15 +290,67 @@ def estimate(
     unusable = [s for s in solutions if s.used and mag is not None and not math.isfinite(s.heading)]
     if unusable:
         notes.append(_unusable_magnetometer_note(unusable, solutions, attitude[:, 2], calibration))
+    baseline = gyro_only(
+        t, acc, gyr, initial, gravity0, v0, non_negative=settings.dead_reckoning.non_negative_speed
+    )
+    integrity = settings.integrity
+    if integrity.enabled:
+        too_fast = speed > integrity.max_speed
+        if too_fast.any():
+            speed, north, east = dead_reckon(
+                t,
+                acc[:, 0],
+                attitude[:, 1],
+                attitude[:, 2],
+                gravity,
+                stopped,
+                settings.dead_reckoning.non_negative_speed,
+                v0,
+                max_speed=integrity.max_speed,
+            )
+            quality[too_fast] |= SPEED_LIMITED
+        at_zero = moving & (speed <= 0.0)
+        quality[at_zero] |= SPEED_AT_ZERO
+        if at_zero.any():
+            notes.append(
+                f"the speed is held at 0 m/s for {at_zero.sum() / rate:.1f} s while the vehicle "
+                "is marked moving (quality bit 4): eq. 7 went below zero there, a sign of a "
+                "pitch error or a missed stop"
+            )
+        if too_fast.any():
+            notes.append(
+                f"the speed exceeded {integrity.max_speed:g} m/s for {too_fast.sum() / rate:.1f} "
+                "s and was limited there (quality bit 8)"
+            )
+        for bit in (GYRO_ATTITUDE, TILT_HELD):
+            if (quality & bit).any():
+                notes.append(
+                    f"{QUALITY_BITS[bit]}: {(quality & bit > 0).sum() / rate:.1f} s "
+                    f"(quality bit {bit})"
+                )
+        headings = [(s.start, s.heading) for s in solutions if s.used and math.isfinite(s.heading)]
+        gap, explained = heading_disagreement(
+            t, attitude[:, 2], baseline["yaw"].to_numpy(), applied, headings
+        )
+        disagreement = {
+            "max_heading_gap_deg": math.degrees(gap),
+            "explained_deg": math.degrees(explained),
+            "unexplained": bool(gap > explained + integrity.heading_tolerance),
+        }
+        if disagreement["unexplained"]:
+            notes.append(
+                f"the fused and gyro-only headings differ by up to {math.degrees(gap):.1f}°, more "
+                f"than the stops' drift rates and magnetometer headings explain "
+                f"({math.degrees(explained):.1f}°): treat the fused heading with care"
+            )
+    else:
+        disagreement = {}
     reported = attitude.copy()
     if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
         reported[:, 0] -= calibration.level_roll
         reported[:, 1] -= calibration.level_pitch
     estimates = estimates_frame(t, *reported.T, speed, north, east, fuzzy.rating, moving)
-
-    baseline = gyro_only(
-        t, acc, gyr, initial, gravity0, v0, non_negative=settings.dead_reckoning.non_negative_speed
-    )
+    estimates["quality"] = quality
 
     return Result(
         estimates=estimates,
@@ -292,7 +361,26 @@ def estimate(
         ),
         notes=tuple(notes),
         settings=settings,
+        integrity=_integrity_summary(quality, rate, rejected, solutions, disagreement),
     )
+
+
+def _integrity_summary(
+    quality: NDArray[np.int16],
+    rate: float,
+    rejected: list[Candidate],
+    solutions: list[StopSolution],
+    disagreement: dict,
+) -> dict:
+    """What the integrity checks found, for metrics.json and the report (s, deg)."""
+    return {
+        "rejected_stops": len(rejected),
+        "rejected_drift_rates": sum(bool(s.rate_note) for s in solutions),
+        "flagged_s": {
+            QUALITY_BITS[bit]: float((quality & bit > 0).sum() / rate) for bit in QUALITY_BITS
+        },
+        "heading_disagreement": disagreement,
+    }
 
 
 def _fused_attitude(
@@ -306,19 +394,24 @@ def _fused_attitude(
     settings: EstimatorSettings,
     rate: float,
     speed: NDArray[np.float64] | None,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
-    """Attitude (n, 3), turning flags and the g of eq. 7 per sample, stop by stop."""
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], NDArray, NDArray]:
+    """Attitude (n, 3), turning flags, the g of eq. 7, the ``quality`` bits and the yaw drift
+    compensation applied (rad/s) per sample, stop by stop."""
     if settings.attitude.full_euler:
         return _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate)
     n = len(t)
     attitude = np.empty((n, 3))
     turning = np.zeros(n, bool)
     gravity = np.full(n, gravity0)
+    quality = np.zeros(n, np.int16)
+    applied = np.zeros(n)
     state = np.array(initial, float)
     error = (0.0, 0.0, 0.0)
     g = gravity0
     by_start = {s.start: s for s in solutions}
     used = [s for s in solutions if s.used]
+    if speed is not None:  # what a land vehicle can do: no diverging speed feeds the roll
+        speed = np.clip(speed, 0.0, settings.integrity.max_speed)
     pieces = sorted(
         [(a, b, False) for a, b in intervals(~stopped)]
         + [(s.start, s.end, True) for s in solutions]
@@ -336,25 +429,81 @@ def _fused_attitude(
             gravity[a : b + 1] = g
             continue
         lo = max(a - 1, 0)
+        rates = _segment_error_rate(a, b, used, error, settings.attitude.error_rate_source)
         segment, turns = moving_segment(
             t[lo : b + 1],
             acc[lo : b + 1],
             gyr[lo : b + 1],
             tuple(state),
-            _segment_error_rate(a, b, used, error, settings.attitude.error_rate_source),
+            rates,
             g,
             settings.attitude,
             rate,
             None if speed is None else speed[lo : b + 1],
         )
         segment[0] = state  # the stop sample before (or the log's first sample) keeps its value
+        if settings.integrity.enabled:
+            segment, flags = _guard_segment(
+                segment, turns, t[lo : b + 1], gyr[lo : b + 1], rates, settings
+            )
+            quality[a : b + 1] |= flags[a - lo :]
+        if not any(s.rate_used for s in used):
+            quality[a : b + 1] |= NO_DRIFT_RATE
         attitude[lo : b + 1] = segment
         turning[lo : b + 1] = turns
         gravity[a : b + 1] = g
+        applied[a : b + 1] = rates[2]
         state = attitude[b].copy()
     if settings.attitude.heading_closure:
         _close_heading(t, attitude, stopped, solutions)
-    return attitude, turning, gravity
+    return attitude, turning, gravity, quality, applied
+
+
+def _longest_turn(turning: NDArray[np.bool_], t: NDArray[np.float64], rate_z) -> float:
+    """Largest |heading change| (rad) over one continuous turn."""
+    longest = 0.0
+    for a, b in intervals(turning):
+        longest = max(longest, abs(float(np.sum(rate_z[a : b + 1] * np.gradient(t)[a : b + 1]))))
+    return longest
+
+
+def _guard_segment(
+    segment: NDArray[np.float64],
+    turning: NDArray[np.bool_],
+    t: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    rates: tuple[float, float, float],
+    settings: EstimatorSettings,
+) -> tuple[NDArray[np.float64], NDArray[np.int16]]:
+    """A moving segment's simplified attitude, or the full eq. 1-3 on the drift-compensated gyros
+    where the simplified form left a land vehicle's tilt or a turn outlasted it; roll and pitch
+    held at the segment's start where even the gyros leave it. Returns the attitude and the
+    ``quality`` bits per sample (index 0 is the sample before the segment)."""
+    from fuzzynav.estimator._kernels import integrate_full
+
+    bound = settings.integrity.max_tilt
+    flags = np.zeros(t.size, np.int16)
+    long_turn = (
+        _longest_turn(turning, t, gyr[:, 2] - rates[2]) > settings.attitude.max_simplified_turn
+    )
+    if not long_turn and np.abs(segment[:, :2]).max() <= bound:
+        return segment, flags
+    n = t.size
+    gyro = integrate_full(
+        np.ascontiguousarray(t),
+        np.ascontiguousarray(gyr),
+        np.broadcast_to(np.asarray(rates, float), (n, 3)).copy(),
+        np.zeros(n, np.bool_),
+        np.zeros((n, 3)),
+        segment[0].copy(),
+    )
+    flags[1:] |= GYRO_ATTITUDE
+    outside = np.abs(gyro[:, :2]).max(axis=1) > bound
+    if outside.any():
+        first = int(np.argmax(outside))
+        gyro[first:, :2] = gyro[first - 1, :2] if first > 0 else segment[0, :2]
+        flags[first:] |= TILT_HELD
+    return gyro, flags
 
 
 def _unusable_magnetometer_note(
@@ -432,12 +581,24 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
                 np.linalg.norm(acc[span].mean(axis=0))
             )
     attitude = integrate_full(t, gyr, error, reset, values, np.array(initial, float))
+    quality = np.zeros(n, np.int16)
+    if settings.integrity.enabled:
+        for a, b in intervals(~stopped):
+            lo = max(a - 1, 0)
+            outside = np.abs(attitude[a : b + 1, :2]).max(axis=1) > settings.integrity.max_tilt
+            if outside.any():
+                first = a + int(np.argmax(outside))
+                attitude[first : b + 1, :2] = attitude[max(first - 1, lo), :2]
+                quality[first : b + 1] |= TILT_HELD
+    if not any(s.rate_used for s in solutions):
+        quality[~stopped] |= NO_DRIFT_RATE
     if settings.attitude.heading_closure:
         _close_heading(t, attitude, stopped, solutions)
     rate_z = moving_average(
         gyr[:, 2] - error[:, 2], max(1, round(settings.attitude.turn_smoothing_s * rate))
     )
-    return attitude, np.abs(rate_z) > settings.attitude.turn_rate_threshold, gravity
+    turning = np.abs(rate_z) > settings.attitude.turn_rate_threshold
+    return attitude, turning, gravity, quality, error[:, 2] * ~stopped
 
 
 def _check_stops(

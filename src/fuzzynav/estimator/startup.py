@@ -21,12 +21,39 @@ from fuzzynav.estimator.static import StopSolution, field_heading
 from fuzzynav.sensorlog import SensorLog
 
 
-def first_course(log: SensorLog, min_speed: float = 2.0) -> float | None:
+def start_course(
+    log: SensorLog, yaw_bias: float = 0.0, min_speed: float = 2.0
+) -> tuple[float, str] | None:
+    """The reference course at the log's first sample (rad) and how it was found, or None.
+
+    Only fixes at ``min_speed`` (m/s) or faster have a course. Fixes that bracket the first
+    sample are interpolated; otherwise the first such fix after it is carried back to the first
+    sample by the yaw the gyros turned in between (less ``yaw_bias``, rad/s). A fix before the
+    log is never taken as if it were at its start.
+    """
     ref = log.reference
     if ref is None or "course" not in ref:
         return None
     fast = ref[ref["speed"] >= min_speed] if "speed" in ref else ref
-    return float(fast["course"].iloc[0]) if len(fast) else None
+    t, course = fast["t"].to_numpy(), fast["course"].to_numpy()
+    t0 = float(log.t[0])
+    before, after = t[t <= t0], t[t >= t0]
+    if not after.size:
+        return None
+    k = int(np.searchsorted(t, after[0]))
+    if before.size and after[0] - before[-1] <= 2.0:  # consecutive fixes around the start
+        j = k - 1 if t[k] > t0 else k
+        gap = math.remainder(course[k] - course[j], 2 * math.pi)
+        share = 0.0 if t[k] == t[j] else (t0 - t[j]) / (t[k] - t[j])
+        return course[j] + share * gap, "the reference course interpolated at the first sample"
+    span = log.t <= t[k]
+    rate, times = log.gyr[span, 2] - yaw_bias, log.t[span]
+    turned = float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(times)))
+    return (
+        float(math.remainder(course[k] - turned, 2 * math.pi)),
+        f"the reference course at {t[k] - t0:.1f} s, less the {math.degrees(turned):.1f}° the "
+        "gyros turned before it",
+    )
 
 
 def initial_attitude(
@@ -39,8 +66,11 @@ def initial_attitude(
 ) -> tuple[tuple[float, float, float], float, list[str]]:
     """Start-up (part 7): attitude at the first sample, the gravity used, and what was chosen."""
     notes = []
-    course = first_course(log)
-    if first_stop is not None and first_stop.used and first_stop.start == 0:
+    starts_stopped = first_stop is not None and first_stop.used and first_stop.start == 0
+    bias = float(log.gyr[: first_stop.end + 1, 2].mean()) if starts_stopped else 0.0
+    found = start_course(log, bias)
+    course = None if found is None else found[0]
+    if starts_stopped:
         roll, pitch = first_stop.roll, first_stop.pitch
         tilt_note = "tilt from the initial stop"
         heading = first_stop.heading
@@ -60,7 +90,8 @@ def initial_attitude(
         r, p = tilt_from_specific_force(force, settings.static.gravity)
         roll, pitch = float(r[0]), float(p[0])
         heading, heading_note = float("nan"), ""
-        if course is None and log.has_magnetometer:
+        uncalibrated_ok = settings.static.use_uncalibrated_magnetometer
+        if course is None and log.has_magnetometer and (calibration is not None or uncalibrated_ok):
             mean_field = log.mag[second].mean(axis=0)
             if calibration is not None:
                 mean_field = calibration.apply(mean_field[None, :])[0]
@@ -71,7 +102,7 @@ def initial_attitude(
                 heading_note = "the magnetometer over the first second"
     if not math.isfinite(heading):
         if course is not None:
-            heading, heading_note = course, "the reference course (first fix above 2 m/s)"
+            heading, heading_note = found
         else:
             heading, heading_note = 0.0, "zero (no usable magnetometer and no reference course)"
     notes.append(f"initial attitude: {tilt_note}; heading from {heading_note}")

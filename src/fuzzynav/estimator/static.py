@@ -52,6 +52,11 @@ class StaticSettings:
         slope's noise falls as T^-3/2, and a 1-2 s stop's rate is mostly vibration (on the real
         drive a 1.7-s stop gave a pitch rate 0.006 rad/s off the others). Shorter stops still
         give tilt and heading.
+    use_uncalibrated_magnetometer : bool
+        Use the magnetometer for heading without a calibration (the paper always calibrates).
+        Default False: on simulated drives an uncalibrated sensor gave 5.5-7.8° of heading
+        error where the gyros alone gave 0.52°, and on the real roundabout drive its hard iron
+        (16 µT) exceeds the horizontal field (9.4 µT).
     """
 
     min_stop_s: float = 1.0
@@ -60,13 +65,15 @@ class StaticSettings:
     field_tolerance: float = 0.1
     field_variation_max: float = 1.5
     min_rate_stop_s: float = 5.0
+    use_uncalibrated_magnetometer: bool = False
 
 
 @dataclass(frozen=True)
 class StopSolution:
     """What one stop told (angles in rad, rates in rad/s, field in µT).
 
-    ``heading`` is NaN when the magnetometer was not usable; ``heading_note`` says why.
+    ``heading`` is NaN when the magnetometer was not usable; ``heading_note`` says why, and
+    ``rate_note`` why an eq. 13 rate was not used (:mod:`.integrity`).
     """
 
     start: int
@@ -83,6 +90,7 @@ class StopSolution:
     error_rate: tuple[float, float, float]
     used: bool
     rate_used: bool
+    rate_note: str = ""
 
 
 def field_heading(
@@ -150,6 +158,8 @@ def solve_stop(
     heading = magnetic = field = variation = float("nan")
     if mag is None:
         note = "no magnetometer"
+    elif calibration is None and not settings.use_uncalibrated_magnetometer:
+        note = "magnetometer not calibrated: not used for heading"
     else:
         calibrated = calibration.apply(mag[span]) if calibration is not None else mag[span]
         mean_field = calibrated.mean(axis=0)

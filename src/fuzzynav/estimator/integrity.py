@@ -1,0 +1,143 @@
+"""Integrity of the fused solution (beyond the paper): what a land vehicle can do, checked.
+
+* **Drift rates.** A stop's eq. 13 rate is the gyro bias seen through the Euler rates. It is
+  accepted only inside ``max_drift_rate`` and, with three or more stops, in agreement with the
+  median of the others within ``drift_agreement`` plus a bias random walk of ``drift_walk`` over
+  the time between them; an outlier is not used, and the notes say so.
+* **Tilt.** A land vehicle's roll and pitch stay within ``max_tilt``. A moving segment whose
+  attitude leaves that band is carried by the drift-compensated gyros alone (the full eq. 1-3);
+  where even that leaves it, the last good roll and pitch are held.
+* **Speed.** The forward speed is limited to ``max_speed``; samples where the non-negative
+  constraint holds the speed at 0 while the vehicle is marked moving are flagged.
+
+Every sample carries the ``quality`` bits below in ``estimates.csv`` (0: nothing to report).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fuzzynav.estimator.static import StopSolution
+
+#: ``quality`` bits of ``estimates.csv``.
+QUALITY_BITS = {
+    1: "attitude from the drift-compensated gyros alone (the simplified form left a land "
+    "vehicle's tilt or a turn outlasted it)",
+    2: "roll and pitch held at the last good values (the gyros too left a land vehicle's tilt)",
+    4: "speed held at 0 by the non-negative constraint while moving",
+    8: "speed limited to integrity.max_speed",
+    16: "gyro drift not compensated (no accepted eq. 13 rate)",
+}
+GYRO_ATTITUDE, TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE = 1, 2, 4, 8, 16
+
+
+@dataclass(frozen=True)
+class IntegritySettings:
+    """Bounds of a land vehicle and of its gyro drift (docs/estimator.md).
+
+    Parameters
+    ----------
+    enabled : bool
+        Apply the checks (False is the paper).
+    max_tilt : float
+        Largest |roll| and |pitch| (rad) of a land vehicle with its sensor; default 40°: roads and
+        ramps reach 17° (30 %), banks 15°, and a phone on a dashboard adds its own tilt (the real
+        phone drive reads up to 17° of roll).
+    max_speed : float
+        Largest forward speed (m/s); default 70 m/s (252 km/h).
+    max_drift_rate : float
+        Largest plausible eq. 13 rate (rad/s) on any axis; default 3 °/s, above every MEMS grade's
+        turn-on bias at 3σ (phone 2.1 °/s).
+    drift_agreement : float
+        Largest difference (rad/s) between a stop's rate and the median of the other stops',
+        before the random walk is added; default 0.2 °/s: the real drives' stops agree within
+        0.06 °/s and simulated mt9 ones within 0.05 °/s.
+    drift_walk : float
+        Bias random walk (rad/s/√s) allowed between stops; default 0.005 °/s/√s, which is the
+        mt9 grade's in-run bias (0.02 °/s, τ = 300 s) as a walk over its time constant, doubled.
+    heading_tolerance : float
+        How far (rad) the fused heading may stray from the gyro-only one beyond what the stops'
+        drift rates and magnetometer headings explain before the run warns (default 5°).
+    """
+
+    enabled: bool = True
+    max_tilt: float = math.radians(40.0)
+    max_speed: float = 70.0
+    max_drift_rate: float = math.radians(3.0)
+    drift_agreement: float = math.radians(0.2)
+    drift_walk: float = math.radians(0.005)
+    heading_tolerance: float = math.radians(5.0)
+
+
+def screen_drift_rates(
+    solutions: list[StopSolution], settings: IntegritySettings
+) -> tuple[list[StopSolution], list[str]]:
+    """The stops with an implausible or outlying eq. 13 rate no longer ``rate_used``, and notes."""
+    if not settings.enabled:
+        return solutions, []
+    out = list(solutions)
+    notes = []
+    for k, stop in enumerate(out):
+        worst = float(np.abs(stop.error_rate).max())
+        if stop.rate_used and worst > settings.max_drift_rate:
+            out[k] = replace(
+                stop,
+                rate_used=False,
+                rate_note=f"{math.degrees(worst):.2f} °/s is beyond integrity.max_drift_rate",
+            )
+    rated = [k for k, s in enumerate(out) if s.rate_used]
+    if len(rated) >= 3:
+        rates = np.array([out[k].error_rate for k in rated])
+        middle = np.array([0.5 * (out[k].t_start + out[k].t_end) for k in rated])
+        for i, k in enumerate(rated):
+            others = np.delete(np.arange(len(rated)), i)
+            median = np.median(rates[others], axis=0)
+            apart = float(np.median(np.abs(middle[others] - middle[i])))
+            allowed = settings.drift_agreement + settings.drift_walk * math.sqrt(apart)
+            off = float(np.abs(rates[i] - median).max())
+            if off > allowed:
+                out[k] = replace(
+                    out[k],
+                    rate_used=False,
+                    rate_note=(
+                        f"{math.degrees(off):.2f} °/s from the other stops' median "
+                        f"(allowed {math.degrees(allowed):.2f} °/s)"
+                    ),
+                )
+    for stop in out:
+        if stop.rate_note:
+            notes.append(
+                f"the stop at {stop.t_start:.1f}-{stop.t_end:.1f} s gave a drift rate that is not "
+                f"used: {stop.rate_note}"
+            )
+    return out, notes
+
+
+def heading_disagreement(
+    t: NDArray[np.float64],
+    fused_yaw: NDArray[np.float64],
+    gyro_yaw: NDArray[np.float64],
+    applied_rate: NDArray[np.float64],
+    headings: list[tuple[int, float]],
+) -> tuple[float, float]:
+    """Largest |fused − gyro-only| heading (rad) and what the stops explain of it (rad).
+
+    The fused heading is the gyro-only one less the yaw drift compensation it applied
+    (``applied_rate``, rad/s per sample, integrated), moved to each magnetometer heading
+    ``headings`` (sample, rad) it met at a stop; the explained part is the largest compensation
+    plus the sum of those moves.
+    """
+    gap = np.abs(np.remainder(fused_yaw - gyro_yaw + math.pi, 2.0 * math.pi) - math.pi)
+    applied = np.concatenate(
+        [[0.0], np.cumsum(0.5 * (applied_rate[1:] + applied_rate[:-1]) * np.diff(t))]
+    )
+    moved = total = 0.0
+    for k, heading in headings:
+        jump = math.remainder(heading - (gyro_yaw[k] - applied[k] + moved), 2.0 * math.pi)
+        moved += jump
+        total += abs(jump)
+    return float(gap.max()), float(np.abs(applied).max() + total)

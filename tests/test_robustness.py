@@ -1,0 +1,275 @@
+"""Stops that physics confirms, the integrity checks and the start-up from the reference
+(issue 8), on hand-built signals and on the real drives in ../shared/data."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fuzzynav.estimator import EstimatorSettings, estimate
+from fuzzynav.estimator.adaptation import (
+    VibrationAdaptationSettings,
+    adapt_to_vibration,
+    high_onset,
+    rate_scatter,
+    scaled,
+)
+from fuzzynav.estimator.confirmation import StopCheckSettings, angle_random_walk, confirm_stops
+from fuzzynav.estimator.fuzzy import FuzzySettings
+from fuzzynav.estimator.integrity import IntegritySettings, screen_drift_rates
+from fuzzynav.estimator.startup import start_course
+from fuzzynav.estimator.static import StopSolution
+from fuzzynav.evaluation import evaluate
+from fuzzynav.sensorlog import LogMetadata, SensorLog
+
+RATE = 50.0
+G = 9.80665
+
+
+def _still(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Specific force and rates of a vehicle at rest, level (mt9-like noise at 50 Hz)."""
+    acc = np.tile([0.0, 0.0, -G], (n, 1)) + 0.01 * rng.standard_normal((n, 3))
+    gyr = np.radians(0.3) + np.radians(0.05) * math.sqrt(RATE) * rng.standard_normal((n, 3))
+    return acc, gyr
+
+
+def _confirm(t, acc, gyr, candidates, **kwargs):
+    return confirm_stops(
+        t,
+        acc,
+        gyr,
+        candidates,
+        StopCheckSettings(),
+        rate_hz=RATE,
+        initial_speed=kwargs.get("initial_speed"),
+        initial_tilt=(0.0, 0.0),
+    )
+
+
+def test_a_still_candidate_is_confirmed_and_a_turning_one_is_not() -> None:
+    rng = np.random.default_rng(1)
+    n = int(60 * RATE)
+    t = np.arange(n) / RATE
+    acc, gyr = _still(n, rng)
+    turn = slice(int(30 * RATE), int(40 * RATE))
+    gyr[turn, 2] += np.radians(2.0)  # a steady 2 °/s yaw that Table 2 took for a stop
+    candidates = [(0, int(10 * RATE)), (turn.start, turn.stop - 1), (int(50 * RATE), n - 1)]
+    verdicts = _confirm(t, acc, gyr, candidates)
+    assert [v.confirmed for v in verdicts] == [True, False, True]
+    assert "rotating: 2.0" in verdicts[1].reason
+    assert math.degrees(verdicts[0].residual_rate) < 0.1
+
+
+def test_a_single_candidate_is_held_to_the_turn_on_bias_band() -> None:
+    rng = np.random.default_rng(2)
+    n = int(20 * RATE)
+    t = np.arange(n) / RATE
+    acc, gyr = _still(n, rng)
+    assert _confirm(t, acc, gyr, [(0, n - 1)])[0].confirmed  # 0.3 °/s of bias
+    gyr[:, 2] += np.radians(2.0)
+    assert "max_gyro_bias" in _confirm(t, acc, gyr, [(0, n - 1)])[0].reason
+
+
+def test_a_candidate_reached_at_speed_without_braking_is_rejected() -> None:
+    """A log that starts at 15 m/s and cruises: no braking, so no rest 10 s later."""
+    rng = np.random.default_rng(3)
+    n = int(30 * RATE)
+    t = np.arange(n) / RATE
+    acc, gyr = _still(n, rng)
+    a = int(10 * RATE)
+    verdict = _confirm(t, acc, gyr, [(a, a + int(5 * RATE))], initial_speed=15.0)[0]
+    # 1σ of the gyros' angle random walk carried into eq. 7 over 10 s: g N T^1.5 / √3 = 0.16 m/s
+    assert verdict.arrival_speed == pytest.approx(15.0, abs=0.5)
+    assert "without braking to rest" in verdict.reason
+    # braking at 1.5 m/s² for the 10 s before it brings the vehicle to rest: confirmed
+    acc[: a + 1, 0] -= 1.5
+    assert _confirm(t, acc, gyr, [(a, a + int(5 * RATE))], initial_speed=15.0)[0].confirmed
+
+
+def test_the_lateral_force_of_a_turn_rejects_a_candidate() -> None:
+    """f_y = V ω_z at 6 m/s while the yaw rate swings (weaving slowly), inside the trim band."""
+    rng = np.random.default_rng(4)
+    n = int(20 * RATE)
+    t = np.arange(n) / RATE
+    acc, gyr = _still(n, rng)
+    yaw = np.radians(0.9) * np.sin(2 * np.pi * t / 4.0)
+    gyr[:, 2] += yaw
+    acc[:, 1] += 6.0 * yaw
+    verdict = _confirm(t, acc, gyr, [(0, n - 1)])[0]
+    assert verdict.centripetal_speed == pytest.approx(6.0, rel=0.05)
+    assert verdict.end - verdict.start == n - 1  # within the trim band throughout
+    assert "centripetal force of" in verdict.reason
+
+
+def test_a_candidate_loses_the_samples_where_the_vehicle_turns_off() -> None:
+    rng = np.random.default_rng(5)
+    n = int(20 * RATE)
+    t = np.arange(n) / RATE
+    acc, gyr = _still(n, rng)
+    gyr[int(16 * RATE) :, 2] += np.radians(5.0)  # creeping off into a turn
+    verdict = _confirm(t, acc, gyr, [(0, int(8 * RATE)), (int(9 * RATE), n - 1)])[1]
+    assert verdict.confirmed
+    assert t[verdict.end] == pytest.approx(16.0, abs=0.3)
+
+
+def test_the_rate_scatter_and_the_angle_random_walk_have_their_units() -> None:
+    rng = np.random.default_rng(6)
+    n = int(200 * RATE)
+    t = np.arange(n) / RATE
+    density = np.radians(0.05)  # rad/s/√Hz
+    rate = density * math.sqrt(RATE) * rng.standard_normal(n)
+    assert angle_random_walk(t, rate) == pytest.approx(density, rel=0.03)
+    wobble = np.zeros((n, 3))
+    wobble[:, 1] = 0.02 * np.sin(2 * np.pi * 1.0 * t)  # a 1-Hz pitching, 0.02 rad/s amplitude
+    assert np.median(rate_scatter(wobble, RATE, 0.2)) == pytest.approx(
+        0.02 / math.sqrt(2) * 0.935,
+        rel=0.05,  # the 0.2-s mean keeps sinc(0.2) of a 1-Hz sine
+    )
+
+
+def test_breakpoints_scale_to_a_quiet_vehicle_only_downwards() -> None:
+    fuzzy = FuzzySettings()
+    half = scaled(fuzzy, 0.5)
+    assert half.inputs[0].term("Medium").as_list() == [0.9, 1.1, 1.5, 1.8]
+    rng = np.random.default_rng(7)
+    n = int(60 * RATE)
+    gyr = 0.03 * rng.standard_normal((n, 3))  # certainly moving throughout
+    settings = VibrationAdaptationSettings()
+    quiet = np.full((n, 3), high_onset(fuzzy) / 3 * 0.4)
+    assert adapt_to_vibration(gyr, quiet, RATE, fuzzy, settings).scale == pytest.approx(0.4)
+    rough = 3 * quiet
+    assert adapt_to_vibration(gyr, rough * 5, RATE, fuzzy, settings).scale == 1.0
+    still = np.zeros((n, 3))  # no certain motion: Table 1's own breakpoints
+    assert adapt_to_vibration(still, quiet, RATE, fuzzy, settings).scale == 1.0
+
+
+def _stop(start: float, rate_z: float) -> StopSolution:
+    return StopSolution(
+        start=0,
+        end=1,
+        t_start=start,
+        t_end=start + 10.0,
+        roll=0.0,
+        pitch=0.0,
+        heading=math.nan,
+        magnetic_heading=math.nan,
+        field=math.nan,
+        field_variation=math.nan,
+        heading_note="",
+        error_rate=(0.0, 0.0, rate_z),
+        used=True,
+        rate_used=True,
+    )
+
+
+def test_an_outlying_drift_rate_is_not_used() -> None:
+    bias = math.radians(0.5)
+    stops = [_stop(0, bias), _stop(100, bias), _stop(200, math.radians(-2.3)), _stop(300, bias)]
+    screened, notes = screen_drift_rates(stops, IntegritySettings())
+    assert [s.rate_used for s in screened] == [True, True, False, True]
+    assert "2.80 °/s from the other stops' median" in screened[2].rate_note
+    assert len(notes) == 1 and "200.0-210.0 s" in notes[0]
+    implausible, _ = screen_drift_rates([_stop(0, math.radians(4.0))], IntegritySettings())
+    assert not implausible[0].rate_used
+    assert screen_drift_rates(stops, IntegritySettings(enabled=False))[0] == stops
+
+
+def _log_with_reference(fixes: dict[str, list[float]], yaw_rate: float) -> SensorLog:
+    n = int(20 * RATE)
+    t = 100.0 + np.arange(n) / RATE
+    acc = np.tile([0.0, 0.0, -G], (n, 1))
+    gyr = np.tile([0.0, 0.0, yaw_rate], (n, 1))
+    reference = pd.DataFrame({**fixes, "north": 0.0, "east": 0.0})
+    return SensorLog.from_arrays(
+        t, acc, gyr, reference=reference, metadata=LogMetadata(rate_hz=RATE)
+    )
+
+
+def test_the_start_heading_is_interpolated_or_carried_back_never_taken_from_before() -> None:
+    bracketing = _log_with_reference(
+        {"t": [99.5, 100.5, 101.5], "speed": [5.0] * 3, "course": [0.0, 0.2, 0.4]}, 0.0
+    )
+    course, how = start_course(bracketing)
+    assert course == pytest.approx(0.1) and "interpolated" in how
+    # the fix before the log is 2.5 s early, the next is 3 s in: carried back by the gyros
+    late = _log_with_reference(
+        {"t": [97.5, 103.0], "speed": [5.0, 5.0], "course": [1.0, 0.5]}, math.radians(10.0)
+    )
+    course, how = start_course(late)
+    assert course == pytest.approx(0.5 - math.radians(30.0), abs=1e-3)
+    assert "at 3.0 s" in how
+
+
+@pytest.fixture(scope="module")
+def comma():
+    realdrives = pytest.importorskip("realdrives")
+    if not realdrives.COMMA.is_dir():
+        pytest.skip(f"real data not present at {realdrives.COMMA} (it sits beside the checkout)")
+    return realdrives.comma2k19()
+
+
+@pytest.fixture(scope="module")
+def nuance():
+    realdrives = pytest.importorskip("realdrives")
+    if not realdrives.NUANCE.is_file():
+        pytest.skip(f"real data not present at {realdrives.NUANCE} (it sits beside the checkout)")
+    return realdrives.nuance()
+
+
+@pytest.mark.realdata
+def test_smooth_highway_cruising_is_never_a_stop(comma) -> None:
+    """comma2k19: 60 s at 8-20 m/s. The adapted breakpoints leave no candidate; with Table 1's
+    fixed ones the physical checks reject every candidate."""
+    result = estimate(comma)
+    assert (result.estimates["moving"] == 1).all()
+    assert result.stops.empty
+    fixed = estimate(comma, EstimatorSettings(vibration=VibrationAdaptationSettings(False)))
+    assert len(fixed.stops) >= 1
+    assert (fixed.stops["rejected_because"] != "").all()
+    assert (fixed.estimates["moving"] == 1).all()
+    scores = evaluate(result.estimates, comma, baseline=result.baseline)
+    assert scores.fused.heading_rms_deg <= scores.baseline.heading_rms_deg + 0.05
+
+
+@pytest.mark.realdata
+def test_circling_a_roundabout_keeps_tilt_and_speed_bounded(nuance) -> None:
+    """NUANCE: 2.45 laps at up to 20 °/s. Tilt stays a land vehicle's, the speed stays near the
+    true ≤ 5.6 m/s, and the fused heading is no worse than the gyros alone."""
+    result = estimate(nuance)
+    est = result.estimates
+    assert np.degrees(np.abs(est[["roll", "pitch"]].to_numpy())).max() < 10.0
+    assert est["speed"].max() < 10.0
+    assert ((est["quality"] & 1) > 0).any()  # carried by the gyros through the long turn
+    scores = evaluate(est, nuance, baseline=result.baseline)
+    assert scores.fused.heading_rms_deg <= scores.baseline.heading_rms_deg
+    assert scores.fused.speed_rms < 3.0
+    # the start-up heading is the first moving fix's, carried back by the gyros
+    assert any("less the" in note and "gyros turned" in note for note in result.notes)
+
+
+@pytest.mark.realdata
+def test_the_phone_drive_flags_its_speed_held_at_zero(cloudpose_dir) -> None:
+    from fuzzynav.readers import read
+
+    log = read(cloudpose_dir / "dataset1_phone.csv", can=cloudpose_dir / "dataset1_car.csv")
+    result = estimate(log)
+    est = result.estimates
+    held = ((est["quality"] & 4) > 0).to_numpy()
+    t = log.t
+    assert held[(t > 305) & (t < 321)].mean() > 0.5  # CAN 10-16 m/s, the estimate at 0
+    assert (est["moving"].to_numpy()[held] == 1).all()
+    assert any("held at 0 m/s" in note for note in result.notes)
+    assert result.integrity["rejected_stops"] == 0
+    assert (result.stops["rejected_because"] == "").all() and len(result.stops) == 3
+
+
+def test_paper_settings_turn_the_checks_off() -> None:
+    paper = EstimatorSettings.paper()
+    assert not paper.stop_checks.enabled
+    assert not paper.vibration.enabled
+    assert not paper.integrity.enabled
+    again = EstimatorSettings.from_dict(paper.to_dict())
+    assert again == paper
