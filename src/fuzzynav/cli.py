@@ -411,7 +411,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     )
     for note in result.notes:
         console.result(f"note: {note}")
-    _write_metrics(out, evaluation, fused, base, _at(args.full_rate, drive.log))
+    _write_metrics(out, evaluation, fused, base, _at(args.full_rate, drive.log), result.integrity)
     console.result(
         f"wrote the drives, calibration.toml, the estimates, metrics.json and errors.csv "
         f"under {out}"
@@ -509,8 +509,9 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     files = result.write(args.out)
     for note in result.notes:
         console.result(f"note: {note}")
+    rejected = int((result.stops["rejected_because"] != "").sum())
     console.result(
-        f"{len(result.stops)} stops detected, "
+        f"{len(result.stops) - rejected} stops detected ({rejected} candidates rejected), "
         f"{int((result.estimates['moving'] == 0).sum() / log.metadata.rate_hz)} s stopped"
     )
     evaluation = None
@@ -540,7 +541,9 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         )
     else:
         fused = base = None
-    files += _write_metrics(args.out, evaluation, fused, base, _at(args.full_rate, log))
+    files += _write_metrics(
+        args.out, evaluation, fused, base, _at(args.full_rate, log), result.integrity
+    )
     scores = None if fused is None else (fused, base, _at(args.full_rate, log))
     title = f"fuzzynav run: {args.log}"
     files += _report(args.out, log, result, evaluation, truth, title, console, scores)
@@ -548,9 +551,12 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     return 0
 
 
-def _write_metrics(out: Path, evaluation, fused, base, compared: str) -> list[Path]:
-    """metrics.json (against the reference and, with scores, the simulated truth) and errors.csv
-    (the errors at each reference fix); the files written."""
+def _write_metrics(
+    out: Path, evaluation, fused, base, compared: str, integrity: dict | None = None
+) -> list[Path]:
+    """metrics.json (against the reference and, with scores, the simulated truth, and what the
+    integrity checks found) and errors.csv (the errors at each reference fix); the files
+    written."""
     import json
 
     from fuzzynav.atomic import write_text_atomic
@@ -567,6 +573,8 @@ def _write_metrics(out: Path, evaluation, fused, base, compared: str) -> list[Pa
             "baseline": base.as_dict(),
             "units": "deg for *_deg, m/s for speed_*, m for final_position and distance",
         }
+    if integrity:
+        metrics["integrity"] = {**integrity, "units": "s for flagged_s, deg for *_deg"}
     if metrics:
         write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2))
         files.append(out / "metrics.json")

@@ -376,6 +376,7 @@ def _html(title: str, figures, result, evaluation, description: str = "", truth_
                 base.as_dict(),
             )
         )
+    parts.append(_integrity_section(result))
     if result.notes:
         parts.append(
             "<h2>Notes</h2><ul>"
@@ -394,3 +395,28 @@ def _html(title: str, figures, result, evaluation, description: str = "", truth_
     )
     parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def _integrity_section(result) -> str:
+    """What the integrity checks found: rejected stops with their reasons, flagged time."""
+    rejected = result.stops[result.stops["rejected_because"] != ""]
+    rows = "".join(
+        f"<tr><td>{r.t_start:.1f}</td><td>{r.t_end:.1f}</td>"
+        f"<td>{html.escape(r.rejected_because)}</td></tr>"
+        for r in rejected.itertuples()
+    )
+    flagged = result.integrity.get("flagged_s", {})
+    items = "".join(
+        f"<li>{html.escape(what)}: {seconds:.1f} s</li>"
+        for what, seconds in flagged.items()
+        if seconds
+    )
+    text = "<h2>Integrity</h2>"
+    text += (
+        "<p>Candidate stops rejected by the physical checks (their samples count as moving):</p>"
+        f"<table><tr><th>start (s)</th><th>end (s)</th><th>why</th></tr>{rows}</table>"
+        if rows
+        else "<p>Every candidate stop passed the physical checks.</p>"
+    )
+    text += f"<ul>{items}</ul>" if items else "<p>No sample flagged (quality 0 throughout).</p>"
+    return text
