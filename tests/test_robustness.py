@@ -203,20 +203,23 @@ def test_the_start_heading_is_interpolated_or_carried_back_never_taken_from_befo
     assert "at 3.0 s" in how
 
 
-@pytest.fixture(scope="module")
-def comma():
+def _real_drive(path: str, loader: str) -> SensorLog:
+    """A drive from ../shared/data through ``tests/realdrives.py``; skipped when absent."""
     realdrives = pytest.importorskip("realdrives")
-    if not realdrives.COMMA.is_dir():
-        pytest.skip(f"real data not present at {realdrives.COMMA} (it sits beside the checkout)")
-    return realdrives.comma2k19()
+    where = getattr(realdrives, path)
+    if not where.exists():
+        pytest.skip(f"real data not present at {where} (it sits beside the checkout)")
+    return getattr(realdrives, loader)()
 
 
 @pytest.fixture(scope="module")
-def nuance():
-    realdrives = pytest.importorskip("realdrives")
-    if not realdrives.NUANCE.is_file():
-        pytest.skip(f"real data not present at {realdrives.NUANCE} (it sits beside the checkout)")
-    return realdrives.nuance()
+def comma() -> SensorLog:
+    return _real_drive("COMMA", "comma2k19")
+
+
+@pytest.fixture(scope="module")
+def nuance() -> SensorLog:
+    return _real_drive("NUANCE", "nuance")
 
 
 @pytest.mark.realdata

@@ -11,6 +11,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from fuzzynav.estimator.deadreckoning import dead_reckon
+from fuzzynav.estimator.euler import integrate_gyros
 
 
 def gyro_only(
@@ -40,14 +41,11 @@ def gyro_only(
     non_negative : bool
         Clamp the speed at 0.
     """
-    from fuzzynav.estimator._kernels import integrate_full
     from fuzzynav.estimator.estimate import estimates_frame
 
     n = len(t)
     never = np.zeros(n, bool)
-    attitude = integrate_full(
-        t, gyr, np.zeros((n, 3)), never, np.zeros((n, 3)), np.asarray(initial, float)
-    )
+    attitude = integrate_gyros(t, gyr, initial)
     speed, north, east = dead_reckon(
         t,
         acc[:, 0],

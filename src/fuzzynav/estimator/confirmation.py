@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.estimator.adaptation import rate_scatter
 from fuzzynav.estimator.attitude import moving_average
-from fuzzynav.estimator.euler import tilt_from_specific_force
+from fuzzynav.estimator.euler import integrate_gyros, tilt_from_specific_force
 from fuzzynav.runs import intervals
 
 
@@ -292,8 +292,6 @@ def _arrival_speed(
     error is a constant rate (``arrival_rate_uncertainty``) and a random walk of intensity
     ``pitch_walk`` (rad/√s); eq. 7 integrates them into the speed's 1σ.
     """
-    from fuzzynav.estimator._kernels import integrate_full
-
     if speed0 is None:
         return math.nan, math.inf
     first = 0 if rest_end is None else rest_end
@@ -308,15 +306,7 @@ def _arrival_speed(
         g = float(np.linalg.norm(rest))
         roll, pitch = tilt_from_specific_force(rest)
         roll0, pitch0 = float(roll[0]), float(pitch[0])
-    n = start + 1 - first
-    attitude = integrate_full(
-        np.ascontiguousarray(t[span]),
-        np.ascontiguousarray(gyr[span] - bias),
-        np.zeros((n, 3)),
-        np.zeros(n, np.bool_),
-        np.zeros((n, 3)),
-        np.array([roll0, pitch0, 0.0]),
-    )
+    attitude = integrate_gyros(t[span], gyr[span] - bias, (roll0, pitch0, 0.0))
     dt = np.diff(t[span])
     accel = acc[span, 0] - g * np.sin(attitude[:, 1])
     speed = speed0 + float(np.sum(0.5 * (accel[1:] + accel[:-1]) * dt))

@@ -30,6 +30,7 @@ from fuzzynav.estimator.calibration import (
 )
 from fuzzynav.estimator.confirmation import Candidate, confirm_stops
 from fuzzynav.estimator.deadreckoning import dead_reckon
+from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.integrity import (
@@ -40,6 +41,7 @@ from fuzzynav.estimator.integrity import (
     SPEED_LIMITED,
     TILT_HELD,
     heading_disagreement,
+    hold_tilt,
     screen_drift_rates,
 )
 from fuzzynav.estimator.motion import decide_motion
@@ -263,10 +265,19 @@ def estimate(
         attitude: NDArray[np.float64],
         gravity: NDArray[np.float64],
         non_negative: bool = settings.dead_reckoning.non_negative_speed,
+        max_speed: float = np.inf,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Eq. 7-9 on this attitude: speed, north, east."""
+        """Eq. 7-9 on this attitude: speed (at most ``max_speed``), north, east."""
         return dead_reckon(
-            t, acc[:, 0], attitude[:, 1], attitude[:, 2], gravity, stopped, non_negative, v0
+            t,
+            acc[:, 0],
+            attitude[:, 1],
+            attitude[:, 2],
+            gravity,
+            stopped,
+            non_negative,
+            v0,
+            max_speed=max_speed,
         )
 
     speed = None
@@ -297,18 +308,12 @@ def estimate(
     if integrity.enabled:
         too_fast = speed > integrity.max_speed
         if too_fast.any():
-            speed, north, east = dead_reckon(
-                t,
-                acc[:, 0],
-                attitude[:, 1],
-                attitude[:, 2],
-                gravity,
-                stopped,
-                settings.dead_reckoning.non_negative_speed,
-                v0,
-                max_speed=integrity.max_speed,
-            )
+            speed, north, east = reckon(attitude, gravity, max_speed=integrity.max_speed)
             quality[too_fast] |= SPEED_LIMITED
+            notes.append(
+                f"the speed exceeded {integrity.max_speed:g} m/s for {too_fast.sum() / rate:.1f} "
+                "s and was limited there (quality bit 8)"
+            )
         at_zero = moving & (speed <= 0.0)
         quality[at_zero] |= SPEED_AT_ZERO
         if at_zero.any():
@@ -316,11 +321,6 @@ def estimate(
                 f"the speed is held at 0 m/s for {at_zero.sum() / rate:.1f} s while the vehicle "
                 "is marked moving (quality bit 4): eq. 7 went below zero there, a sign of a "
                 "pitch error or a missed stop"
-            )
-        if too_fast.any():
-            notes.append(
-                f"the speed exceeded {integrity.max_speed:g} m/s for {too_fast.sum() / rate:.1f} "
-                "s and was limited there (quality bit 8)"
             )
         for bit in (GYRO_ATTITUDE, TILT_HELD):
             if (quality & bit).any():
@@ -461,10 +461,8 @@ def _fused_attitude(
 
 def _longest_turn(turning: NDArray[np.bool_], t: NDArray[np.float64], rate_z) -> float:
     """Largest |heading change| (rad) over one continuous turn."""
-    longest = 0.0
-    for a, b in intervals(turning):
-        longest = max(longest, abs(float(np.sum(rate_z[a : b + 1] * np.gradient(t)[a : b + 1]))))
-    return longest
+    turned = rate_z * np.gradient(t)
+    return max((abs(float(turned[a : b + 1].sum())) for a, b in intervals(turning)), default=0.0)
 
 
 def _guard_segment(
@@ -479,8 +477,6 @@ def _guard_segment(
     where the simplified form left a land vehicle's tilt or a turn outlasted it; roll and pitch
     held at the segment's start where even the gyros leave it. Returns the attitude and the
     ``quality`` bits per sample (index 0 is the sample before the segment)."""
-    from fuzzynav.estimator._kernels import integrate_full
-
     bound = settings.integrity.max_tilt
     flags = np.zeros(t.size, np.int16)
     long_turn = (
@@ -488,21 +484,9 @@ def _guard_segment(
     )
     if not long_turn and np.abs(segment[:, :2]).max() <= bound:
         return segment, flags
-    n = t.size
-    gyro = integrate_full(
-        np.ascontiguousarray(t),
-        np.ascontiguousarray(gyr),
-        np.broadcast_to(np.asarray(rates, float), (n, 3)).copy(),
-        np.zeros(n, np.bool_),
-        np.zeros((n, 3)),
-        segment[0].copy(),
-    )
+    gyro = integrate_gyros(t, gyr, segment[0], rates)
     flags[1:] |= GYRO_ATTITUDE
-    outside = np.abs(gyro[:, :2]).max(axis=1) > bound
-    if outside.any():
-        first = int(np.argmax(outside))
-        gyro[first:, :2] = gyro[first - 1, :2] if first > 0 else segment[0, :2]
-        flags[first:] |= TILT_HELD
+    flags[hold_tilt(gyro, bound)] |= TILT_HELD
     return gyro, flags
 
 
@@ -585,11 +569,9 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
     if settings.integrity.enabled:
         for a, b in intervals(~stopped):
             lo = max(a - 1, 0)
-            outside = np.abs(attitude[a : b + 1, :2]).max(axis=1) > settings.integrity.max_tilt
-            if outside.any():
-                first = a + int(np.argmax(outside))
-                attitude[first : b + 1, :2] = attitude[max(first - 1, lo), :2]
-                quality[first : b + 1] |= TILT_HELD
+            segment = attitude[lo : b + 1]  # a view: held in place
+            held = hold_tilt(segment, settings.integrity.max_tilt, skip=a - lo)
+            quality[lo : b + 1][held] |= TILT_HELD
     if not any(s.rate_used for s in solutions):
         quality[~stopped] |= NO_DRIFT_RATE
     if settings.attitude.heading_closure:

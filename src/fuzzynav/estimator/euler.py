@@ -61,3 +61,24 @@ def magnetic_heading(
     xh = m[:, 0] * ct + m[:, 1] * sf * st + m[:, 2] * cf * st
     yh = m[:, 1] * cf - m[:, 2] * sf
     return np.arctan2(-yh, xh)
+
+
+def integrate_gyros(
+    t: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    initial: NDArray[np.float64] | tuple[float, float, float],
+    error_rate: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> NDArray[np.float64]:
+    """Roll, pitch, yaw (n, 3) in rad from the full eq. 1-3 on body rates ``gyr`` (n, 3) rad/s,
+    from ``initial`` at ``t[0]``, less a constant Euler-rate ``error_rate`` (rad/s), no reset."""
+    from fuzzynav.estimator._kernels import integrate_full
+
+    n = len(t)
+    return integrate_full(
+        np.ascontiguousarray(t, dtype=float),
+        np.ascontiguousarray(gyr, dtype=float),
+        np.tile(np.asarray(error_rate, float), (n, 1)),
+        np.zeros(n, np.bool_),
+        np.zeros((n, 3)),
+        np.array(initial, float),
+    )

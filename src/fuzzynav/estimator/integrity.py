@@ -73,6 +73,19 @@ class IntegritySettings:
     heading_tolerance: float = math.radians(5.0)
 
 
+def hold_tilt(attitude: NDArray[np.float64], bound: float, skip: int = 0) -> NDArray[np.bool_]:
+    """Hold roll and pitch (in place) from the first sample of ``attitude`` (n, 3) rad, the
+    first ``skip`` left unchecked, whose |roll| or |pitch| exceeds ``bound`` (rad), at the sample
+    before it (its own where it is the first); returns the held samples."""
+    outside = np.abs(attitude[skip:, :2]).max(axis=1) > bound
+    held = np.zeros(len(attitude), bool)
+    if outside.any():
+        first = skip + int(np.argmax(outside))
+        attitude[first:, :2] = attitude[max(first - 1, 0), :2]
+        held[first:] = True
+    return held
+
+
 def screen_drift_rates(
     solutions: list[StopSolution], settings: IntegritySettings
 ) -> tuple[list[StopSolution], list[str]]:
