@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fuzzynav.sim import SCENARIOS, SimulationSettings, simulate
+from fuzzynav.sim.trajectory import evaluate
 
 
 def _inner_stops(drive) -> list[tuple[float, float]]:
@@ -22,7 +23,9 @@ def test_speed_never_negative_and_moving_exactly_when_speed_positive(drive) -> N
     speed = drive.truth["speed"].to_numpy()
     moving = drive.truth["moving"].to_numpy()
     assert speed.min() >= 0.0
-    assert np.array_equal(moving == 0, speed == 0.0)
+    spinning = drive.kinematics.yaw_rate != 0.0  # in place: only the skid-steer robot
+    assert np.array_equal(moving == 0, (speed == 0.0) & ~spinning)
+    assert drive.vehicle.skid_steer or not np.any(spinning & (speed == 0.0))
     assert set(np.unique(moving)) <= {0, 1}
 
 
@@ -84,7 +87,8 @@ def test_highway_has_no_stop_after_the_start_and_lane_changes() -> None:
 def test_hilly_has_grades_up_to_ten_percent_stops_on_slopes_and_banked_curves() -> None:
     drive = simulate("hilly")
     kin = drive.kinematics
-    grade = np.tan(kin.pitch) * 100.0
+    road = evaluate(drive.plan, kin.t)  # no suspension: the road's own grade
+    grade = np.tan(road.pitch) * 100.0
     assert grade.max() == pytest.approx(10.0, abs=1e-6) and grade.min() == pytest.approx(
         -10.0, abs=1e-6
     )

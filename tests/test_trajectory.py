@@ -6,19 +6,25 @@ import numpy as np
 import pytest
 
 from fuzzynav.rotations import dcm_from_euler, euler_from_dcm
-from fuzzynav.sim import named_scenario, simulate
+from fuzzynav.sim import SCENARIOS, SimulationSettings, named_scenario, simulate
 from fuzzynav.sim.trajectory import compile_scenario, evaluate, integrate_position, sample_times
+from fuzzynav.sim.vehicles import VEHICLES
 from strapdown import integrate
 
 
-@pytest.mark.parametrize("name", ["paper", "hilly"])
-def test_strapdown_of_error_free_inputs_reproduces_truth(name: str) -> None:
-    """Acceptance: attitude within 1e-4 rad and position within 0.05 m over the whole drive."""
-    drive = simulate(name)
+@pytest.mark.parametrize(
+    ("name", "vehicle"),
+    [("paper", "compact"), ("hilly", "van"), ("garage", "sedan"), ("robot", "robot")],
+)
+def test_strapdown_of_error_free_inputs_reproduces_truth(name: str, vehicle: str) -> None:
+    """Acceptance: attitude within 1e-4 rad and position within 0.05 m over the whole drive,
+    with each vehicle's suspension pitching and rolling the body."""
+    drive = simulate(name, SimulationSettings(vehicle=vehicle))
     plan, truth = drive.plan, drive.truth
+    suspension = VEHICLES[vehicle].suspension
 
     def inputs(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        kin = evaluate(plan, t)
+        kin = evaluate(plan, t, suspension=suspension)
         return kin.rate_b, kin.specific_force_b
 
     rate = drive.settings.rate_hz
@@ -49,12 +55,13 @@ def test_strapdown_of_error_free_inputs_reproduces_truth(name: str) -> None:
     assert np.abs(pitch - truth["pitch"]).max() < 1e-4
 
 
-@pytest.mark.parametrize("name", ["paper", "hilly", "highway", "urban", "calibration"])
+@pytest.mark.parametrize("name", [name for name in SCENARIOS if name != "static"])
 def test_rates_match_finite_differences_of_the_closed_form(name: str) -> None:
     plan = compile_scenario(named_scenario(name))
     t = np.linspace(0.5, plan.total_duration - 0.5, 4000)
     h = 1e-4
-    kin, ahead, behind = evaluate(plan, t), evaluate(plan, t + h), evaluate(plan, t - h)
+    suspension = VEHICLES["van"].suspension  # the largest dive, squat and roll
+    kin, ahead, behind = (evaluate(plan, x, suspension=suspension) for x in (t, t + h, t - h))
     speed_rate = (ahead.speed - behind.speed) / (2 * h)
     assert np.allclose(kin.speed_rate, speed_rate, atol=1e-5)
     accel_n = (ahead.vel_n - behind.vel_n) / (2 * h)

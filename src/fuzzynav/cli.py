@@ -119,6 +119,12 @@ def _build_parser() -> argparse.ArgumentParser:
         metavar="DEG",
         help="add a random mounting error of up to ±DEG per angle (from the sensor seed)",
     )
+    sim.add_argument(
+        "--vehicle",
+        default=None,
+        help="vehicle profile: compact, sedan, van or robot (see 'fuzzynav scenarios'); "
+        "default: the scenario's own",
+    )
     sim.add_argument("--no-vibration", action="store_true", help="no engine or road vibration")
     sim.add_argument(
         "--no-disturbances", action="store_true", help="no transient magnetic disturbances"
@@ -134,7 +140,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     scen = commands.add_parser(
         "scenarios",
-        help="list the named scenarios",
+        help="list the named scenarios and vehicle profiles",
         description="List the simulator's named scenarios.",
     )
     scen.set_defaults(handler=_cmd_scenarios)
@@ -290,6 +296,7 @@ def _cmd_simulate(args: argparse.Namespace, console: Console) -> int:
     settings = SimulationSettings(
         rate_hz=args.rate,
         grade=args.grade,
+        vehicle=args.vehicle,
         seed=args.seed,
         sensor_seed=args.sensor_seed,
         mounting_deg=args.mounting,
@@ -315,20 +322,24 @@ def _drive_summary(drive) -> str:
         f"{drive.scenario.name}: {t_end:.1f} s at {drive.settings.rate_hz:g} Hz, "
         f"{drive.distance:.0f} m, max speed {speed.max():.1f} m/s, "
         f"{len(inner)} stops during the drive ({len(stops)} standstills in all), "
-        f"grade {drive.settings.grade}, seed {drive.settings.seed}, sensor seed "
-        f"{drive.settings.sensor_seed}; declination {drive.earth.declination * 57.29578:.2f} deg, "
+        f"{drive.vehicle.name}, grade {drive.settings.grade}, seed {drive.settings.seed}, "
+        f"sensor seed {drive.settings.sensor_seed}; "
+        f"declination {drive.earth.declination * 57.29578:.2f} deg, "
         f"field {drive.earth.total:.1f} µT ({drive.earth.model})"
     )
 
 
 def _cmd_scenarios(args: argparse.Namespace, console: Console) -> int:
-    from fuzzynav.sim import SCENARIOS
+    from fuzzynav.sim import SCENARIOS, VEHICLES
     from fuzzynav.sim.trajectory import compile_scenario
 
     for name, build in SCENARIOS.items():
         scenario = build()
         minutes = compile_scenario(scenario).total_duration / 60.0
         console.result(f"{name:12s} {minutes:5.1f} min  {scenario.description}")
+    console.result("vehicles (--vehicle):")
+    for name, profile in VEHICLES.items():
+        console.result(f"{name:12s} {profile.max_speed:5.1f} m/s  {profile.description}")
     return 0
 
 

@@ -181,9 +181,11 @@ def check_imu_units(
     gyr_norm = np.linalg.norm(gyr, axis=1)
     rest = _rest_mask(t, acc)
     if rest.any():
-        at_rest = float(np.median(gyr_norm[rest]))
+        # the quietest tenth: a quiet car circling at a constant rate also looks still to the
+        # accelerometer, and may fill most of the still-looking windows
+        at_rest = float(np.percentile(gyr_norm[rest], 10.0))
         if at_rest > _GYR_REST_MAX:
-            observed = f"median magnitude at rest {at_rest:.3f}, far above any MEMS gyro bias,"
+            observed = f"magnitude at rest {at_rest:.3f}, far above any MEMS gyro bias,"
             raise _looks_like(origin, GYR_COLUMNS, observed, "deg/s", "gyr_unit")
     p99 = float(np.percentile(gyr_norm, 99.0))
     if p99 > _GYR_P99_MAX:

@@ -41,6 +41,7 @@ from fuzzynav.sim.trajectory import (
     sample_times,
     stop_intervals,
 )
+from fuzzynav.sim.vehicles import Vehicle, vehicle
 from fuzzynav.sim.vibration import VibrationModel, vibration
 from fuzzynav.tables import write_log, write_table
 
@@ -58,6 +59,9 @@ class SimulationSettings:
         IMU (and magnetometer) rate (Hz).
     grade : str
         Sensor grade, one of :data:`fuzzynav.sim.grades.GRADES`.
+    vehicle : str, optional
+        Vehicle profile, one of :data:`fuzzynav.sim.vehicles.VEHICLES`: its vibration, suspension
+        and top speed. Default: the scenario's own (``Scenario.vehicle``).
     seed : int
         Seed of the run: turn-on biases, bias walks, noise, vibration, disturbances, GNSS noise.
     sensor_seed : int
@@ -70,20 +74,30 @@ class SimulationSettings:
         Add vehicle vibration (engine and road).
     disturbances : bool
         Add transient magnetic disturbances.
-    vibration_model : VibrationModel
+    vibration_model : VibrationModel, optional
+        Overrides the vehicle's vibration.
     gnss : GnssModel
     """
 
     rate_hz: float = 20.0
     grade: str = "mt9"
+    vehicle: str | None = None
     seed: int = 1
     sensor_seed: int = 0
     mounting_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     random_mounting_deg: float = 0.0
     vibration: bool = True
     disturbances: bool = True
-    vibration_model: VibrationModel = field(default_factory=VibrationModel)
+    vibration_model: VibrationModel | None = None
     gnss: GnssModel = field(default_factory=GnssModel)
+
+    def vehicle_profile(self, scenario: Scenario) -> Vehicle:
+        """The :class:`~fuzzynav.sim.vehicles.Vehicle` driven: ``vehicle``, else the scenario's."""
+        return vehicle(self.vehicle or scenario.vehicle)
+
+    def vibration_levels(self, scenario: Scenario) -> VibrationModel:
+        """The vibration simulated: ``vibration_model`` if given, else the vehicle's."""
+        return self.vibration_model or self.vehicle_profile(scenario).vibration
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +124,7 @@ class SimulatedDrive:
     truth: pd.DataFrame
     log: SensorLog
     sensor_grade: SensorGrade
+    vehicle: Vehicle
     installation: Installation
     gyro_errors: TriadRun
     accel_errors: TriadRun
@@ -136,6 +151,7 @@ class SimulatedDrive:
             "fuzzynav_version": __version__,
             "rate_hz": s.rate_hz,
             "grade": s.grade,
+            "vehicle": self.vehicle.name,
             "seed": s.seed,
             "sensor_seed": s.sensor_seed,
             "vibration": s.vibration,
@@ -174,8 +190,15 @@ class SimulatedDrive:
             "accel_turn_on_bias_m_s2": self.accel_errors.turn_on_bias.tolist(),
         }
         out["disturbance"] = [asdict(d) for d in self.disturbances]
+        out["vehicle"] = {
+            "name": self.vehicle.name,
+            "description": self.vehicle.description,
+            "pitch_gradient_rad_per_m_s2": self.vehicle.suspension.pitch_gradient,
+            "roll_gradient_rad_per_m_s2": self.vehicle.suspension.roll_gradient,
+            "max_speed_m_s": self.vehicle.max_speed,
+        }
         if s.vibration:
-            out["vibration"] = asdict(s.vibration_model)
+            out["vibration"] = asdict(s.vibration_levels(self.scenario))
         out["gnss"] = asdict(s.gnss)
         return out
 
@@ -188,6 +211,22 @@ class SimulatedDrive:
         write_text_atomic(directory / "scenario.toml", description)
         written.append(directory / "scenario.toml")
         return written
+
+
+def _check_drivable(plan: Plan, scenario: Scenario, profile: Vehicle) -> None:
+    """Refuse a scenario the vehicle cannot drive: too fast, or spinning in place."""
+    top = float(np.max(plan.base[:, 0] + np.maximum(plan.delta[:, 0], 0.0)))
+    if top > profile.max_speed + 1e-9:
+        raise ScenarioError(
+            f"scenario {scenario.name!r} reaches {top:g} m/s; the {profile.name} tops out at "
+            f"{profile.max_speed:g} m/s (choose another --vehicle)"
+        )
+    if not profile.skid_steer and "spin" in plan.kinds:
+        number = plan.kinds.index("spin") + 1
+        raise ScenarioError(
+            f"scenario {scenario.name!r}, segment {number} (spin): only a skid-steer vehicle "
+            "turns in place (--vehicle robot)"
+        )
 
 
 def simulate(
@@ -219,12 +258,14 @@ def simulate(
             f"rate {settings.rate_hz:g} Hz is outside {RATE_RANGE[0]:g}-{RATE_RANGE[1]:g} Hz"
         )
     sensor_grade = grade(settings.grade)
+    profile = settings.vehicle_profile(scenario)
     report("trajectory")
     plan = compile_scenario(scenario)
+    _check_drivable(plan, scenario, profile)
     t = sample_times(plan, settings.rate_hz)
-    kin = evaluate(plan, t)
+    kin = evaluate(plan, t, suspension=profile.suspension)
     position = integrate_position(plan, t)
-    moving = kin.speed > 0.0
+    moving = (kin.speed > 0.0) | (kin.yaw_rate != 0.0)  # a skid-steer spin moves too
     truth = pd.DataFrame(
         {
             "t": t,
@@ -251,11 +292,12 @@ def simulate(
     )
     force_b, rate_b = kin.specific_force_b, kin.rate_b
     if settings.vibration:
+        excitation = kin.speed + profile.turn_scrub * np.abs(kin.rate_b[:, 2])
         vib_acc, vib_gyr = vibration(
-            settings.vibration_model,
+            settings.vibration_levels(scenario),
             vib_rng,
             settings.rate_hz,
-            kin.speed,
+            excitation,
             kin.engine_on,
             kin.roughness,
         )
@@ -309,6 +351,7 @@ def simulate(
         truth=truth,
         log=log,
         sensor_grade=sensor_grade,
+        vehicle=profile,
         installation=installation,
         gyro_errors=gyro_errors,
         accel_errors=accel_errors,

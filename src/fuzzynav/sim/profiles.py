@@ -32,8 +32,12 @@ def _smoothstep_integral(u: NDArray[np.float64]) -> NDArray[np.float64]:
     return u**4 * (2.5 + u * (-3.0 + u))
 
 
+def _smoothstep_slope(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    return 30.0 * u**2 * (1.0 - u) ** 2
+
+
 def _ramp(tau: NDArray[np.float64], r: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-    """Value and slope of the ramp shape with ramp fraction ``r`` ∈ (0, 0.5]."""
+    """Value, slope and curvature of the ramp shape with ramp fraction ``r`` ∈ (0, 0.5]."""
     r = np.maximum(r, 1e-12)
     area = 1.0 - r
     up = np.clip(tau / r, 0.0, 1.0)
@@ -44,7 +48,12 @@ def _ramp(tau: NDArray[np.float64], r: NDArray[np.float64]) -> tuple[NDArray[np.
         np.where(tau <= 1.0 - r, 0.5 * r + (tau - r), area - r * _smoothstep_integral(down)),
     )
     slope = np.where(tau < r, _smoothstep(up), np.where(tau <= 1.0 - r, 1.0, _smoothstep(down)))
-    return value / area, slope / area
+    curvature = np.where(
+        tau < r,
+        _smoothstep_slope(up) / r,
+        np.where(tau <= 1.0 - r, 0.0, -_smoothstep_slope(down) / r),
+    )
+    return value / area, slope / area, curvature / area
 
 
 def shape_value(
@@ -67,9 +76,21 @@ def shape_slope(
     kind: NDArray[np.int8], tau: NDArray[np.float64], ramp: NDArray[np.float64] | None = None
 ) -> NDArray[np.float64]:
     """d(shape)/dτ of each sample's shape at ``tau``."""
-    step = 30.0 * tau**2 * (1.0 - tau) ** 2
+    step = _smoothstep_slope(tau)
     pulse = 32.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
     out = np.where(kind == STEP, step, np.where(kind == PULSE, pulse, 0.0))
     if ramp is not None:
         out = np.where(kind == RAMP, _ramp(tau, ramp)[1], out)
+    return out
+
+
+def shape_curvature(
+    kind: NDArray[np.int8], tau: NDArray[np.float64], ramp: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
+    """d²(shape)/dτ² of each sample's shape at ``tau`` (bounded; zero at the ends but for pulse)."""
+    step = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+    pulse = 32.0 * (1.0 - 6.0 * tau + 6.0 * tau**2)
+    out = np.where(kind == STEP, step, np.where(kind == PULSE, pulse, 0.0))
+    if ramp is not None:
+        out = np.where(kind == RAMP, _ramp(tau, ramp)[2], out)
     return out

@@ -193,7 +193,7 @@ def hilly() -> Scenario:
     return Scenario(
         name="hilly",
         description=(
-            "About 6.5 minutes on hill roads: grades from -10 % to +10 %, three stops on slopes "
+            "About 6 minutes on hill roads: grades from -10 % to +10 %, three stops on slopes "
             "(+10 %, -8 %, +7 %), banked curves (4-6 deg) and a banked straight (3 deg)."
         ),
         segments=segments,
@@ -248,6 +248,189 @@ def static() -> Scenario:
     )
 
 
+def _circle(direction: str, angle: float, radius: float, ramp: float = 2.0) -> Segment:
+    """A constant-rate turn: the yaw rate builds up over ``ramp`` s, then holds."""
+    return Segment("turn", direction=direction, angle=angle, radius=radius, ramp=ramp)
+
+
+def cruise() -> Scenario:
+    """9 minutes of smooth driving that begins on the move and never stops."""
+    g = Segment
+    segments = (
+        _cruise(30.0),
+        _go(14.0, 0.6),
+        _turn("left", 35, 350),  # a long bend at 2.3 deg/s: a rate to mistake for drift
+        _cruise(40.0),
+        _brake(5.0, 0.8),
+        _cruise(15.0),  # rolling slowly in traffic: quiet, not stopped
+        _go(12.0, 0.8),
+        g("lane_change", direction="right", width=3.5, duration=6.0),
+        _cruise(40.0),
+        _turn("right", 90, 60),
+        _cruise(30.0),
+        _go(16.0, 0.5),
+        _turn("left", 20, 800),
+        _cruise(60.0),
+        _brake(4.0, 0.5),
+        _cruise(10.0),
+        _go(11.0, 0.7),
+        _turn("right", 120, 250),
+        _cruise(45.0),
+        _brake(8.0, 0.6),
+        _cruise(30.0),
+    )
+    return Scenario(
+        name="cruise",
+        description=(
+            "9 minutes of smooth driving (roughness 0.8) that starts at 10 m/s and never stops: "
+            "4-16 m/s, slow rolling at 4-5 m/s in traffic, long bends at 2-3 deg/s, a lane change; "
+            "the hard case for a stop detector on a quiet car."
+        ),
+        segments=segments,
+        initial_heading_deg=60.0,
+        initial_speed=10.0,
+        roughness=0.8,
+        disturbances_per_hour=12.0,
+    )
+
+
+def roundabout() -> Scenario:
+    """Two minutes of circling at 20 deg/s with a stop inside the roundabout."""
+    segments = (
+        _stop(15.0),
+        _go(8.0, 1.5),
+        _cruise(10.0),
+        _brake(4.5, 1.5),
+        _turn("right", 30, 20),  # entry
+        _circle("left", 1260, 13.0),  # 3.5 laps at 19.8 deg/s
+        _brake(accel=1.5),
+        _stop(10.0),  # yielding inside the roundabout
+        _go(4.5, 1.0),
+        _circle("left", 900, 13.0),  # 2.5 laps
+        _turn("right", 30, 20),  # exit
+        _go(10.0, 1.5),
+        _cruise(15.0),
+        _brake(accel=1.8),
+        _stop(12.0),
+    )
+    return Scenario(
+        name="roundabout",
+        description=(
+            "A roundabout of radius 13 m: 3.5 laps at 4.5 m/s (19.8 deg/s), a 10-s stop inside, "
+            "2.5 more laps, out and a stop; about 2 minutes of sustained turning."
+        ),
+        segments=segments,
+        initial_heading_deg=330.0,
+        disturbances_per_hour=12.0,
+    )
+
+
+def creep() -> Scenario:
+    """6 minutes of queueing traffic at 0.5-3 m/s, with stops of 2-30 s."""
+    stops = (3.0, 8.0, 2.0, 20.0, 4.0, 30.0, 6.0, 3.0)
+    turns = (None, "right", None, None, "left", None, None, "right")
+    segments: list[Segment] = [_stop(15.0)]
+    for stop, turn in zip(stops, turns, strict=True):
+        segments += [
+            Segment("accelerate", speed=2.5, accel=0.8),
+            _cruise(6.0),
+            Segment("brake", speed=0.5, accel=0.6),
+            _cruise(8.0),  # crawling at 0.5 m/s: almost a stop
+            Segment("accelerate", speed=3.0, accel=0.7),
+        ]
+        if turn is not None:
+            segments.append(_turn(turn, 90, 8))
+        segments += [_cruise(5.0), _brake(accel=1.0), _stop(stop)]
+    return Scenario(
+        name="creep",
+        description=(
+            "6 minutes of stop-and-go in a queue: 0.5-3 m/s, crawls of 8 s at 0.5 m/s, "
+            "right-angle turns at 3 m/s, 8 stops of 2-30 s."
+        ),
+        segments=tuple(segments),
+        initial_heading_deg=120.0,
+        disturbances_per_hour=30.0,
+    )
+
+
+def robot() -> Scenario:
+    """A skid-steer ground robot's run: 0.5-1.5 m/s, spins in place, stops of 3-20 s."""
+    spin = Segment
+    segments = (
+        _stop(20.0),
+        _go(1.0, 0.5),
+        _cruise(20.0),
+        _brake(accel=0.8),
+        _stop(3.0),
+        spin("spin", direction="right", angle=90),
+        _go(1.2, 0.5),
+        _cruise(15.0),
+        _turn("left", 90, 2.0),
+        _cruise(10.0),
+        _brake(accel=0.8),
+        spin("spin", direction="left", angle=180, duration=6.0),
+        _go(1.5, 0.6),
+        _cruise(30.0),
+        _brake(0.5, 0.5),
+        _turn("right", 180, 1.5),
+        _go(1.0, 0.5),
+        _cruise(20.0),
+        _brake(accel=0.8),
+        _stop(10.0),
+        spin("spin", direction="right", angle=360, duration=10.0),
+        _go(0.8, 0.4),
+        _cruise(15.0),
+        _brake(accel=0.8),
+        _stop(15.0),
+    )
+    return Scenario(
+        name="robot",
+        description=(
+            "A skid-steer ground robot (vehicle robot): 0.5-1.5 m/s, three spins in "
+            "place (90, 180 and 360 deg), tight turns of 1.5-2 m radius, stops of 3-20 s."
+        ),
+        segments=segments,
+        initial_heading_deg=45.0,
+        disturbances_per_hour=0.0,
+        vehicle="robot",
+    )
+
+
+def garage() -> Scenario:
+    """A parking garage: three turns of a helical ramp up at 8 %, a stop, and back down."""
+    g = Segment
+    segments = (
+        _stop(15.0),
+        _go(5.0, 1.2),
+        _cruise(8.0),
+        _brake(3.5, 1.0),
+        g("grade", grade=8.0, distance=10.0),
+        g("turn", direction="left", angle=1080, radius=10.0, ramp=2.0, bank=3.0),
+        g("grade", grade=0.0, distance=8.0),
+        _cruise(5.0),
+        _brake(accel=1.2),
+        _stop(12.0),  # the top deck
+        _go(3.5, 1.0),
+        _turn("right", 90, 8),
+        g("grade", grade=-8.0, distance=10.0),
+        g("turn", direction="right", angle=1080, radius=10.0, ramp=2.0, bank=3.0),
+        g("grade", grade=0.0, distance=8.0),
+        _cruise(5.0),
+        _brake(accel=1.2),
+        _stop(10.0),
+    )
+    return Scenario(
+        name="garage",
+        description=(
+            "A parking garage: three turns of a helical ramp (radius 10 m, 8 %, banked 3 deg) up "
+            "at 3.5 m/s and 20 deg/s, a stop on the top deck, three turns back down."
+        ),
+        segments=segments,
+        initial_heading_deg=0.0,
+        disturbances_per_hour=60.0,
+    )
+
+
 SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "paper": paper,
     "urban": urban,
@@ -255,6 +438,11 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "hilly": hilly,
     "calibration": calibration,
     "static": static,
+    "cruise": cruise,
+    "roundabout": roundabout,
+    "creep": creep,
+    "robot": robot,
+    "garage": garage,
 }
 
 

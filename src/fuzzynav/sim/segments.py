@@ -30,7 +30,10 @@ SEGMENT_KINDS: dict[str, str] = {
     "brake": "slow down to `speed` m/s (default 0) with peak deceleration `accel` m/s² (default 2),"
     " built up over `ramp` s (default 1)",
     "turn": "turn `direction` left/right by `angle` deg (default 90) with minimum radius `radius` m"
-    " (default 15) or over `duration` s; optional peak `bank` deg of a banked curve",
+    " (default 15) or over `duration` s; optional peak `bank` deg of a banked curve; with `ramp` s"
+    " the yaw rate builds up over `ramp` s and then holds (circling at a constant radius)",
+    "spin": "turn in place (skid-steer vehicles only) `direction` left/right by `angle` deg"
+    " (default 90) over `duration` s (default: a peak rate of 45 deg/s)",
     "lane_change": "move sideways by `width` m (default 3.5) to `direction` over `duration` s"
     " (default 5)",
     "grade": "climb/descend: change the road grade to `grade` % over `distance` m or `duration` s",
@@ -44,6 +47,7 @@ SIMULATION_OUTPUT_TABLES = (
     "earth_field",
     "grade",
     "installation",
+    "vehicle",
     "run",
     "disturbance",
     "vibration",
@@ -90,7 +94,8 @@ class Segment:
         reference drive, 0.6 = smooth highway, 2 = rough gravel).
     ramp : float, optional
         Time (s) an ``accelerate``/``brake`` takes to build up (and ease off) its acceleration
-        (default 1 s); the jerk peaks at 15/8 · accel / ramp.
+        (default 1 s); the jerk peaks at 15/8 · accel / ramp. On a ``turn``, the time the yaw
+        rate takes to build up to a constant rate (a circle of radius ``radius``) and to ease off.
     """
 
     kind: str
@@ -134,6 +139,11 @@ class Scenario:
         Road roughness at the start (see :class:`Segment`).
     disturbances_per_hour : float
         Mean rate of transient magnetic disturbances (power lines, passing trucks) (1/h).
+    initial_speed : float
+        Forward speed at the start (m/s); above 0, the log begins while driving.
+    vehicle : str
+        The vehicle profile the drive is written for (:data:`fuzzynav.sim.vehicles.VEHICLES`);
+        a simulation may drive another.
     """
 
     name: str
@@ -144,6 +154,8 @@ class Scenario:
     initial_heading_deg: float = 0.0
     roughness: float = 1.0
     disturbances_per_hour: float = 6.0
+    initial_speed: float = 0.0
+    vehicle: str = "compact"
 
 
 _SCENARIO_KEYS = (
@@ -154,6 +166,8 @@ _SCENARIO_KEYS = (
     "initial_heading_deg",
     "roughness",
     "disturbances_per_hour",
+    "initial_speed",
+    "vehicle",
 )
 
 
@@ -196,7 +210,8 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Read a user's segment table from TOML or CSV.
 
     TOML: an optional ``[scenario]`` table (``name``, ``description``, ``place = {lat_deg, lon_deg,
-    alt_m}``, ``date``, ``initial_heading_deg``, ``roughness``, ``disturbances_per_hour``) and
+    alt_m}``, ``date``, ``initial_heading_deg``, ``initial_speed``, ``roughness``,
+    ``disturbances_per_hour``, ``vehicle``) and
     ``[[segment]]`` rows. CSV: a header naming :class:`Segment` fields, one row per segment; the
     scenario settings take their defaults (Calgary, 2026-06-15).
     """
@@ -236,6 +251,8 @@ def _scenario_from_settings(
     kwargs: dict[str, Any] = {"name": str(settings.get("name", default_name))}
     if "description" in settings:
         kwargs["description"] = str(settings["description"])
+    if "vehicle" in settings:
+        kwargs["vehicle"] = str(settings["vehicle"])
     if "place" in settings:
         try:
             kwargs["place"] = Place(**settings["place"])
@@ -249,7 +266,7 @@ def _scenario_from_settings(
             kwargs["date"] = date if isinstance(date, _dt.date) else _dt.date.fromisoformat(date)
         except (TypeError, ValueError):
             raise ScenarioError(f"{where}: [scenario] date {date!r} is not YYYY-MM-DD") from None
-    for key in ("initial_heading_deg", "roughness", "disturbances_per_hour"):
+    for key in ("initial_heading_deg", "roughness", "disturbances_per_hour", "initial_speed"):
         if key in settings:
             kwargs[key] = float(settings[key])
     return Scenario(segments=segments, **kwargs)
@@ -266,6 +283,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             "initial_heading_deg": scenario.initial_heading_deg,
             "roughness": scenario.roughness,
             "disturbances_per_hour": scenario.disturbances_per_hour,
+            "initial_speed": scenario.initial_speed,
+            "vehicle": scenario.vehicle,
         },
         "segment": [
             {k: v for k, v in asdict(seg).items() if v is not None} for seg in scenario.segments

@@ -12,6 +12,12 @@ time derivative is known in closed form at any time:
 * body rates ``ω_b`` from the Euler angles and their rates (the inverse of eq. 1-3).
 
 Position is the integral of ``v_n``, by 3-point Gauss-Legendre quadrature on each sample interval.
+
+A vehicle's suspension (:class:`Suspension`) adds the body's pitch and roll on its springs: it
+squats when accelerating, dives when braking and rolls out of a turn, in proportion to the forward
+acceleration v̇ and the lateral acceleration v ψ̇. These angles change the body attitude (and so
+the sensed specific force and rates) but not the path: the velocity stays along the road, so the
+body's own x axis is off the velocity by the dive or squat angle, as in a real car.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from fuzzynav.sim.profiles import (
     RAMP,
     STEP,
     STEP_PEAK_SLOPE,
+    shape_curvature,
     shape_slope,
     shape_value,
 )
@@ -48,6 +55,7 @@ DEFAULT_TURN_ANGLE = 90.0  # deg
 DEFAULT_TURN_RADIUS = 15.0  # m
 DEFAULT_LANE_WIDTH = 3.5  # m
 DEFAULT_LANE_CHANGE_DURATION = 5.0  # s
+DEFAULT_SPIN_RATE = 45.0  # deg/s, peak rate of a spin in place
 
 #: Plausibility limits: a segment beyond them is rejected with a message.
 MAX_LATERAL_ACCEL = 8.0  # m/s², about 0.8 g
@@ -55,6 +63,25 @@ MAX_GRADE = 30.0  # %
 MAX_BANK = 15.0  # deg
 MAX_ACCEL = 8.0  # m/s²
 MAX_SPEED = 70.0  # m/s
+MAX_SPIN_RATE = 180.0  # deg/s
+
+
+@dataclass(frozen=True)
+class Suspension:
+    """How the body moves on its springs: quasi-static pitch and roll gradients.
+
+    Parameters
+    ----------
+    pitch_gradient : float
+        Body pitch per unit forward acceleration (rad per m/s²): nose up (squat) when accelerating,
+        nose down (dive) when braking. Passenger cars: 1-2 deg/g, i.e. 0.002-0.004 rad/(m/s²).
+    roll_gradient : float
+        Body roll per unit lateral acceleration (rad per m/s²), out of the turn. Passenger cars:
+        3-7 deg/g, i.e. 0.005-0.012 rad/(m/s²).
+    """
+
+    pitch_gradient: float = 0.0
+    roll_gradient: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -105,6 +132,8 @@ class Kinematics:
         Attitude (rad); ``yaw`` is continuous (not wrapped).
     speed, speed_rate : ndarray, shape (n,)
         Forward speed (m/s) and its rate (m/s²).
+    yaw_rate : ndarray, shape (n,)
+        Rate of the heading ψ̇ (rad/s); non-zero at rest only when a skid-steer vehicle spins.
     vel_n : ndarray, shape (n, 3)
         Velocity in NED (m/s).
     specific_force_b, rate_b : ndarray, shape (n, 3)
@@ -119,6 +148,7 @@ class Kinematics:
     yaw: NDArray[np.float64]
     speed: NDArray[np.float64]
     speed_rate: NDArray[np.float64]
+    yaw_rate: NDArray[np.float64]
     vel_n: NDArray[np.float64]
     specific_force_b: NDArray[np.float64]
     rate_b: NDArray[np.float64]
@@ -137,7 +167,12 @@ def compile_scenario(scenario: Scenario) -> Plan:
     """
     if not scenario.segments:
         raise ScenarioError(f"scenario {scenario.name!r}: no segments")
-    state = np.array([0.0, math.radians(scenario.initial_heading_deg), 0.0, 0.0])
+    if not 0.0 <= scenario.initial_speed <= MAX_SPEED:
+        raise ScenarioError(
+            f"scenario {scenario.name!r}: initial_speed {scenario.initial_speed:g} m/s is outside "
+            f"0-{MAX_SPEED:g} m/s"
+        )
+    state = np.array([scenario.initial_speed, math.radians(scenario.initial_heading_deg), 0.0, 0.0])
     roughness = scenario.roughness
     rows = []
     t = 0.0
@@ -254,6 +289,29 @@ def _segment_transition(
             fraction = min(0.5, build_up / duration)
         delta[SPEED], shape[SPEED] = change, RAMP
         return duration, delta, shape, True, fraction
+    if kind == "spin":
+        if speed > 0:
+            raise ScenarioError(
+                f"{where}: a spin turns in place; the vehicle is moving at {speed:.1f} m/s, "
+                "put a 'brake' segment before it"
+            )
+        side = _side(segment, where)
+        angle = math.radians(segment.angle if segment.angle is not None else DEFAULT_TURN_ANGLE)
+        if angle <= 0:
+            raise ScenarioError(f"{where}: angle must be > 0 deg; use direction for the side")
+        duration = (
+            float(segment.duration)
+            if segment.duration is not None
+            else STEP_PEAK_SLOPE * angle / math.radians(DEFAULT_SPIN_RATE)
+        )
+        peak = math.degrees(STEP_PEAK_SLOPE * angle / duration) if duration > 0 else math.inf
+        if peak > MAX_SPIN_RATE:
+            raise ScenarioError(
+                f"{where}: {peak:.0f} deg/s peak spin rate exceeds {MAX_SPIN_RATE:g} deg/s; "
+                "give it more time"
+            )
+        delta[YAW], shape[YAW] = side * angle, STEP
+        return duration, delta, shape, True, 0.0
     if speed <= 0:
         raise ScenarioError(
             f"{where}: the vehicle is stopped; put an 'accelerate' segment before it"
@@ -265,14 +323,27 @@ def _segment_transition(
         angle = math.radians(segment.angle if segment.angle is not None else DEFAULT_TURN_ANGLE)
         if angle <= 0:
             raise ScenarioError(f"{where}: angle must be > 0 deg; use direction for the side")
+        build_up = segment.ramp
+        if build_up is not None and build_up <= 0:
+            raise ScenarioError(f"{where}: ramp must be > 0 s")
         if segment.duration is not None:
             duration = float(segment.duration)
-            radius = speed * duration / (STEP_PEAK_SLOPE * angle)
+            if build_up is not None and not duration > 2.0 * build_up:
+                raise ScenarioError(f"{where}: duration must exceed twice the ramp")
+            # peak yaw rate: 15/8 Δψ/T for the step, Δψ/(T - ramp) for the constant-rate circle
+            held = duration - build_up if build_up is not None else duration / STEP_PEAK_SLOPE
+            radius = speed * held / angle
         else:
             radius = segment.radius if segment.radius is not None else DEFAULT_TURN_RADIUS
             if radius <= 0:
                 raise ScenarioError(f"{where}: radius must be > 0 m")
-            duration = STEP_PEAK_SLOPE * angle * radius / speed
+            duration = (
+                angle * radius / speed + build_up
+                if build_up is not None
+                else STEP_PEAK_SLOPE * angle * radius / speed
+            )
+            if build_up is not None and duration < 2.0 * build_up:
+                raise ScenarioError(f"{where}: the turn is shorter than twice its ramp")
         lateral = speed**2 / radius
         if lateral > MAX_LATERAL_ACCEL:
             raise ScenarioError(
@@ -280,11 +351,14 @@ def _segment_transition(
                 f"{radius:.1f} m radius exceeds {MAX_LATERAL_ACCEL:g} m/s²; "
                 "widen the turn or slow down"
             )
-        delta[YAW], shape[YAW] = side * angle, STEP
+        if build_up is None:
+            delta[YAW], shape[YAW], fraction = side * angle, STEP, 0.0
+        else:
+            delta[YAW], shape[YAW], fraction = side * angle, RAMP, build_up / duration
         if segment.bank is not None:
             _check_bank(segment.bank, where)
             delta[ROLL], shape[ROLL] = side * math.radians(segment.bank), PULSE
-        return duration, delta, shape, True, 0.0
+        return duration, delta, shape, True, fraction
     if kind == "lane_change":
         side = _side(segment, where)
         width = segment.width if segment.width is not None else DEFAULT_LANE_WIDTH
@@ -313,8 +387,8 @@ def _check_bank(bank: float, where: str) -> None:
 
 def _channels(
     plan: Plan, t: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
-    """Channel values and rates at times ``t``: arrays of shape (n, 4), and the segment index."""
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
+    """Channel values, rates and rates of rate at ``t``: arrays (n, 4), and the segment index."""
     index = np.clip(np.searchsorted(plan.start, t, side="right") - 1, 0, len(plan.start) - 1)
     duration = plan.duration[index]
     tau = np.clip((t - plan.start[index]) / duration, 0.0, 1.0)[:, None]
@@ -323,8 +397,11 @@ def _channels(
     ramp = plan.ramp[index][:, None]
     values = plan.base[index] + delta * shape_value(shape, tau, ramp)
     rates = delta * shape_slope(shape, tau, ramp) / duration[:, None]
-    rates[np.broadcast_to(tau, rates.shape) >= 1.0] = 0.0
-    return values, rates, index
+    curvatures = delta * shape_curvature(shape, tau, ramp) / duration[:, None] ** 2
+    ended = np.broadcast_to(tau, rates.shape) >= 1.0
+    rates[ended] = 0.0
+    curvatures[ended] = 0.0
+    return values, rates, curvatures, index
 
 
 def _velocity(values: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -334,11 +411,19 @@ def _velocity(values: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def evaluate(
-    plan: Plan, t: NDArray[np.float64], *, gravity: float = STANDARD_GRAVITY
+    plan: Plan,
+    t: NDArray[np.float64],
+    *,
+    suspension: Suspension | None = None,
+    gravity: float = STANDARD_GRAVITY,
 ) -> Kinematics:
-    """Error-free kinematics of the plan at times ``t`` (s), in closed form."""
+    """Error-free kinematics of the plan at times ``t`` (s), in closed form.
+
+    With a ``suspension``, the body pitches by ``pitch_gradient · v̇`` and rolls by
+    ``-roll_gradient · v ψ̇`` on top of the road's grade and bank; the path does not change.
+    """
     t = np.asarray(t, float)
-    values, rates, index = _channels(plan, t)
+    values, rates, curvatures, index = _channels(plan, t)
     v, psi, theta, phi = (values[:, k] for k in (SPEED, YAW, PITCH, ROLL))
     dv, dpsi, dtheta, dphi = (rates[:, k] for k in (SPEED, YAW, PITCH, ROLL))
     ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
@@ -352,6 +437,12 @@ def evaluate(
         axis=1,
     )
     acc_n[:, 2] -= gravity
+    if suspension is not None:
+        ddv, ddpsi = curvatures[:, SPEED], curvatures[:, YAW]
+        theta = theta + suspension.pitch_gradient * dv
+        dtheta = dtheta + suspension.pitch_gradient * ddv
+        phi = phi - suspension.roll_gradient * v * dpsi
+        dphi = dphi - suspension.roll_gradient * (dv * dpsi + v * ddpsi)
     c_nb = dcm_from_euler(phi, theta, psi)
     specific_force_b = np.einsum("nji,nj->ni", c_nb, acc_n)
     rate_b = body_rates_from_euler_rates(phi, theta, dphi, dtheta, dpsi)
@@ -362,6 +453,7 @@ def evaluate(
         yaw=psi,
         speed=np.maximum(v, 0.0),
         speed_rate=dv,
+        yaw_rate=dpsi,
         vel_n=vel_n,
         specific_force_b=specific_force_b,
         rate_b=rate_b,
@@ -380,7 +472,7 @@ def integrate_position(plan: Plan, t: NDArray[np.float64]) -> NDArray[np.float64
     h = np.diff(t)
     increments = np.zeros((h.size, 3))
     for node, weight in zip(_GL_NODES, _GL_WEIGHTS, strict=True):
-        values, _, _ = _channels(plan, t[:-1] + 0.5 * h * (1.0 + node))
+        values, _, _, _ = _channels(plan, t[:-1] + 0.5 * h * (1.0 + node))
         increments += weight * _velocity(values)
     increments *= h[:, None]
     position = np.zeros((t.size, 3))

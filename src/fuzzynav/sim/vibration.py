@@ -11,8 +11,10 @@ gyros or accelerometers does not random-walk. The oscillator is discretised exac
 each sample is the mean over its period, as an IMU reports it, so logs at 10, 20 or 100 Hz see the
 same physical signal through their own sample-period average.
 
-Two independent components per body axis: engine shake while the engine runs (``idle_*``) and road
-excitation while driving (``drive_*``), the latter scaled by
+Up to three independent components per body axis: engine shake while the engine runs
+(``idle_*``), the body's motion on its springs over the road (``drive_*``) and road harshness
+(``harsh_*``: wheel hop and tyre, a higher resonance that a 100 Hz IMU sees and a 10 Hz one averages
+away), the latter two scaled by
 ``w · roughness · (floor + (1 - floor) v / v_ref)`` with ``w = min(1, v / 1 m/s)``, so it grows
 with speed and road roughness.
 
@@ -56,6 +58,10 @@ class VibrationModel:
         Resonance frequencies of the engine and road components (Hz).
     idle_damping, drive_damping : float
         Damping ratios ζ of the two components.
+    harsh_acc, harsh_gyr : tuple of float
+        Road harshness at ``reference_speed``, roughness 1 (m/s², rad/s); zero by default.
+    harsh_frequency, harsh_damping : float
+        Resonance (Hz) and damping ratio of the harshness.
     """
 
     idle_acc: tuple[float, float, float] = (0.100, 0.048, 0.098)
@@ -68,6 +74,10 @@ class VibrationModel:
     idle_damping: float = 0.3
     drive_frequency: float = 3.0
     drive_damping: float = 0.5
+    harsh_acc: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    harsh_gyr: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    harsh_frequency: float = 14.0
+    harsh_damping: float = 0.4
 
     def drive_scale(
         self, speed: NDArray[np.float64], roughness: NDArray[np.float64]
@@ -141,7 +151,11 @@ def vibration(
     engine_on: NDArray[np.bool_],
     roughness: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Specific-force (m/s²) and rate (rad/s) vibration in body axes, each (n, 3)."""
+    """Specific-force (m/s²) and rate (rad/s) vibration in body axes, each (n, 3).
+
+    ``speed`` is the speed that excites the road components (m/s): the forward speed, plus the
+    wheels' scrub of a skid-steer vehicle turning (see :class:`fuzzynav.sim.vehicles.Vehicle`).
+    """
     count = speed.size
     engine = engine_on.astype(float)[:, None]
     road = model.drive_scale(speed, roughness)[:, None]
@@ -155,4 +169,10 @@ def vibration(
             rng, count, rate_hz, model.drive_frequency, model.drive_damping
         )
         out.append(idle * engine * np.asarray(idle_level) + drive * road * np.asarray(drive_level))
+    if any(model.harsh_acc) or any(model.harsh_gyr):  # drawn after, so older profiles keep theirs
+        for k, harsh_level in enumerate((model.harsh_acc, model.harsh_gyr)):
+            harsh = unit_oscillator_rate(
+                rng, count, rate_hz, model.harsh_frequency, model.harsh_damping
+            )
+            out[k] = out[k] + harsh * road * np.asarray(harsh_level)
     return out[0], out[1]
