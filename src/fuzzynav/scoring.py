@@ -106,7 +106,9 @@ class Scores:
     heading_max_deg: float
     pitch_mean_deg: float
     pitch_std_deg: float
+    pitch_max_deg: float
     roll_std_deg: float
+    roll_max_deg: float
     speed_mean: float
     speed_std: float
     speed_rms: float
@@ -149,10 +151,78 @@ def score(estimates: pd.DataFrame, truth: pd.DataFrame, *, rate_hz: float | None
         heading_max_deg=float(np.abs(heading).max()),
         pitch_mean_deg=float(pitch.mean()),
         pitch_std_deg=float(pitch.std()),
+        pitch_max_deg=float(np.abs(pitch).max()),
         roll_std_deg=float(roll.std()),
+        roll_max_deg=float(np.abs(roll).max()),
         speed_mean=float(speed.mean()),
         speed_std=float(speed.std()),
         speed_rms=float(np.sqrt(np.mean(speed**2))),
         final_position=final,
         distance=float(steps.sum()),
+    )
+
+
+@dataclass(frozen=True)
+class Robustness:
+    """What issue 8's robustness matrix asks of one drive (degrees, m/s, m).
+
+    Attributes
+    ----------
+    false_stops : int
+        Detected stops that overlap no true stop.
+    missed_stops : int
+        True stops of at least ``min_stop_s`` that no detected stop overlaps.
+    long_stops : int
+        True stops of at least ``min_stop_s``.
+    heading_rms_deg, gyro_heading_rms_deg : float
+        Heading RMS error of the fused estimate and of the gyro-only baseline, at 1 Hz.
+    pitch_max_deg, roll_max_deg : float
+        Largest |pitch| and |roll| error of the fused estimate, at 1 Hz.
+    speed_rms : float
+        Speed RMS error of the fused estimate (m/s), at 1 Hz.
+    final_position : float
+        Final 2D position error of the fused estimate (m).
+    """
+
+    false_stops: int
+    missed_stops: int
+    long_stops: int
+    heading_rms_deg: float
+    gyro_heading_rms_deg: float
+    pitch_max_deg: float
+    roll_max_deg: float
+    speed_rms: float
+    final_position: float
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def robustness(
+    estimates: pd.DataFrame,
+    baseline: pd.DataFrame,
+    truth: pd.DataFrame,
+    *,
+    min_stop_s: float = 3.0,
+) -> Robustness:
+    """Score a fused estimate and its gyro-only baseline against truth for the robustness matrix.
+
+    A true stop counts as missed only if it lasts ``min_stop_s`` (s) or more; shorter ones may
+    be found or not, but a detected stop that overlaps no true stop at all is false.
+    """
+    t = truth["t"].to_numpy()
+    stopped = truth["moving"].to_numpy() == 0
+    stops = stop_scores(t, stopped, estimates["moving"].to_numpy() == 0)
+    long = [(a, b, hit) for a, b, hit, _ in stops.per_stop if b - a >= min_stop_s - 1e-9]
+    fused, gyro = score(estimates, truth), score(baseline, truth)
+    return Robustness(
+        false_stops=stops.false_stops,
+        missed_stops=sum(not hit for *_, hit in long),
+        long_stops=len(long),
+        heading_rms_deg=fused.heading_rms_deg,
+        gyro_heading_rms_deg=gyro.heading_rms_deg,
+        pitch_max_deg=fused.pitch_max_deg,
+        roll_max_deg=fused.roll_max_deg,
+        speed_rms=fused.speed_rms,
+        final_position=fused.final_position,
     )

@@ -35,6 +35,7 @@ from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.integrity import (
     GYRO_ATTITUDE,
+    LEVELLED,
     NO_DRIFT_RATE,
     QUALITY_BITS,
     SPEED_AT_ZERO,
@@ -42,6 +43,7 @@ from fuzzynav.estimator.integrity import (
     TILT_HELD,
     heading_disagreement,
     hold_tilt,
+    level_gyros,
     screen_drift_rates,
 )
 from fuzzynav.estimator.motion import decide_motion
@@ -322,7 +324,7 @@ def estimate(
                 "is marked moving (quality bit 4): eq. 7 went below zero there, a sign of a "
                 "pitch error or a missed stop"
             )
-        for bit in (GYRO_ATTITUDE, TILT_HELD):
+        for bit in (GYRO_ATTITUDE, TILT_HELD, LEVELLED):
             if (quality & bit).any():
                 notes.append(
                     f"{QUALITY_BITS[bit]}: {(quality & bit > 0).sum() / rate:.1f} s "
@@ -430,10 +432,16 @@ def _fused_attitude(
             continue
         lo = max(a - 1, 0)
         rates = _segment_error_rate(a, b, used, error, settings.attitude.error_rate_source)
+        gyros = gyr[lo : b + 1]
+        if settings.integrity.enabled and not any(s.rate_used for s in used):
+            bias, drift = level_gyros(t[lo : b + 1], gyros, tuple(state), settings.integrity)
+            if bias.any() or any(drift):
+                gyros, rates = gyros - bias, (*drift, rates[2])
+                quality[a : b + 1] |= LEVELLED
         segment, turns = moving_segment(
             t[lo : b + 1],
             acc[lo : b + 1],
-            gyr[lo : b + 1],
+            gyros,
             tuple(state),
             rates,
             g,
@@ -443,9 +451,7 @@ def _fused_attitude(
         )
         segment[0] = state  # the stop sample before (or the log's first sample) keeps its value
         if settings.integrity.enabled:
-            segment, flags = _guard_segment(
-                segment, turns, t[lo : b + 1], gyr[lo : b + 1], rates, settings
-            )
+            segment, flags = _guard_segment(segment, turns, t[lo : b + 1], gyros, rates, settings)
             quality[a : b + 1] |= flags[a - lo :]
         if not any(s.rate_used for s in used):
             quality[a : b + 1] |= NO_DRIFT_RATE

@@ -7,6 +7,11 @@
 * **Tilt.** A land vehicle's roll and pitch stay within ``max_tilt``. A moving segment whose
   attitude leaves that band is carried by the drift-compensated gyros alone (the full eq. 1-3);
   where even that leaves it, the last good roll and pitch are held.
+* **Level on average.** A moving segment that no accepted stop gives a drift rate (a log that
+  never stops, or whose stops were all rejected) has its roll and pitch drift rates taken from the
+  trend of the gyros' own tilt: a land vehicle's tilt is bounded, so over ``level_min_s`` or more
+  a steady slope of the integrated roll or pitch is the gyro's bias, not the road. The trend is
+  used only where it exceeds what a road could show over the segment (``level_tilt``).
 * **Speed.** The forward speed is limited to ``max_speed``; samples where the non-negative
   constraint holds the speed at 0 while the vehicle is marked moving are flagged.
 
@@ -21,6 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.static import StopSolution
 
 #: ``quality`` bits of ``estimates.csv``.
@@ -31,8 +37,10 @@ QUALITY_BITS = {
     4: "speed held at 0 by the non-negative constraint while moving",
     8: "speed limited to integrity.max_speed",
     16: "gyro drift not compensated (no accepted eq. 13 rate)",
+    32: "roll and pitch drift from the tilt's own trend (no stop gave a rate: level on average)",
 }
 GYRO_ATTITUDE, TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE = 1, 2, 4, 8, 16
+LEVELLED = 32
 
 
 @dataclass(frozen=True)
@@ -62,6 +70,12 @@ class IntegritySettings:
     heading_tolerance : float
         How far (rad) the fused heading may stray from the gyro-only one beyond what the stops'
         drift rates and magnetometer headings explain before the run warns (default 5°).
+    level_min_s : float
+        Shortest moving segment (s) whose roll and pitch drift the tilt trend may estimate where
+        no stop gives a rate (default 60 s).
+    level_tilt : float
+        Largest change (rad) of a road's roll or pitch trend over a segment: a fitted trend whose
+        change over the segment is below this is left alone (default 5°: a 9 % grade).
     """
 
     enabled: bool = True
@@ -71,6 +85,54 @@ class IntegritySettings:
     drift_agreement: float = math.radians(0.2)
     drift_walk: float = math.radians(0.005)
     heading_tolerance: float = math.radians(5.0)
+    level_min_s: float = 60.0
+    level_tilt: float = math.radians(5.0)
+
+
+def level_gyros(
+    t: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    initial: tuple[float, float, float],
+    settings: IntegritySettings,
+) -> tuple[NDArray[np.float64], tuple[float, float]]:
+    """Roll and pitch gyro biases of a moving segment from its tilt being bounded.
+
+    Over a long drive a land vehicle's roll and pitch rates average to almost nothing, so the
+    mean x and y body rates are the gyro biases (their coupling to the yaw rate through a few
+    degrees of tilt is second order). What the mean leaves, the least-squares trend of the tilt
+    that the corrected gyros integrate to (full eq. 1-3) gives as Euler-rate drift.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Times (s).
+    gyr : ndarray, shape (n, 3)
+        Body rates (rad/s).
+    initial : tuple of float
+        Roll, pitch, yaw (rad) at ``t[0]``.
+    settings : IntegritySettings
+
+    Returns
+    -------
+    bias : ndarray, shape (3,)
+        Body-rate bias to subtract (rad/s); z is always 0 (heading is not bounded).
+    drift : (float, float)
+        Roll and pitch Euler-rate drift left after it (rad/s).
+
+    Each part is zero where the segment is shorter than ``level_min_s`` or where it would change
+    the angle by less than ``level_tilt`` over the segment, as a road's own trend could.
+    """
+    span = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    bias = np.zeros(3)
+    if span < settings.level_min_s:
+        return bias, (0.0, 0.0)
+    mean = gyr[:, :2].mean(axis=0)
+    bias[:2] = np.where(np.abs(mean) * span > settings.level_tilt, mean, 0.0)
+    attitude = integrate_gyros(t, gyr - bias, initial)
+    centred = t - t.mean()
+    slopes = centred @ (attitude[:, :2] - attitude[:, :2].mean(axis=0)) / (centred @ centred)
+    drift = tuple(float(k) if abs(k) * span > settings.level_tilt else 0.0 for k in slopes)
+    return bias, drift
 
 
 def hold_tilt(attitude: NDArray[np.float64], bound: float, skip: int = 0) -> NDArray[np.bool_]:
