@@ -130,7 +130,7 @@ def test_the_rate_scatter_and_the_angle_random_walk_have_their_units() -> None:
     )
 
 
-def test_breakpoints_scale_to_a_quiet_vehicle_only_downwards() -> None:
+def test_breakpoints_follow_the_vehicle_down_and_up_within_bounds() -> None:
     fuzzy = FuzzySettings()
     half = scaled(fuzzy, 0.5)
     assert half.inputs[0].term("Medium").as_list() == [0.9, 1.1, 1.5, 1.8]
@@ -140,8 +140,10 @@ def test_breakpoints_scale_to_a_quiet_vehicle_only_downwards() -> None:
     settings = VibrationAdaptationSettings()
     quiet = np.full((n, 3), high_onset(fuzzy) / 3 * 0.4)
     assert adapt_to_vibration(gyr, quiet, RATE, fuzzy, settings).scale == pytest.approx(0.4)
-    rough = 3 * quiet
-    assert adapt_to_vibration(gyr, rough * 5, RATE, fuzzy, settings).scale == 1.0
+    rough = quiet / 0.4 * 2.0  # a van: moving median twice the start of High
+    assert adapt_to_vibration(gyr, rough, RATE, fuzzy, settings).scale == pytest.approx(2.0)
+    assert adapt_to_vibration(gyr, rough * 5, RATE, fuzzy, settings).scale == settings.max_scale
+    assert adapt_to_vibration(gyr, quiet / 10, RATE, fuzzy, settings).scale == settings.min_scale
     still = np.zeros((n, 3))  # no certain motion: Table 1's own breakpoints
     assert adapt_to_vibration(still, quiet, RATE, fuzzy, settings).scale == 1.0
 
@@ -265,8 +267,11 @@ def test_the_phone_drive_flags_its_speed_held_at_zero(cloudpose_dir) -> None:
     assert held[(t > 305) & (t < 321)].mean() > 0.5  # CAN 10-16 m/s, the estimate at 0
     assert (est["moving"].to_numpy()[held] == 1).all()
     assert any("held at 0 m/s" in note for note in result.notes)
-    assert result.integrity["rejected_stops"] == 0
-    assert (result.stops["rejected_because"] == "").all() and len(result.stops) == 3
+    confirmed = result.stops[result.stops["rejected_because"] == ""]
+    assert len(confirmed) == 3
+    # Table 1 scaled up by 1.29 for this phone's vibration proposes two one-sample blips too
+    rejected = result.stops[result.stops["rejected_because"] != ""]
+    assert (rejected["duration"] < 0.5).all()
 
 
 def test_paper_settings_turn_the_checks_off() -> None:
@@ -276,3 +281,45 @@ def test_paper_settings_turn_the_checks_off() -> None:
     assert not paper.integrity.enabled
     again = EstimatorSettings.from_dict(paper.to_dict())
     assert again == paper
+
+
+def test_levelling_recovers_roll_and_pitch_gyro_biases_of_a_long_segment() -> None:
+    """A level drive with a constant bias: the mean x, y rates are the biases (rad/s)."""
+    from fuzzynav.estimator.integrity import level_gyros
+
+    t = np.arange(0.0, 300.0, 0.05)
+    rng = np.random.default_rng(3)
+    bias = np.array([math.radians(0.3), math.radians(-0.2), math.radians(0.25)])
+    gyr = bias + 0.002 * rng.standard_normal((t.size, 3))
+    settings = IntegritySettings()
+    found, drift = level_gyros(t, gyr, (0.0, 0.0, 0.0), settings)
+    np.testing.assert_allclose(found[:2], bias[:2], atol=math.radians(0.002))
+    assert found[2] == 0.0  # heading is not bounded: its bias is not observable this way
+    assert max(abs(d) for d in drift) * 300.0 < settings.level_tilt
+    short = t < 30.0  # shorter than level_min_s: left alone
+    assert not level_gyros(t[short], gyr[short], (0.0, 0.0, 0.0), settings)[0].any()
+    tiny = np.full_like(gyr, math.radians(0.01))  # 3° over 300 s: a road could do that
+    assert not level_gyros(t, tiny, (0.0, 0.0, 0.0), settings)[0].any()
+
+
+def test_a_candidate_accelerating_throughout_is_never_still() -> None:
+    """A vehicle creeping off with a rising push (0.5 m/s³) reads as still to its gyros: the
+    force never stays within trim_force (0.15 m/s²) of its median for the 1 s a stop needs."""
+    t = np.arange(0.0, 30.0, 0.01)
+    acc = np.tile([0.0, 0.0, -9.80665], (t.size, 1))
+    gyr = np.zeros((t.size, 3))
+    going = t >= 20.0
+    acc[going, 0] = 0.5 * (t[going] - 20.0)
+    candidates = [(0, 999), (2000, 2299)]
+    checked = confirm_stops(
+        t,
+        acc,
+        gyr,
+        candidates,
+        StopCheckSettings(),
+        rate_hz=100.0,
+        initial_speed=None,
+        initial_tilt=(0.0, 0.0),
+    )
+    assert checked[0].confirmed
+    assert "never still" in checked[1].reason

@@ -102,3 +102,18 @@ def test_stopped_on_a_slope_senses_gravity_along_x() -> None:
     theta = kin.pitch[still]
     assert np.allclose(f[:, 0], 9.80665 * np.sin(theta), atol=1e-9)
     assert np.allclose(np.arcsin(f[:, 0] / 9.80665), theta, atol=1e-9)
+
+
+def test_suspension_dives_when_braking_squats_when_accelerating_and_rolls_out_of_a_turn() -> None:
+    """Body pitch = pitch_gradient · v̇ and roll = −roll_gradient · v ψ̇ on a level road; the
+    path (the velocity) is the road's."""
+    plan = compile_scenario(named_scenario("paper"))
+    suspension = VEHICLES["van"].suspension
+    t = sample_times(plan, 20.0)
+    body, road = evaluate(plan, t, suspension=suspension), evaluate(plan, t)
+    np.testing.assert_allclose(body.pitch - road.pitch, suspension.pitch_gradient * road.speed_rate)
+    lateral = road.speed * road.yaw_rate
+    np.testing.assert_allclose(body.roll - road.roll, -suspension.roll_gradient * lateral)
+    assert (body.pitch[road.speed_rate < -1.0] < 0).all()  # nose down under braking
+    assert (body.roll[lateral > 1.0] < 0).all()  # right turn: the left side goes down
+    np.testing.assert_array_equal(body.vel_n, road.vel_n)

@@ -4,15 +4,15 @@ The accumulated jerk measures vibration, and vehicles and sensors differ by ×10
 cruising reads as little accumulated jerk as a compact idling at a light. Table 1 and its
 membership functions stay as they are; their breakpoints are scaled by one factor per log,
 
-    s = clip(median ΣAJ over the samples that certainly move / ΣAJ at the start of High, s_min, 1),
+    s = clip(median ΣAJ of the samples that certainly move / ΣAJ at High's start, s_min, s_max),
 
 where ΣAJ = AJx + AJy + AJz and "the start of High" is the sum of the inputs' breakpoints above
 which only High holds (p5). The samples that certainly move are found without the accelerometers:
 a vehicle at rest does not rotate, while a moving one pitches and rolls on its suspension, so
 they are the samples whose gyro rates, averaged over ``rate_smoothing_s`` (which removes engine
-vibration), scatter over 1 s by more than ``active_rate_std``. The scale only ever lowers the
-breakpoints (a rough vehicle keeps Table 1's), and a log with too little certain motion keeps
-them too.
+vibration), scatter over 1 s by more than ``active_rate_std``. A quiet vehicle's breakpoints come
+down; a rough one's go up (a diesel van idles at a ΣAJ that Table 1 reads as Medium), at most to
+``max_scale``; a log with too little certain motion keeps Table 1's.
 """
 
 from __future__ import annotations
@@ -45,6 +45,9 @@ class VibrationAdaptationSettings:
         Certain motion (s) a log needs before its breakpoints are scaled.
     min_scale : float
         Smallest scale factor.
+    max_scale : float
+        Largest scale factor (default 3: the simulated van's moving median ΣAJ is 19 m/s², twice
+        the start of High, and its idle 5.6 m/s²).
     """
 
     enabled: bool = True
@@ -52,6 +55,7 @@ class VibrationAdaptationSettings:
     rate_smoothing_s: float = 0.2
     min_active_s: float = 10.0
     min_scale: float = 0.25
+    max_scale: float = 3.0
 
 
 def rate_scatter(
@@ -124,5 +128,5 @@ def adapt_to_vibration(
     if active_s < settings.min_active_s:
         return Adaptation(1.0, active_s, float("nan"))
     level = float(np.median(total[active]))
-    scale = float(np.clip(level / high_onset(fuzzy), settings.min_scale, 1.0))
+    scale = float(np.clip(level / high_onset(fuzzy), settings.min_scale, settings.max_scale))
     return Adaptation(scale, active_s, level)

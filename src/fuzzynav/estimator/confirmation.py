@@ -22,8 +22,9 @@ in the spirit of the zero-velocity detectors of inertial navigation (Skog et al.
   below ``max_arrival_speed`` plus ``arrival_sigmas`` times the integration's own uncertainty,
   which grows with the time since that rest.
 
-Before the checks, each candidate loses the samples at its ends that rotate (``trim_rate``): a
-vehicle creeping off turns before its accumulated jerk rises. A rejected candidate is reported
+Before the checks, each candidate loses the samples at its ends that rotate (``trim_rate``) or
+accelerate (``trim_force``): a vehicle creeping off turns and pushes before its accumulated jerk
+rises. A rejected candidate is reported
 with its reason and its samples count as moving: it never
 gives a tilt, a heading or a drift rate.
 """
@@ -66,6 +67,12 @@ class StopCheckSettings:
         axis) are moving: the vehicle turns as it creeps off or rolls in (default 1 °/s, ten
         times the 0.5-s averaged rate noise of a still mt9 gyro, 0.07 °/s, and three times the
         real drives' idling scatter).
+    trim_force : float
+        Likewise for the specific force (m/s², any axis): a vehicle moving off or rolling in
+        accelerates before its vibration shows it (default 0.15 m/s²: three times the largest
+        0.5-s averaged idling scatter of the simulated vehicles, 0.05 m/s² for the van, and of
+        the real drives' stops, 0.03-0.06 m/s² over 1 s unaveraged; a gentle 0.4 m/s² start
+        passes it within 0.6 s).
     trim_still_s : float
         The trimmed stop begins and ends with a still run at least this long (s); a brief jolt
         inside a stop (a door, a hand on the phone) stays inside it.
@@ -101,6 +108,7 @@ class StopCheckSettings:
     max_residual_rate: float = math.radians(0.3)
     max_gyro_bias: float = math.radians(1.5)
     trim_rate: float = math.radians(1.0)
+    trim_force: float = 0.15
     trim_still_s: float = 1.0
     max_rate_scatter: float = 0.008
     min_yaw_spread: float = math.radians(0.5)
@@ -135,16 +143,25 @@ class Candidate:
 
 
 def _trim(
-    a: int, b: int, smooth_rates: NDArray[np.float64], band: float, least: int
-) -> tuple[int, int]:
-    """``a..b`` from its first to its last run of at least ``least`` samples that do not rotate
-    beyond ``band`` (rad/s) from the candidate's median rate: what rotates at its ends moves.
-    A candidate without such a run keeps its span (the checks then judge it)."""
-    residual = np.abs(smooth_rates[a : b + 1] - np.median(smooth_rates[a : b + 1], axis=0))
-    runs = [run for run in intervals(residual.max(axis=1) <= band) if run[1] - run[0] + 1 >= least]
+    a: int,
+    b: int,
+    smooth_rates: NDArray[np.float64],
+    smooth_force: NDArray[np.float64],
+    bands: tuple[float, float],
+    least: int,
+) -> tuple[int, int, bool]:
+    """``a..b`` from its first to its last run of at least ``least`` samples that neither rotate
+    beyond ``bands[0]`` (rad/s) from the candidate's median rate nor push beyond ``bands[1]``
+    (m/s²) from its median specific force: what rotates or accelerates at its ends moves. The
+    flag is False for a candidate without such a run: it is never still (its span is kept)."""
+    span = slice(a, b + 1)
+    rotation = np.abs(smooth_rates[span] - np.median(smooth_rates[span], axis=0)).max(axis=1)
+    force = np.abs(smooth_force[span] - np.median(smooth_force[span], axis=0)).max(axis=1)
+    still = (rotation <= bands[0]) & (force <= bands[1])
+    runs = [run for run in intervals(still) if run[1] - run[0] + 1 >= least]
     if not runs:
-        return a, b
-    return a + runs[0][0], a + runs[-1][1]
+        return a, b, False
+    return a + runs[0][0], a + runs[-1][1], True
 
 
 def _bias_reference(means: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray:
@@ -213,17 +230,21 @@ def confirm_stops(
     smoothing = max(1, round(settings.yaw_smoothing_s * rate_hz))
     smooth_rates = moving_average(gyr, smoothing)
     least = max(1, round(settings.trim_still_s * rate_hz))
-    candidates = [_trim(a, b, smooth_rates, settings.trim_rate, least) for a, b in candidates]
+    smooth_force = moving_average(acc, smoothing)
+    bands = (settings.trim_rate, settings.trim_force)
+    trimmed = [_trim(a, b, smooth_rates, smooth_force, bands, least) for a, b in candidates]
+    candidates = [(a, b) for a, b, _ in trimmed]
+    steady = np.array([still for *_, still in trimmed])
     means = np.array([gyr[a : b + 1].mean(axis=0) for a, b in candidates])
     durations = np.array([t[b] - t[a] + 1.0 / rate_hz for a, b in candidates])
     if len(candidates) == 1:
         bias = np.zeros(3)
         band = settings.max_gyro_bias
     else:
-        keep = np.ones(len(candidates), bool)
+        keep = steady.copy() if steady.any() else np.ones(len(candidates), bool)
         for _ in range(3):  # the median of the candidates that agree with it
             bias = _bias_reference(means[keep], durations[keep])
-            keep = np.abs(means - bias).max(axis=1) <= settings.max_residual_rate
+            keep = steady & (np.abs(means - bias).max(axis=1) <= settings.max_residual_rate)
             if not keep.any():
                 keep[np.argmax(durations)] = True
         band = settings.max_residual_rate
@@ -235,16 +256,22 @@ def confirm_stops(
     out: list[Candidate] = []
     rest_end = None  # last sample of the last confirmed stop
     speed0 = initial_speed
-    for (a, b), mean in zip(candidates, means, strict=True):
+    for (a, b), mean, still in zip(candidates, means, steady, strict=True):
         residual = float(np.abs(mean - bias).max())
         shaking = float(np.median(scatter[a : b + 1]))
         centripetal = _centripetal_speed(
             lateral[a : b + 1], yaw_rate[a : b + 1], settings.min_yaw_spread
         )
         arrival, allowed = _arrival_speed(
-            t, acc, gyr, mean, a, rest_end, speed0, initial_tilt, walk, settings
+            t, acc, gyr, mean, (a, b), rest_end, speed0, initial_tilt, walk, settings
         )
         reasons = []
+        if not still:
+            reasons.append(
+                f"never still for {settings.trim_still_s:g} s: it rotates beyond "
+                f"stop_checks.trim_rate = {math.degrees(settings.trim_rate):g} °/s or accelerates "
+                f"beyond stop_checks.trim_force = {settings.trim_force:g} m/s² throughout"
+            )
         if residual > band:
             reasons.append(
                 f"rotating: {math.degrees(residual):.2f} °/s beyond the gyro bias "
@@ -278,26 +305,28 @@ def _arrival_speed(
     acc: NDArray[np.float64],
     gyr: NDArray[np.float64],
     bias: NDArray[np.float64],
-    start: int,
+    candidate: tuple[int, int],
     rest_end: int | None,
     speed0: float | None,
     initial_tilt: tuple[float, float],
     pitch_walk: float,
     settings: StopCheckSettings,
 ) -> tuple[float, float]:
-    """Speed (m/s) eq. 7 reaches at sample ``start`` from the last rest, and the largest one a
-    vehicle at rest there may show given the integration's uncertainty (NaN, inf: unknown).
+    """Speed (m/s) eq. 7 reaches at the ``candidate``'s first sample from the last rest, or at
+    its last sample if higher (a vehicle at rest does not speed up either), and the largest one
+    a vehicle at rest there may show given the integration's uncertainty (NaN, inf: unknown).
 
     The tilt is carried from the rest by the full eq. 1-3 on the bias-compensated gyros. Its
     error is a constant rate (``arrival_rate_uncertainty``) and a random walk of intensity
     ``pitch_walk`` (rad/√s); eq. 7 integrates them into the speed's 1σ.
     """
+    start, end = candidate
     if speed0 is None:
         return math.nan, math.inf
     first = 0 if rest_end is None else rest_end
     if start <= first:
         return math.nan, math.inf
-    span = slice(first, start + 1)
+    span = slice(first, end + 1)
     if rest_end is None:
         (roll0, pitch0), g = initial_tilt, STANDARD_GRAVITY
     else:  # the rest's own tilt and g, from its averaged specific force (eq. 4-5)
@@ -309,8 +338,9 @@ def _arrival_speed(
     attitude = integrate_gyros(t[span], gyr[span] - bias, (roll0, pitch0, 0.0))
     dt = np.diff(t[span])
     accel = acc[span, 0] - g * np.sin(attitude[:, 1])
-    speed = speed0 + float(np.sum(0.5 * (accel[1:] + accel[:-1]) * dt))
-    elapsed = float(t[start] - t[first])
+    gained = np.cumsum(0.5 * (accel[1:] + accel[:-1]) * dt)
+    speed = speed0 + max(float(gained[start - first - 1]), float(gained[-1]))
+    elapsed = float(t[end] - t[first])
     sigma = (
         settings.arrival_accel_uncertainty * elapsed
         + 0.5 * g * settings.arrival_rate_uncertainty * elapsed**2

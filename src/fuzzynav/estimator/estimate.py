@@ -190,12 +190,13 @@ def estimate(
     adaptation = adapt_to_vibration(
         gyr, features.accumulated, rate, settings.fuzzy, settings.vibration
     )
-    if adaptation.scale < 1.0:
+    if adaptation.scale != 1.0:
+        quiet = adaptation.scale < 1.0
         notes.append(
-            "a quiet vehicle: its moving samples' accumulated jerk (median "
-            f"{adaptation.active_level:.2f} m/s² over {adaptation.active_s:.0f} s of certain "
-            "motion) is below Table 1's High, so the membership breakpoints are scaled by "
-            f"{adaptation.scale:.2f}"
+            f"a {'quiet' if quiet else 'rough'} vehicle: its moving samples' accumulated jerk "
+            f"(median {adaptation.active_level:.2f} m/s² over {adaptation.active_s:.0f} s of "
+            f"certain motion) is {'below' if quiet else 'above'} the start of Table 1's High, "
+            f"so the membership breakpoints are scaled by {adaptation.scale:.2f}"
         )
     fuzzy = FuzzyEngine(adaptation.apply(settings.fuzzy)).evaluate(features.accumulated)
     forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))

@@ -1,0 +1,68 @@
+"""A fast subset of benchmarks/robustness.py: issue 8's matrix on one seed per case.
+
+Each case is a drive the estimator used to get wrong: a van whose idle reads as Medium, a minute
+of circling, a helical ramp, a smooth sedan that never stops, a skid-steer robot, queueing
+traffic. The strict xfail cases are the matrix's known failures: they document the gap and fail
+loudly the day it closes.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from fuzzynav.estimator import estimate
+from fuzzynav.scoring import Robustness, robustness
+from fuzzynav.sim import SimulationSettings, simulate
+
+RATES = {"compact": 20.0, "sedan": 100.0, "van": 50.0, "robot": 100.0}  # as the benchmark
+
+
+def _scores(scenario: str, vehicle: str, grade: str = "mt9", seed: int = 1) -> Robustness:
+    settings = SimulationSettings(rate_hz=RATES[vehicle], grade=grade, vehicle=vehicle, seed=seed)
+    drive = simulate(scenario, settings)
+    result = estimate(drive.log)
+    return robustness(result.estimates, result.baseline, drive.truth)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "vehicle"),
+    [("paper", "van"), ("urban", "sedan"), ("hilly", "van"), ("calibration", "compact")],
+)
+def test_every_stop_found_and_none_invented(scenario: str, vehicle: str) -> None:
+    scores = _scores(scenario, vehicle)
+    assert scores.false_stops == 0
+    assert scores.missed_stops == 0 and scores.long_stops >= 4
+    assert scores.heading_rms_deg <= scores.gyro_heading_rms_deg
+
+
+@pytest.mark.parametrize(("scenario", "vehicle"), [("roundabout", "van"), ("garage", "compact")])
+def test_sustained_turning_keeps_roll_and_pitch_within_two_degrees(
+    scenario: str, vehicle: str
+) -> None:
+    scores = _scores(scenario, vehicle)
+    assert scores.pitch_max_deg < 2.0 and scores.roll_max_deg < 2.0
+    assert scores.false_stops == 0 and scores.missed_stops == 0
+    assert scores.heading_rms_deg <= scores.gyro_heading_rms_deg
+
+
+def test_a_smooth_sedan_that_never_stops_gets_no_stop() -> None:
+    scores = _scores("cruise", "sedan")
+    assert scores.false_stops == 0 and scores.long_stops == 0
+    assert scores.speed_rms < 70.0  # bounded by integrity.max_speed, not by an aid
+
+
+@pytest.mark.xfail(strict=True, reason="issue 8: a 0.5 m/s crawl still reads as a stop")
+def test_queueing_crawls_are_not_stops() -> None:
+    assert _scores("creep", "compact").false_stops == 0
+
+
+@pytest.mark.xfail(
+    strict=True, reason="issue 8: a robot moving off slowly after a spin reads still"
+)
+def test_a_robot_moving_off_after_a_spin_is_not_stopped() -> None:
+    assert _scores("robot", "robot").false_stops == 0
+
+
+def test_the_robot_keeps_its_stops() -> None:
+    scores = _scores("robot", "robot")
+    assert scores.missed_stops == 0 and scores.long_stops >= 3
