@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fuzzynav.errors import ScenarioError
-from fuzzynav.sim import Scenario, Segment, load_scenario, simulate
+from fuzzynav.sim import Scenario, Segment, SimulationSettings, load_scenario, simulate
 from fuzzynav.sim.trajectory import compile_scenario
 
 TOML = """
@@ -145,3 +145,35 @@ def test_missing_file_and_wrong_suffix(tmp_path) -> None:
     other.write_text("{}")
     with pytest.raises(ScenarioError, match=r"\.toml or \.csv"):
         load_scenario(other)
+
+
+def test_a_runs_scenario_toml_drives_the_same_vehicle_again(tmp_path) -> None:
+    drive = simulate("paper", SimulationSettings(vehicle="van"))
+    drive.write(tmp_path)
+    again = load_scenario(tmp_path / "scenario.toml")
+    assert again.vehicle == "van"
+    assert simulate(again).vehicle.name == "van"
+
+
+@pytest.mark.parametrize(
+    ("segments", "initial_speed", "message"),
+    [
+        ((Segment("spin", direction="left"),), 5.0, "put a 'brake' segment before it"),
+        ((Segment("spin", direction="left", angle=360, duration=2.0),), 0.0, "give it more time"),
+        ((Segment("turn", direction="left", duration=3.0, ramp=2.0),), 5.0, "twice the ramp"),
+        ((Segment("cruise", duration=5.0),), 80.0, "initial_speed 80"),
+    ],
+)
+def test_undrivable_new_segments_are_refused_with_the_reason(
+    segments, initial_speed: float, message: str
+) -> None:
+    scenario = Scenario(name="bad", segments=segments, initial_speed=initial_speed)
+    with pytest.raises(ScenarioError, match=message):
+        compile_scenario(scenario)
+
+
+def test_a_car_cannot_spin_and_a_robot_cannot_drive_the_paper_drive() -> None:
+    with pytest.raises(ScenarioError, match=r"segment 6 \(spin\).*--vehicle robot"):
+        simulate("robot", SimulationSettings(vehicle="compact"))
+    with pytest.raises(ScenarioError, match=r"tops out at 1\.5 m/s"):
+        simulate("paper", SimulationSettings(vehicle="robot"))

@@ -147,6 +147,7 @@ class SimulatedDrive:
         s = self.settings
         inst = self.installation
         out = scenario_to_dict(self.scenario)
+        out["scenario"]["vehicle"] = self.vehicle.name  # read back, it drives the same vehicle
         out["simulation"] = {
             "fuzzynav_version": __version__,
             "rate_hz": s.rate_hz,
