@@ -8,20 +8,26 @@ loudly the day it closes.
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from pathlib import Path
+
 import pytest
 
-from fuzzynav.estimator import estimate
-from fuzzynav.scoring import Robustness, robustness
-from fuzzynav.sim import SimulationSettings, simulate
+from fuzzynav.scoring import Robustness
 
-RATES = {"compact": 20.0, "sedan": 100.0, "van": 50.0, "robot": 100.0}  # as the benchmark
+_spec = importlib.util.spec_from_file_location(
+    "robustness_benchmark", Path(__file__).parents[1] / "benchmarks" / "robustness.py"
+)
+benchmark = sys.modules["robustness_benchmark"] = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(benchmark)
 
 
 def _scores(scenario: str, vehicle: str, grade: str = "mt9", seed: int = 1) -> Robustness:
-    settings = SimulationSettings(rate_hz=RATES[vehicle], grade=grade, vehicle=vehicle, seed=seed)
-    drive = simulate(scenario, settings)
-    result = estimate(drive.log)
-    return robustness(result.estimates, result.baseline, drive.truth)
+    """The benchmark's own run of one case (its rates, settings and scoring)."""
+    scores = benchmark.run_case(benchmark.Case(scenario, vehicle, grade, seed))
+    assert isinstance(scores, Robustness), scores
+    return scores
 
 
 @pytest.mark.parametrize(

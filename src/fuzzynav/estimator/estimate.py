@@ -413,6 +413,7 @@ def _fused_attitude(
     g = gravity0
     by_start = {s.start: s for s in solutions}
     used = [s for s in solutions if s.used]
+    no_drift_rate = not any(s.rate_used for s in used)
     if speed is not None:  # what a land vehicle can do: no diverging speed feeds the roll
         speed = np.clip(speed, 0.0, settings.integrity.max_speed)
     pieces = sorted(
@@ -434,7 +435,7 @@ def _fused_attitude(
         lo = max(a - 1, 0)
         rates = _segment_error_rate(a, b, used, error, settings.attitude.error_rate_source)
         gyros = gyr[lo : b + 1]
-        if settings.integrity.enabled and not any(s.rate_used for s in used):
+        if settings.integrity.enabled and no_drift_rate:
             bias, drift = level_gyros(t[lo : b + 1], gyros, tuple(state), settings.integrity)
             if bias.any() or any(drift):
                 gyros, rates = gyros - bias, (*drift, rates[2])
@@ -454,7 +455,7 @@ def _fused_attitude(
         if settings.integrity.enabled:
             segment, flags = _guard_segment(segment, turns, t[lo : b + 1], gyros, rates, settings)
             quality[a : b + 1] |= flags[a - lo :]
-        if not any(s.rate_used for s in used):
+        if no_drift_rate:
             quality[a : b + 1] |= NO_DRIFT_RATE
         attitude[lo : b + 1] = segment
         turning[lo : b + 1] = turns
