@@ -4,7 +4,8 @@ Issue 8's acceptance. Each drive is simulated (sensor seed 0, run seed ``seed``)
 typical IMU rate and estimated with the default settings and no calibration file, as a user with a
 fresh log would run ``fuzzynav run``; it is scored against truth at 1 Hz. Printed per scenario,
 vehicle and grade, over the seeds: false stops (total), missed stops of 3 s or more (total of how
-many), fused and gyro-only heading RMS (worst seed), the worst fused-minus-gyro heading RMS, max
+many), fused and gyro-only heading RMS with each heading aligned to truth at the first fix, as the
+kept-aside drives are measured (worst seed), the worst fused-minus-gyro heading RMS, max
 |pitch| and |roll| error (worst seed), speed RMS and final position error (median).
 
 A combination the vehicle cannot drive (the robot on a road drive, a car on the robot's spins) is
@@ -82,7 +83,7 @@ def main() -> None:
         f"{seeds[0]}-{seeds[-1]}, default settings, no calibration ({elapsed:.0f} s)"
     )
     print(
-        "scenario    vehicle  grade     false  missed≥3s  heading RMS fused | gyro (deg, worst)"
+        "scenario    vehicle  grade     false  missed≥3s  aligned heading RMS fused | gyro (deg)"
         "  worst fused−gyro (deg)  max |pitch| |roll| err (deg)  speed RMS (m/s)  final (m)"
     )
     failures: list[str] = []
@@ -96,9 +97,9 @@ def main() -> None:
         false = sum(r.false_stops for r in rows)
         missed = sum(r.missed_stops for r in rows)
         long = sum(r.long_stops for r in rows)
-        fused = max(r.heading_rms_deg for r in rows)
-        gyro = max(r.gyro_heading_rms_deg for r in rows)
-        margin = max(r.heading_rms_deg - r.gyro_heading_rms_deg for r in rows)
+        fused = max(r.aligned_heading_rms_deg for r in rows)
+        gyro = max(r.aligned_gyro_heading_rms_deg for r in rows)
+        margin = max(r.aligned_heading_rms_deg - r.aligned_gyro_heading_rms_deg for r in rows)
         pitch = max(r.pitch_max_deg for r in rows)
         roll = max(r.roll_max_deg for r in rows)
         speed = float(np.median([r.speed_rms for r in rows]))
@@ -114,7 +115,7 @@ def main() -> None:
         if missed:
             failures.append(f"{where}: {missed} of {long} stops of 3 s or more missed")
         if margin > 0.0:
-            worse = sum(r.heading_rms_deg > r.gyro_heading_rms_deg for r in rows)
+            worse = sum(r.aligned_heading_rms_deg > r.aligned_gyro_heading_rms_deg for r in rows)
             failures.append(
                 f"{where}: fused heading worse than gyro-only on {worse} seeds (by up to "
                 f"{margin:.2f} deg)"

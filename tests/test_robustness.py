@@ -19,9 +19,13 @@ from fuzzynav.estimator.adaptation import (
 )
 from fuzzynav.estimator.confirmation import StopCheckSettings, angle_random_walk, confirm_stops
 from fuzzynav.estimator.fuzzy import FuzzySettings
-from fuzzynav.estimator.integrity import IntegritySettings, screen_drift_rates
+from fuzzynav.estimator.integrity import (
+    IntegritySettings,
+    combine_drift_rates,
+    screen_drift_rates,
+)
 from fuzzynav.estimator.startup import start_course
-from fuzzynav.estimator.static import StopSolution
+from fuzzynav.estimator.static import StopSolution, rate_noise
 from fuzzynav.evaluation import evaluate
 from fuzzynav.sensorlog import LogMetadata, SensorLog
 
@@ -104,6 +108,24 @@ def test_the_lateral_force_of_a_turn_rejects_a_candidate() -> None:
     assert "centripetal force of" in verdict.reason
 
 
+def test_a_steady_acceleration_after_a_rest_is_not_a_stop() -> None:
+    """A robot moving off at 0.5 m/s² reads still (no shake, no rotation, a constant force), but
+    its 'tilt' of a/g = 2.9° is one its gyros never turned to since the rest 3 s before."""
+    rng = np.random.default_rng(5)
+    n = int(30 * RATE)
+    t = np.arange(n) / RATE
+    acc, gyr = _still(n, rng)
+    rest, pushing = (0, int(20 * RATE)), (int(23 * RATE), int(25 * RATE))
+    acc[pushing[0] :, 0] += 0.5
+    verdicts = _confirm(t, acc, gyr, [rest, pushing])
+    assert verdicts[0].confirmed and not verdicts[1].confirmed
+    assert math.degrees(verdicts[1].tilt_jump) == pytest.approx(2.9, abs=0.1)
+    assert "° from the one the gyros carried from the last rest" in verdicts[1].reason
+    # the same candidate where the vehicle did pitch up 2.9° (a ramp) is a stop
+    gyr[int(21 * RATE) : int(22 * RATE), 1] += math.asin(0.5 / G)
+    assert _confirm(t, acc, gyr, [rest, pushing])[1].confirmed
+
+
 def test_a_candidate_loses_the_samples_where_the_vehicle_turns_off() -> None:
     rng = np.random.default_rng(5)
     n = int(20 * RATE)
@@ -148,7 +170,7 @@ def test_breakpoints_follow_the_vehicle_down_and_up_within_bounds() -> None:
     assert adapt_to_vibration(still, quiet, RATE, fuzzy, settings).scale == 1.0
 
 
-def _stop(start: float, rate_z: float) -> StopSolution:
+def _stop(start: float, rate_z: float, sigma: float = math.nan) -> StopSolution:
     return StopSolution(
         start=0,
         end=1,
@@ -164,6 +186,7 @@ def _stop(start: float, rate_z: float) -> StopSolution:
         error_rate=(0.0, 0.0, rate_z),
         used=True,
         rate_used=True,
+        rate_sigma=(sigma, sigma, sigma),
     )
 
 
@@ -177,6 +200,43 @@ def test_an_outlying_drift_rate_is_not_used() -> None:
     implausible, _ = screen_drift_rates([_stop(0, math.radians(4.0))], IntegritySettings())
     assert not implausible[0].rate_used
     assert screen_drift_rates(stops, IntegritySettings(enabled=False))[0] == stops
+
+
+def test_drift_rates_that_agree_are_pooled_and_below_their_noise_are_not_applied() -> None:
+    """Tactical-like stops: rates 0.001 °/s apart with 0.001 °/s of noise each."""
+    sigma = math.radians(0.001)
+    rates = [0.0030, 0.0020, 0.0025, 0.0035, 0.0028]
+    stops = [_stop(100.0 * k, math.radians(r), sigma) for k, r in enumerate(rates)]
+    pooled, notes = combine_drift_rates(stops, IntegritySettings())
+    mean = math.radians(np.mean(rates))  # equal weights
+    assert all(s.compensation[2] == pytest.approx(mean) for s in pooled)
+    assert pooled[0].rate_model == "pooled"
+    assert pooled[0].error_rate == stops[0].error_rate  # stops.csv keeps each stop's own
+    assert any("yaw drift rate +0.0028 ± 0.0004 °/s from 5 stops" in n for n in notes)
+    # the same rates, ten times noisier: the mean is within 2σ of zero, so nothing is applied
+    noisy, notes = combine_drift_rates(
+        [_stop(100.0 * k, math.radians(r), 10 * sigma) for k, r in enumerate(rates)],
+        IntegritySettings(),
+    )
+    assert all(s.compensation == (0.0, 0.0, 0.0) and s.rate_model == "none" for s in noisy)
+    assert any("below its noise: not applied" in n for n in notes)
+    # a bias that wanders 0.1 °/s between stops, far beyond 0.001 °/s of noise: kept per stop
+    wander = [_stop(100.0 * k, math.radians(0.5 + 0.1 * k), sigma) for k in range(5)]
+    kept, _ = combine_drift_rates(wander, IntegritySettings())
+    assert [s.compensation[2] for s in kept] == [s.error_rate[2] for s in wander]
+    assert kept[0].rate_model == "stop"
+    assert combine_drift_rates(stops, IntegritySettings(enabled=False))[0] == stops
+
+
+def test_the_rate_noise_of_a_stop_is_that_of_its_one_second_means() -> None:
+    rng = np.random.default_rng(9)
+    n = int(40 * RATE)
+    t = np.arange(n) / RATE
+    density = 0.01  # rad/s/√Hz of white noise: the 1-s means scatter by 0.01 rad/s
+    rates = density * math.sqrt(RATE) * rng.standard_normal((n, 3))
+    expected = math.sqrt(1.2) * density / math.sqrt(40)
+    assert rate_noise(t, rates) == pytest.approx((expected,) * 3, rel=0.35)
+    assert all(math.isnan(x) for x in rate_noise(t[: int(2 * RATE)], rates[: int(2 * RATE)]))
 
 
 def _log_with_reference(fixes: dict[str, list[float]], yaw_rate: float) -> SensorLog:

@@ -38,7 +38,7 @@ def test_every_stop_found_and_none_invented(scenario: str, vehicle: str) -> None
     scores = _scores(scenario, vehicle)
     assert scores.false_stops == 0
     assert scores.missed_stops == 0 and scores.long_stops >= 4
-    assert scores.heading_rms_deg <= scores.gyro_heading_rms_deg
+    assert scores.aligned_heading_rms_deg <= scores.aligned_gyro_heading_rms_deg
 
 
 @pytest.mark.parametrize(("scenario", "vehicle"), [("roundabout", "van"), ("garage", "compact")])
@@ -48,7 +48,7 @@ def test_sustained_turning_keeps_roll_and_pitch_within_two_degrees(
     scores = _scores(scenario, vehicle)
     assert scores.pitch_max_deg < 2.0 and scores.roll_max_deg < 2.0
     assert scores.false_stops == 0 and scores.missed_stops == 0
-    assert scores.heading_rms_deg <= scores.gyro_heading_rms_deg
+    assert scores.aligned_heading_rms_deg <= scores.aligned_gyro_heading_rms_deg
 
 
 def test_a_smooth_sedan_that_never_stops_gets_no_stop() -> None:
@@ -62,10 +62,8 @@ def test_queueing_crawls_are_not_stops() -> None:
     assert _scores("creep", "compact").false_stops == 0
 
 
-@pytest.mark.xfail(
-    strict=True, reason="issue 8: a robot moving off slowly after a spin reads still"
-)
 def test_a_robot_moving_off_after_a_spin_is_not_stopped() -> None:
+    """Its steady 0.5 m/s² reads as a 2.9° tilt no gyro turned to (stop_checks.max_tilt_jump)."""
     assert _scores("robot", "robot").false_stops == 0
 
 

@@ -119,18 +119,29 @@ class Scores:
         return asdict(self)
 
 
+def _epochs(t: NDArray[np.float64], rate_hz: float | None) -> NDArray[np.intp]:
+    """Rows of a table on the clock ``t`` at whole multiples of 1 / ``rate_hz`` (all if None)."""
+    if rate_hz is None:
+        return np.arange(len(t))
+    epochs = np.arange(np.ceil(t[0] * rate_hz), np.floor(t[-1] * rate_hz) + 1) / rate_hz
+    return np.clip(np.searchsorted(t, epochs - 1e-9), 0, len(t) - 1)
+
+
+def aligned_heading_rms(estimates: pd.DataFrame, truth: pd.DataFrame) -> float:
+    """Heading RMS error (deg) at 1 Hz with the heading aligned to truth at the first epoch, as
+    the kept-aside drives are measured against GNSS: what the estimate adds after start-up."""
+    index = _epochs(truth["t"].to_numpy(), 1.0)
+    error = estimates["yaw"].to_numpy()[index] - truth["yaw"].to_numpy()[index]
+    return float(np.degrees(np.sqrt(np.mean(wrap_angle(error - error[0]) ** 2))))
+
+
 def score(estimates: pd.DataFrame, truth: pd.DataFrame, *, rate_hz: float | None = 1.0) -> Scores:
     """Errors of ``estimates`` against ``truth`` (both with DESIGN.md's columns, same clock).
 
     ``rate_hz`` = 1 compares at whole seconds as the paper did with its 1 Hz DGPS; None compares
     every sample. Heading errors are wrapped to (-180°, 180°].
     """
-    t = truth["t"].to_numpy()
-    if rate_hz is None:
-        index = np.arange(len(t))
-    else:
-        epochs = np.arange(np.ceil(t[0] * rate_hz), np.floor(t[-1] * rate_hz) + 1) / rate_hz
-        index = np.clip(np.searchsorted(t, epochs - 1e-9), 0, len(t) - 1)
+    index = _epochs(truth["t"].to_numpy(), rate_hz)
     est = estimates.iloc[index]
     tru = truth.iloc[index]
     heading = np.degrees(wrap_angle(est["yaw"].to_numpy() - tru["yaw"].to_numpy()))
@@ -176,6 +187,10 @@ class Robustness:
         True stops of at least ``min_stop_s``.
     heading_rms_deg, gyro_heading_rms_deg : float
         Heading RMS error of the fused estimate and of the gyro-only baseline, at 1 Hz.
+    aligned_heading_rms_deg, aligned_gyro_heading_rms_deg : float
+        The same with each heading aligned to truth at the first epoch
+        (:func:`aligned_heading_rms`): both share the start-up heading, so this is what the
+        fusion, or the gyros, add to it; the acceptance compares these.
     pitch_max_deg, roll_max_deg : float
         Largest |pitch| and |roll| error of the fused estimate, at 1 Hz.
     speed_rms : float
@@ -189,6 +204,8 @@ class Robustness:
     long_stops: int
     heading_rms_deg: float
     gyro_heading_rms_deg: float
+    aligned_heading_rms_deg: float
+    aligned_gyro_heading_rms_deg: float
     pitch_max_deg: float
     roll_max_deg: float
     speed_rms: float
@@ -221,6 +238,8 @@ def robustness(
         long_stops=len(long),
         heading_rms_deg=fused.heading_rms_deg,
         gyro_heading_rms_deg=gyro.heading_rms_deg,
+        aligned_heading_rms_deg=aligned_heading_rms(estimates, truth),
+        aligned_gyro_heading_rms_deg=aligned_heading_rms(baseline, truth),
         pitch_max_deg=fused.pitch_max_deg,
         roll_max_deg=fused.roll_max_deg,
         speed_rms=fused.speed_rms,

@@ -20,7 +20,12 @@ in the spirit of the zero-velocity detectors of inertial navigation (Skog et al.
   gyros carry from there (their bias taken as the candidate's mean rate, as it is if the
   vehicle is at rest), integrates to the speed the vehicle arrives with (eq. 7); it must be
   below ``max_arrival_speed`` plus ``arrival_sigmas`` times the integration's own uncertainty,
-  which grows with the time since that rest.
+  which grows with the time since that rest;
+* **the tilt**: a vehicle comes to rest at the tilt its gyros carried it to. The candidate's
+  roll and pitch from its averaged specific force (eq. 4-5) must agree with those the gyros
+  integrate from the last confirmed rest within ``max_tilt_jump`` plus ``arrival_sigmas`` times
+  the carried tilt's uncertainty: a steady acceleration (a robot moving off after a spin) reads as
+  a tilt of a/g that no rotation produced.
 
 Before the checks, each candidate loses the samples at its ends that rotate (``trim_rate``) or
 accelerate (``trim_force``): a vehicle creeping off turns and pushes before its accumulated jerk
@@ -101,7 +106,13 @@ class StopCheckSettings:
         1σ error (rad/s) of the pitch rate carried from the last rest (default 0.05 °/s: the
         grades' in-run bias change plus what eq. 13 cannot see).
     arrival_sigmas : float
-        How many σ of that uncertainty the arrival speed may exceed ``max_arrival_speed`` by.
+        How many σ of that uncertainty the arrival speed may exceed ``max_arrival_speed`` by (and
+        the tilt ``max_tilt_jump``).
+    max_tilt_jump : float
+        Largest difference (rad, roll or pitch) between a candidate's static tilt and the tilt the
+        gyros carried from the last confirmed rest, before the carried tilt's uncertainty
+        (``arrival_rate_uncertainty`` over the time since the rest, and the pitch gyro's random
+        walk) is added; default 1°, docs/estimator.md gives the measured distributions.
     """
 
     enabled: bool = True
@@ -118,6 +129,7 @@ class StopCheckSettings:
     arrival_accel_uncertainty: float = 0.05
     arrival_rate_uncertainty: float = math.radians(0.05)
     arrival_sigmas: float = 3.0
+    max_tilt_jump: float = math.radians(1.0)
 
 
 @dataclass(frozen=True)
@@ -125,8 +137,8 @@ class Candidate:
     """One candidate stop ``start..end`` (sample indices, inclusive) and the checks' verdict.
 
     ``reason`` is empty for a confirmed stop; ``residual_rate``, ``rate_scatter`` (rad/s),
-    ``centripetal_speed`` and ``arrival_speed`` (m/s) are what the checks measured (NaN where a
-    check did not apply).
+    ``centripetal_speed``, ``arrival_speed`` (m/s) and ``tilt_jump`` (rad) are what the checks
+    measured (NaN where a check did not apply).
     """
 
     start: int
@@ -136,6 +148,7 @@ class Candidate:
     rate_scatter: float
     centripetal_speed: float
     arrival_speed: float
+    tilt_jump: float = math.nan
 
     @property
     def confirmed(self) -> bool:
@@ -262,7 +275,7 @@ def confirm_stops(
         centripetal = _centripetal_speed(
             lateral[a : b + 1], yaw_rate[a : b + 1], settings.min_yaw_spread
         )
-        arrival, allowed = _arrival_speed(
+        arrival, allowed, jump, jump_allowed = _arrival(
             t, acc, gyr, mean, (a, b), rest_end, speed0, initial_tilt, walk, settings
         )
         reasons = []
@@ -293,14 +306,22 @@ def confirm_stops(
                 f"arrives at {arrival:.1f} m/s without braking to rest "
                 f"(allowed {allowed:.1f} m/s by stop_checks.max_arrival_speed and its uncertainty)"
             )
-        candidate = Candidate(a, b, "; ".join(reasons), residual, shaking, centripetal, arrival)
+        if math.isfinite(jump) and jump > jump_allowed:
+            reasons.append(
+                f"its tilt is {math.degrees(jump):.1f}° from the one the gyros carried from the "
+                f"last rest (allowed {math.degrees(jump_allowed):.1f}° by "
+                "stop_checks.max_tilt_jump and its uncertainty): a steady acceleration, not gravity"
+            )
+        candidate = Candidate(
+            a, b, "; ".join(reasons), residual, shaking, centripetal, arrival, jump
+        )
         out.append(candidate)
         if candidate.confirmed:
             rest_end, speed0 = b, 0.0
     return out
 
 
-def _arrival_speed(
+def _arrival(
     t: NDArray[np.float64],
     acc: NDArray[np.float64],
     gyr: NDArray[np.float64],
@@ -311,21 +332,24 @@ def _arrival_speed(
     initial_tilt: tuple[float, float],
     pitch_walk: float,
     settings: StopCheckSettings,
-) -> tuple[float, float]:
-    """Speed (m/s) eq. 7 reaches at the ``candidate``'s first sample from the last rest, or at
-    its last sample if higher (a vehicle at rest does not speed up either), and the largest one
-    a vehicle at rest there may show given the integration's uncertainty (NaN, inf: unknown).
+) -> tuple[float, float, float, float]:
+    """The motion model from the last rest to the ``candidate``: the speed (m/s) eq. 7 reaches at
+    its first sample, or at its last if higher (a vehicle at rest does not speed up either), and
+    the largest one a vehicle at rest there may show; the largest |roll or pitch| difference (rad)
+    between the candidate's static tilt and the tilt the gyros carried, and the largest allowed
+    (NaN, inf: unknown; the tilt only from a confirmed rest).
 
     The tilt is carried from the rest by the full eq. 1-3 on the bias-compensated gyros. Its
     error is a constant rate (``arrival_rate_uncertainty``) and a random walk of intensity
     ``pitch_walk`` (rad/√s); eq. 7 integrates them into the speed's 1σ.
     """
     start, end = candidate
+    unknown = (math.nan, math.inf, math.nan, math.inf)
     if speed0 is None:
-        return math.nan, math.inf
+        return unknown
     first = 0 if rest_end is None else rest_end
     if start <= first:
-        return math.nan, math.inf
+        return unknown
     span = slice(first, end + 1)
     if rest_end is None:
         (roll0, pitch0), g = initial_tilt, STANDARD_GRAVITY
@@ -346,4 +370,11 @@ def _arrival_speed(
         + 0.5 * g * settings.arrival_rate_uncertainty * elapsed**2
         + g * pitch_walk * elapsed**1.5 / math.sqrt(3.0)
     )
-    return speed, settings.max_arrival_speed + settings.arrival_sigmas * sigma
+    allowed = settings.max_arrival_speed + settings.arrival_sigmas * sigma
+    if rest_end is None:
+        return speed, allowed, math.nan, math.inf
+    static = np.concatenate(tilt_from_specific_force(acc[start : end + 1].mean(axis=0)))
+    carried = attitude[start - first : end + 1 - first, :2].mean(axis=0)
+    jump = float(np.abs(np.remainder(static - carried + math.pi, 2 * math.pi) - math.pi).max())
+    tilt_sigma = settings.arrival_rate_uncertainty * elapsed + pitch_walk * math.sqrt(elapsed)
+    return speed, allowed, jump, settings.max_tilt_jump + settings.arrival_sigmas * tilt_sigma

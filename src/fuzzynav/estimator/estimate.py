@@ -41,6 +41,7 @@ from fuzzynav.estimator.integrity import (
     SPEED_AT_ZERO,
     SPEED_LIMITED,
     TILT_HELD,
+    combine_drift_rates,
     heading_disagreement,
     hold_tilt,
     level_gyros,
@@ -73,6 +74,9 @@ STOP_COLUMNS = (
     "roll_rate_error",
     "pitch_rate_error",
     "yaw_rate_error",
+    "yaw_rate_sigma",
+    "rate_model",
+    "yaw_rate_applied",
     "heading_source",
 )
 
@@ -247,6 +251,8 @@ def estimate(
         for a, b in intervals(stopped)
     ]
     solutions, rate_notes = screen_drift_rates(solutions, settings.integrity)
+    notes += rate_notes
+    solutions, rate_notes = combine_drift_rates(solutions, settings.integrity)
     notes += rate_notes
     initial, gravity0, start_notes = initial_attitude(
         log, solutions[0] if solutions else None, calibration, declination, expected, settings
@@ -427,7 +433,7 @@ def _fused_attitude(
                 heading = stop.heading if math.isfinite(stop.heading) else state[2]
                 state = np.array([stop.roll, stop.pitch, heading])
                 if stop.rate_used:
-                    error = stop.error_rate
+                    error = stop.compensation
                 g = settings.static.gravity or float(np.linalg.norm(acc[a : b + 1].mean(axis=0)))
             attitude[a : b + 1] = state
             gravity[a : b + 1] = g
@@ -546,8 +552,8 @@ def _segment_error_rate(
     first stop)."""
     if source == "latest":
         return latest
-    before = [s.error_rate for s in used if s.rate_used and s.end < first]
-    after = [s.error_rate for s in used if s.rate_used and s.start > last]
+    before = [s.compensation for s in used if s.rate_used and s.end < first]
+    after = [s.compensation for s in used if s.rate_used and s.start > last]
     rates = ([before[-1]] if before else []) + ([after[0]] if after else [])
     if not rates:
         return latest
@@ -568,7 +574,7 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
         if stop.used:
             values[span] = (stop.roll, stop.pitch, stop.heading)
             if stop.rate_used:
-                error[stop.end + 1 :] = stop.error_rate
+                error[stop.end + 1 :] = stop.compensation
             gravity[stop.start :] = settings.static.gravity or float(
                 np.linalg.norm(acc[span].mean(axis=0))
             )
@@ -636,6 +642,9 @@ def _stops_frame(
             "roll_rate_error": s.error_rate[0],
             "pitch_rate_error": s.error_rate[1],
             "yaw_rate_error": s.error_rate[2],
+            "yaw_rate_sigma": s.rate_sigma[2],
+            "rate_model": s.rate_model if s.rate_used else "",
+            "yaw_rate_applied": s.compensation[2] if s.rate_used else math.nan,
             "heading_source": s.heading_note,
         }
         for s in solutions

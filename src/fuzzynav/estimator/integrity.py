@@ -4,6 +4,12 @@
   accepted only inside ``max_drift_rate`` and, with three or more stops, in agreement with the
   median of the others within ``drift_agreement`` plus a bias random walk of ``drift_walk`` over
   the time between them; an outlier is not used, and the notes say so.
+* **Combining them.** Each stop's rate comes with its own noise (the scatter of its 1-s means).
+  When the yaw rates agree with one constant bias (χ² about their weighted mean within
+  ``drift_constancy`` σ of its degrees of freedom) they are pooled into that mean, and a pooled
+  mean within ``drift_significance`` of its own σ is not applied at all: a tactical gyro's bias is
+  below what its stops can measure, and compensating noise would make the heading worse than the
+  gyros alone. Rates that vary beyond their noise (a MEMS bias that wanders) are kept stop by stop.
 * **Tilt.** A land vehicle's roll and pitch stay within ``max_tilt``. A moving segment whose
   attitude leaves that band is carried by the drift-compensated gyros alone (the full eq. 1-3);
   where even that leaves it, the last good roll and pitch are held.
@@ -70,6 +76,11 @@ class IntegritySettings:
     heading_tolerance : float
         How far (rad) the fused heading may stray from the gyro-only one beyond what the stops'
         drift rates and magnetometer headings explain before the run warns (default 5°).
+    drift_significance : float
+        A pooled yaw drift rate smaller than this many of its own σ is not applied (default 2).
+    drift_constancy : float
+        The stops' yaw rates are pooled when χ² about their weighted mean is within this many σ of
+        its degrees of freedom, ν + k √(2ν) (default 3).
     level_min_s : float
         Shortest moving segment (s) whose roll and pitch drift the tilt trend may estimate where
         no stop gives a rate (default 60 s).
@@ -85,6 +96,8 @@ class IntegritySettings:
     drift_agreement: float = math.radians(0.2)
     drift_walk: float = math.radians(0.005)
     heading_tolerance: float = math.radians(5.0)
+    drift_significance: float = 2.0
+    drift_constancy: float = 3.0
     level_min_s: float = 60.0
     level_tilt: float = math.radians(5.0)
 
@@ -190,6 +203,51 @@ def screen_drift_rates(
                 f"used: {stop.rate_note}"
             )
     return out, notes
+
+
+def combine_drift_rates(
+    solutions: list[StopSolution], settings: IntegritySettings
+) -> tuple[list[StopSolution], list[str]]:
+    """The stops' yaw drift rates pooled where they agree on one bias, and left out where that
+    bias is below its noise (module docstring); ``applied_rate`` and ``rate_model`` ("stop",
+    "pooled" or "none") say what each stop compensates, with a note.
+
+    Only yaw: roll and pitch are reset at every stop and closed on the next one's static pitch
+    and rest, so their rates act within one segment, where a wandering bias shows (pooling them
+    raised the paper drive's speed std, mt9, seeds 1-10, from 0.28 to 0.35 m/s).
+    """
+    rated = [k for k, s in enumerate(solutions) if s.rate_used]
+    if not settings.enabled or not rated:
+        return solutions, []
+    rates = np.array([solutions[k].error_rate[2] for k in rated])
+    sigma = np.array([solutions[k].rate_sigma[2] for k in rated])
+    duration = np.array([solutions[k].t_end - solutions[k].t_start for k in rated])
+    if not np.isfinite(sigma).all():
+        return solutions, []
+    # a stop's own scatter has few degrees of freedom: never below the stops' typical level
+    sigma = np.maximum(sigma, np.median(sigma * np.sqrt(duration)) / np.sqrt(duration))
+    weight = 1.0 / sigma**2
+    mean = float(weight @ rates / weight.sum())
+    spread = 1.0 / math.sqrt(weight.sum())
+    dof = len(rated) - 1
+    if dof and float(weight @ (rates - mean) ** 2) > dof + settings.drift_constancy * math.sqrt(
+        2.0 * dof
+    ):
+        return solutions, []  # a bias that wanders beyond the noise: stop by stop
+    significant = abs(mean) > settings.drift_significance * spread
+    model = "pooled" if significant else "none"
+    out = list(solutions)
+    for k in rated:
+        roll, pitch, _ = out[k].error_rate
+        out[k] = replace(
+            out[k], applied_rate=(roll, pitch, mean if significant else 0.0), rate_model=model
+        )
+    verdict = "applied" if significant else "below its noise: not applied, as the gyros alone"
+    count = f"{len(rated)} stop{'s' if len(rated) > 1 else ''}"
+    return out, [
+        f"yaw drift rate {math.degrees(mean):+.4f} ± {math.degrees(spread):.4f} °/s from {count} "
+        f"agreeing on one bias, {verdict}"
+    ]
 
 
 def heading_disagreement(

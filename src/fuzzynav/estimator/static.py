@@ -14,6 +14,7 @@ While the vehicle stands still the accelerometers sense gravity alone and the ma
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,6 +92,15 @@ class StopSolution:
     used: bool
     rate_used: bool
     rate_note: str = ""
+    rate_sigma: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    applied_rate: tuple[float, float, float] | None = None
+    rate_model: str = "stop"
+
+    @property
+    def compensation(self) -> tuple[float, float, float]:
+        """The error rate (rad/s) the moving attitude subtracts: the combination across stops
+        (:func:`.integrity.combine_drift_rates`) where one was made, else this stop's eq. 13."""
+        return self.error_rate if self.applied_rate is None else self.applied_rate
 
 
 def field_heading(
@@ -120,6 +130,24 @@ def error_rate(t: NDArray[np.float64], rates: NDArray[np.float64]) -> tuple[floa
     design = design - design.mean()
     rate = design @ observation / (design @ design)
     return tuple(float(x) for x in rate)
+
+
+def rate_noise(t: NDArray[np.float64], rates: NDArray[np.float64]) -> tuple[float, float, float]:
+    """1σ noise (rad/s) of eq. 13's rate over a stop, per axis; NaN for a stop under 3 s.
+
+    Vibration at rest is correlated over a fraction of a second, so the stop is cut into whole
+    1-s blocks whose means are taken as independent: the least-squares slope of the integrated
+    rates weighs them parabolically, which makes its variance 1.2 times that of their mean.
+    """
+    count = int((t[-1] - t[0]) // 1.0)
+    if count < 3:
+        return (math.nan, math.nan, math.nan)
+    block = np.minimum(((t - t[0]) // 1.0).astype(int), count - 1)
+    sums = np.zeros((count, rates.shape[1]))
+    np.add.at(sums, block, rates)
+    means = sums / np.bincount(block, minlength=count)[:, None]
+    sigma = np.sqrt(1.2 * means.var(axis=0, ddof=1) / count)
+    return tuple(float(x) for x in sigma)
 
 
 def solve_stop(
@@ -155,6 +183,7 @@ def solve_stop(
         turning=np.zeros(last + 1 - start, bool),
     )
     drift = error_rate(t[span], rates) if last > start + 1 else (0.0, 0.0, 0.0)
+    noise = rate_noise(t[span], rates)
     heading = magnetic = field = variation = float("nan")
     if mag is None:
         note = "no magnetometer"
@@ -204,4 +233,5 @@ def solve_stop(
         error_rate=drift,
         used=duration >= settings.min_stop_s,
         rate_used=duration >= max(settings.min_stop_s, settings.min_rate_stop_s),
+        rate_sigma=noise,
     )
