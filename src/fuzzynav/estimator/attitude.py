@@ -64,6 +64,11 @@ class AttitudeSettings:
     pitch_speed_closure : bool
         Beyond the paper (batch): likewise for pitch, given both its mismatch with the stop's
         static pitch and the speed eq. 7 reaches at a stop where the vehicle is at rest.
+    full_yaw : bool
+        Beyond the paper: yaw integrates eq. 3 as written, ψ̇ = (sin φ ω_y + cos φ ω_z) / cos θ,
+        with the segment's roll and pitch; the paper's simplified yaw drops sin φ ω_y, which a
+        rolled vehicle pitching over hills and bumps integrates into heading (tactical grade,
+        ``hilly``: the simplified heading was 0.14-0.16° RMS worse than the gyros alone).
     max_simplified_turn : float
         Beyond the paper: a moving segment with a continuous turn of more than this (rad) is
         carried by the full eq. 1-3 instead of the simplified form (``integrity`` must be
@@ -81,6 +86,7 @@ class AttitudeSettings:
     error_rate_source: str = "bracketing"
     heading_closure: bool = True
     pitch_speed_closure: bool = True
+    full_yaw: bool = True
     max_simplified_turn: float = math.pi
 
     def __post_init__(self) -> None:
@@ -218,5 +224,7 @@ def moving_segment(
         _roll_through_turns(roll, turns, t, gyr, pitch, error[0], "gyro")
     rates = euler_rates(roll, pitch, gyr, full=False, turning=turning)
     pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
+    if settings.full_yaw:
+        rates[:, 2] = euler_rates(roll, pitch, gyr, full=True)[:, 2]
     yaw = _integrate(rates[:, 2] - error[2], t, yaw0)
     return np.stack([roll, pitch, yaw], axis=1), turning

@@ -243,10 +243,10 @@ def combine_drift_rates(
             out[k], applied_rate=(roll, pitch, mean if significant else 0.0), rate_model=model
         )
     verdict = "applied" if significant else "below its noise: not applied, as the gyros alone"
-    count = f"{len(rated)} stop{'s' if len(rated) > 1 else ''}"
+    source = f"{len(rated)} stops agreeing on one bias" if dof else "its one stop"
     return out, [
-        f"yaw drift rate {math.degrees(mean):+.4f} ± {math.degrees(spread):.4f} °/s from {count} "
-        f"agreeing on one bias, {verdict}"
+        f"yaw drift rate {math.degrees(mean):+.4f} ± {math.degrees(spread):.4f} °/s from "
+        f"{source}, {verdict}"
     ]
 
 

@@ -62,10 +62,10 @@ class EstimatorSettings:
         """The paper's method: fixed membership breakpoints, every Table 2 stop a stop (no
         physical checks), no integrity checks, the magnetometer used even uncalibrated, no onset
         backdating, no centripetal correction of f_y, roll interpolated across turns, the latest
-        stop's error rate from every stop, no closure on the stops (the defaults go beyond the
-        paper on these points; docs/estimator.md says why and by how much). Where the paper is
-        silent (how rule 4 and rule 2 combine, the start-up of a log that starts moving) the
-        defaults stay."""
+        stop's error rate from every stop, no closure on the stops, the simplified yaw (the
+        defaults go beyond the paper on these points; docs/estimator.md says why and by how
+        much). Where the paper is silent (how rule 4 and rule 2 combine, the start-up of a log
+        that starts moving) the defaults stay."""
         return cls(
             vibration=VibrationAdaptationSettings(enabled=False),
             motion=MotionSettings(backdate_onset=False, settle_stop_onset=False),
@@ -78,6 +78,7 @@ class EstimatorSettings:
                 error_rate_source="latest",
                 heading_closure=False,
                 pitch_speed_closure=False,
+                full_yaw=False,
             ),
         )
 
