@@ -105,7 +105,7 @@ def main() -> None:
         speed = float(np.median([r.speed_rms for r in rows]))
         final = float(np.median([r.final_position for r in rows]))
         print(
-            f"{s:11s} {v:8s} {g:8s}  {false:5d}  {missed:3d}/{long:<5d}  {fused:12.2f} | "
+            f"{s:11s} {v:8s} {g:8s}  {false:5d}  {missed:3d}/{long:<5d}  {fused:19.2f} | "
             f"{gyro:8.2f}  {margin:+22.2f}  {pitch:17.2f} {roll:6.2f}  {speed:15.2f}  "
             f"{final:9.1f}"
         )
