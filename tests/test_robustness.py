@@ -265,6 +265,21 @@ def test_the_start_heading_is_interpolated_or_carried_back_never_taken_from_befo
     assert "at 3.0 s" in how
 
 
+def test_a_slow_vehicle_takes_a_course_its_next_fixes_confirm() -> None:
+    """A robot at 0.8 m/s never reaches 2 m/s: the first slow fix whose course the next two
+    confirm (less the 10 °/s the gyros turn) is carried back; a noisy one is skipped."""
+    yaw_rate = math.radians(10.0)
+    t = 100.0 + np.arange(1.0, 9.0)
+    course = 0.3 + yaw_rate * (t - 100.0)
+    course[0] += math.radians(20.0)  # the first fix's course is off: not confirmed
+    fixes = {"t": list(t), "speed": [0.8] * len(t), "course": list(course)}
+    found, how = start_course(_log_with_reference(fixes, yaw_rate))
+    assert found == pytest.approx(0.3, abs=1e-6)
+    assert "at 2.0 s (a slow fix, 0.8 m/s, its course confirmed by the next two)" in how
+    crawling = {**fixes, "speed": [0.3] * len(t)}  # below slow_speed: no course at all
+    assert start_course(_log_with_reference(crawling, yaw_rate)) is None
+
+
 def _real_drive(path: str, loader: str) -> SensorLog:
     """A drive from ../shared/data through ``tests/realdrives.py``; skipped when absent."""
     realdrives = pytest.importorskip("realdrives")

@@ -404,8 +404,9 @@ def _fused_attitude(
     rate: float,
     speed: NDArray[np.float64] | None,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], NDArray, NDArray]:
-    """Attitude (n, 3), turning flags, the g of eq. 7, the ``quality`` bits and the yaw drift
-    compensation applied (rad/s) per sample, stop by stop."""
+    """Attitude (n, 3), turning flags, the g of eq. 7, the ``quality`` bits and the yaw rate left
+    out of the gyros' per sample (rad/s): the drift compensation while moving, the whole rate
+    while stopped (the heading is held), stop by stop."""
     if settings.attitude.full_euler:
         return _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate)
     n = len(t)
@@ -437,6 +438,7 @@ def _fused_attitude(
                 g = settings.static.gravity or float(np.linalg.norm(acc[a : b + 1].mean(axis=0)))
             attitude[a : b + 1] = state
             gravity[a : b + 1] = g
+            applied[a : b + 1] = gyr[a : b + 1, 2]  # held: the gyros' whole rate is left out
             continue
         lo = max(a - 1, 0)
         rates = _segment_error_rate(a, b, used, error, settings.attitude.error_rate_source)
@@ -594,7 +596,7 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
         gyr[:, 2] - error[:, 2], max(1, round(settings.attitude.turn_smoothing_s * rate))
     )
     turning = np.abs(rate_z) > settings.attitude.turn_rate_threshold
-    return attitude, turning, gravity, quality, error[:, 2] * ~stopped
+    return attitude, turning, gravity, quality, np.where(stopped, gyr[:, 2], error[:, 2])
 
 
 def _check_stops(

@@ -259,8 +259,9 @@ def heading_disagreement(
 ) -> tuple[float, float]:
     """Largest |fused − gyro-only| heading (rad) and what the stops explain of it (rad).
 
-    The fused heading is the gyro-only one less the yaw drift compensation it applied
-    (``applied_rate``, rad/s per sample, integrated), moved to each magnetometer heading
+    The fused heading is the gyro-only one less the yaw rate it left out (``applied_rate``,
+    rad/s per sample, integrated: the drift compensation while moving, the whole rate while it
+    holds the heading at a stop), moved to each magnetometer heading
     ``headings`` (sample, rad) it met at a stop; the explained part is the largest compensation
     plus the sum of those moves.
     """

@@ -22,7 +22,11 @@ from fuzzynav.sensorlog import SensorLog
 
 
 def start_course(
-    log: SensorLog, yaw_bias: float = 0.0, min_speed: float = 2.0
+    log: SensorLog,
+    yaw_bias: float = 0.0,
+    min_speed: float = 2.0,
+    slow_speed: float = 0.5,
+    agreement: float = math.radians(3.0),
 ) -> tuple[float, str] | None:
     """The reference course at the log's first sample (rad) and how it was found, or None.
 
@@ -30,29 +34,67 @@ def start_course(
     sample are interpolated; otherwise the first such fix after it is carried back to the first
     sample by the yaw the gyros turned in between (less ``yaw_bias``, rad/s). A fix before the
     log is never taken as if it were at its start.
+
+    A log with no fix that fast (a slow robot) takes the first fix at ``slow_speed`` or faster
+    whose course the next two fixes confirm: at 1 m/s a course is as good as the receiver's
+    velocity noise over 1 m/s, so it is used only where the three courses, less the yaw the gyros
+    turned between them, agree within ``agreement`` (rad).
     """
     ref = log.reference
     if ref is None or "course" not in ref:
         return None
-    fast = ref[ref["speed"] >= min_speed] if "speed" in ref else ref
-    t, course = fast["t"].to_numpy(), fast["course"].to_numpy()
     t0 = float(log.t[0])
+    ref = ref[ref["t"] >= t0 - 2.0] if "speed" in ref else ref
+    speed = ref["speed"].to_numpy() if "speed" in ref else np.full(len(ref), np.inf)
+    times, courses = ref["t"].to_numpy(), ref["course"].to_numpy()
+    rate = log.gyr[:, 2] - yaw_bias
+    turned = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(log.t))])
+
+    def yaw_at(when: float) -> float:
+        return float(np.interp(when, log.t, turned))
+
+    fast = speed >= min_speed
+    t, course = times[fast], courses[fast]
     before, after = t[t <= t0], t[t >= t0]
-    if not after.size:
-        return None
-    k = int(np.searchsorted(t, after[0]))
-    if before.size and after[0] - before[-1] <= 2.0:  # consecutive fixes around the start
-        j = k - 1 if t[k] > t0 else k
-        gap = math.remainder(course[k] - course[j], 2 * math.pi)
-        share = 0.0 if t[k] == t[j] else (t0 - t[j]) / (t[k] - t[j])
-        return course[j] + share * gap, "the reference course interpolated at the first sample"
-    span = log.t <= t[k]
-    rate, times = log.gyr[span, 2] - yaw_bias, log.t[span]
-    turned = float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(times)))
+    how = ""
+    if after.size:
+        k = int(np.searchsorted(t, after[0]))
+        if before.size and after[0] - before[-1] <= 2.0:  # consecutive fixes around the start
+            j = k - 1 if t[k] > t0 else k
+            gap = math.remainder(course[k] - course[j], 2 * math.pi)
+            share = 0.0 if t[k] == t[j] else (t0 - t[j]) / (t[k] - t[j])
+            return course[j] + share * gap, "the reference course interpolated at the first sample"
+        fix_t, fix_course = t[k], course[k]
+    else:
+        slow = np.flatnonzero((speed >= slow_speed) & (times >= t0))
+        confirmed = [
+            k
+            for k in slow
+            if k + 2 < len(times)
+            and speed[k + 1] >= slow_speed
+            and speed[k + 2] >= slow_speed
+            and times[k + 2] - times[k] <= 4.0
+            and all(
+                abs(
+                    math.remainder(
+                        courses[m] - courses[k] - (yaw_at(times[m]) - yaw_at(times[k])),
+                        2 * math.pi,
+                    )
+                )
+                <= agreement
+                for m in (k + 1, k + 2)
+            )
+        ]
+        if not confirmed:
+            return None
+        k = confirmed[0]
+        fix_t, fix_course = times[k], courses[k]
+        how = f" (a slow fix, {speed[k]:.1f} m/s, its course confirmed by the next two)"
+    carried = yaw_at(fix_t) - yaw_at(t0)
     return (
-        float(math.remainder(course[k] - turned, 2 * math.pi)),
-        f"the reference course at {t[k] - t0:.1f} s, less the {math.degrees(turned):.1f}° the "
-        "gyros turned before it",
+        float(math.remainder(fix_course - carried, 2 * math.pi)),
+        f"the reference course at {fix_t - t0:.1f} s{how}, less the {math.degrees(carried):.1f}° "
+        "the gyros turned before it",
     )
 
 
