@@ -280,7 +280,16 @@ def test_run_with_an_estimated_mounting(tmp_path, capsys) -> None:
     capsys.readouterr()
     assert main(["-q", "run", str(drive), "--mounting", "auto", "--out", str(tmp_path / "e")]) == 0
     out = capsys.readouterr().out
-    assert "mounting estimate" in out and "yaw +1" in out
+    assert "mounting estimate" in out and "yaw +1" in out and "1σ down" in out
+
+
+def test_run_refuses_a_mounting_it_cannot_estimate(tmp_path) -> None:
+    drive = tmp_path / "cruise"
+    main(["-q", "simulate", "--scenario", "cruise", "--out", str(drive)])
+    result = run_cli("-q", "run", str(drive), "--mounting", "auto", "--out", str(tmp_path / "e"))
+    assert result.returncode == 2
+    assert "give --mounting" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "e").exists()
 
 
 def test_calibration_carries_the_estimated_mounting_to_run(tmp_path, capsys) -> None:

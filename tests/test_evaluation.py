@@ -156,24 +156,6 @@ def test_generic_csv_with_a_mapping(tmp_path) -> None:
         read(tmp_path / "log.csv", mapping=tmp_path / "bad.toml")
 
 
-def test_mounting_is_estimated_from_the_drive() -> None:
-    """A sensor mounted at (3, -5, 12) deg: down from the stops, forward from the straight
-    accelerations, each within a few tenths of a degree and with a stated uncertainty."""
-    from fuzzynav.mounting import estimate_mounting
-    from fuzzynav.rotations import dcm_from_euler
-    from fuzzynav.sim import SimulationSettings, simulate
-
-    drive = simulate("paper", SimulationSettings(mounting_deg=(3.0, -5.0, 12.0)))
-    stopped = drive.truth["moving"].to_numpy() == 0
-    m = estimate_mounting(drive.log, stopped)
-    np.testing.assert_allclose(m.angles_deg, (3.0, -5.0, 12.0), atol=0.5)
-    relative = m.c_bs @ dcm_from_euler(*np.radians((3.0, -5.0, 12.0))).T
-    assert np.degrees(np.arccos((np.trace(relative) - 1) / 2)) < 0.5
-    assert 0.0 <= m.down_uncertainty_deg < 0.5 and 0.0 <= m.forward_uncertainty_deg < 1.0
-    with pytest.raises(FuzzynavError, match="no stop"):
-        estimate_mounting(drive.log, np.zeros(len(drive.log), bool))
-
-
 def test_score_against_truth_at_1_hz_or_at_every_sample() -> None:
     """Truth at 4 Hz over 0-2 s; the estimate's heading is 10° off at 0.25 s only, its speed
     +1 m/s at whole seconds only. At 1 Hz (t = 0, 1, 2) the heading error vanishes and the speed

@@ -449,19 +449,11 @@ def _read(args: argparse.Namespace, console: Console):
         mounting=None if auto else args.mounting,
     )
     if auto:
-        from fuzzynav.estimator import estimate
-        from fuzzynav.mounting import apply_mounting, estimate_mounting
+        from fuzzynav.mounting import apply_mounting, auto_mounting
 
         console.progress("estimating the mounting")
-        stopped = estimate(log, _settings(getattr(args, "config", None))).estimates["moving"]
-        m = estimate_mounting(log, stopped.to_numpy() == 0)
-        roll, pitch, yaw = m.angles_deg
-        console.result(
-            f"mounting estimate (the sensor in the vehicle, deg): roll {roll:+.2f}, pitch "
-            f"{pitch:+.2f}, yaw {yaw:+.2f}; down ±{m.down_uncertainty_deg:.2f}°, forward "
-            f"±{m.forward_uncertainty_deg:.2f}° (from {m.stopped_samples} stopped and "
-            f"{m.accelerating_samples} accelerating samples)"
-        )
+        m = auto_mounting(log, _settings(getattr(args, "config", None)))
+        console.result(m.describe())
         return apply_mounting(log, m.c_bs), m.c_bs
     return log, None
 

@@ -78,6 +78,62 @@ def apply_mounting(log: SensorLog, c_bs: NDArray[np.float64]) -> SensorLog:
 
 
 @dataclass(frozen=True)
+class MountingSettings:
+    """What ``--mounting auto`` needs before it answers (docs/real-logs.md).
+
+    Parameters
+    ----------
+    min_stops : int
+        Confirmed stops of at least ``min_stop_s`` needed for down (default 3): their scatter is
+        the uncertainty, and one stop on a slope would pass for a tilted sensor.
+    min_stop_s : float
+        Shortest stop used (s).
+    min_events : int
+        Straight accelerations or brakings (runs of at least ``window_s`` above
+        ``min_acceleration``) needed for forward (default 4).
+    min_acceleration : float
+        Horizontal force (m/s², ``window_s`` means) that carries a direction.
+    max_yaw_rate : float
+        Samples turning faster (rad/s) are left out of the forward axis: their force is lateral.
+    turn_rate : float
+        Samples turning at least this fast (rad/s) vote on the sign through f_right = V ω_down.
+    window_s : float
+        Averaging window of the specific force and rates (s).
+    min_agreement : float
+        Share of the departures from rest that must push the same way (default 0.8).
+    sign_sigmas : float
+        The centripetal vote counts when its sum is this many σ from zero (default 3).
+    stop_slope : float
+        Prior 1σ (rad) of a stop's slope and camber: the gravity directions of stops scatter
+        by the roads they stand on (default 1°, a 1.7 % grade); it counts as
+        ``prior_weight`` stops in the scatter, so three stops on level ground are not taken
+        for a sensor known to 0.01°.
+    prior_weight : float
+        How many members the prior counts as.
+    systematic : float
+        1σ (rad) added in quadrature to each axis for what no scatter shows (default 0.5°): a
+        MEMS triad's own axis misalignment (0.2° 1σ per element for the mt9 class, so up to
+        0.6° at 3σ) and a road's crown (2 % reads as 1.1° of roll on every stop on one side).
+    max_uncertainty : float
+        Largest 1σ (rad) of either axis that is still an answer (default 5°).
+    """
+
+    min_stops: int = 3
+    min_stop_s: float = 2.0
+    min_events: int = 4
+    min_acceleration: float = 0.5
+    max_yaw_rate: float = np.radians(3.0)
+    turn_rate: float = np.radians(5.0)
+    window_s: float = 1.0
+    min_agreement: float = 0.8
+    sign_sigmas: float = 3.0
+    stop_slope: float = np.radians(1.0)
+    prior_weight: float = 3.0
+    systematic: float = np.radians(0.5)
+    max_uncertainty: float = np.radians(5.0)
+
+
+@dataclass(frozen=True)
 class MountingEstimate:
     """The sensor's orientation in the vehicle, estimated from a drive.
 
@@ -88,36 +144,73 @@ class MountingEstimate:
     angles_deg : tuple of float
         The same as the sensor's roll, pitch, yaw in the body frame (deg).
     down_uncertainty_deg, forward_uncertainty_deg : float
-        Half the angle between the estimates from the first and the second half of the drive
-        (deg): how well the data determine each axis.
-    stopped_samples, accelerating_samples : int
-        Samples the down and forward axes came from.
+        1σ of the down axis (from the scatter of the stops' gravity directions) and of the
+        forward axis in the horizontal plane (from the scatter of the straight accelerations'
+        directions), each a standard error widened for its few degrees of freedom, with
+        ``MountingSettings.systematic`` added in quadrature (deg).
+    stops, events : int
+        Stops and straight accelerations or brakings the axes came from.
+    sign : str
+        Which cues fixed forward's sign (departures from rest, centripetal force in turns).
     """
 
     c_bs: NDArray[np.float64]
     angles_deg: tuple[float, float, float]
     down_uncertainty_deg: float
     forward_uncertainty_deg: float
-    stopped_samples: int
-    accelerating_samples: int
+    stops: int
+    events: int
+    sign: str
+
+    def describe(self) -> str:
+        roll, pitch, yaw = self.angles_deg
+        return (
+            f"mounting estimate (the sensor in the vehicle, deg): roll {roll:+.2f}, pitch "
+            f"{pitch:+.2f}, yaw {yaw:+.2f}; 1σ down {self.down_uncertainty_deg:.2f}°, forward "
+            f"{self.forward_uncertainty_deg:.2f}° (from {self.stops} stops and {self.events} "
+            f"straight accelerations; forward's sign from {self.sign})"
+        )
 
 
-def _angle_deg(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
-    cosine = float(np.clip(abs(u @ v) / (np.linalg.norm(u) * np.linalg.norm(v)), -1.0, 1.0))
-    return float(np.degrees(np.arccos(cosine)))
+def _standard_error(
+    deviations: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    prior: float,
+    settings: MountingSettings,
+) -> float:
+    """1σ (deg) of a weighted mean direction from its members' angular ``deviations`` (rad).
+
+    The members' scatter is pooled with ``prior`` (rad, per member) counted as
+    ``settings.prior_weight`` members, the standard error widened so that 3 of it covers what a
+    normal 3σ does at those degrees of freedom (Student's t at 99.73 %), and
+    ``settings.systematic`` added in quadrature.
+    """
+    from scipy.stats import t as student
+
+    w = weights / weights.sum()
+    count = 1.0 / float(np.sum(w**2))  # effective number of members
+    prior_count = settings.prior_weight if prior > 0 else 0.0
+    scatter = float(np.sum(w * deviations**2)) * count
+    dof = max(count - 1.0 + prior_count, 1.0)
+    variance = (scatter + prior_count * prior**2) / dof
+    widen = float(student.ppf(0.99865, dof)) / 3.0
+    sigma = widen * np.sqrt(variance / count)
+    return float(np.degrees(np.hypot(sigma, settings.systematic)))
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    return v / np.linalg.norm(v)
 
 
 def estimate_mounting(
     log: SensorLog,
     stopped: NDArray[np.bool_],
-    *,
-    min_acceleration: float = 0.5,
-    max_yaw_rate: float = np.radians(3.0),
-    window_s: float = 1.0,
+    settings: MountingSettings | None = None,
 ) -> MountingEstimate:
-    """Down from gravity while stopped; forward from the horizontal accelerations while speeding
-    up and braking (not turning), its sign from the accelerations just after each stop (a
-    vehicle leaves a stop forwards).
+    """Down from gravity at the stops; forward from the horizontal force of straight
+    accelerations and brakings; its sign from the pushes off each stop (a vehicle leaves a stop
+    forwards) and from the lateral force in turns (f_right = V ω_down with V > 0). Refuses when
+    the evidence is weak or the cues disagree.
 
     Parameters
     ----------
@@ -125,73 +218,107 @@ def estimate_mounting(
         In any axes (the estimate is relative to them).
     stopped : ndarray of bool
         Samples at rest (e.g. :func:`fuzzynav.estimate`'s ``moving == 0``).
-    min_acceleration : float
-        Horizontal accelerations below this (m/s², 1-s means) carry no direction.
-    max_yaw_rate : float
-        Samples turning faster than this (rad/s) are left out: their acceleration is lateral.
-    window_s : float
-        Averaging window of the specific force and rates (s).
+    settings : MountingSettings, optional
 
     Raises
     ------
     FuzzynavError
-        No stop, or too few accelerating samples to tell forward.
+        Too few stops or straight accelerations, no decisive sign, cues that disagree, or an
+        uncertainty beyond ``max_uncertainty``; the message says which and to give --mounting.
     """
     from fuzzynav.estimator.attitude import moving_average
     from fuzzynav.runs import intervals
 
-    if not stopped.any():
-        raise FuzzynavError(f"{log.metadata.source}: no stop to find 'down' from; give --mounting")
+    settings = settings or MountingSettings()
+    source = log.metadata.source or "log"
+    fix = "give --mounting (an axis mapping or three angles)"
     rate = log.metadata.rate_hz
-    length = max(1, round(window_s * rate))
+    length = max(1, round(settings.window_s * rate))
+    stops = [(a, b) for a, b in intervals(stopped) if log.t[b] - log.t[a] >= settings.min_stop_s]
+    if len(stops) < settings.min_stops:
+        raise FuzzynavError(
+            f"{source}: {len(stops)} confirmed stop(s) of {settings.min_stop_s:g} s or more, "
+            f"{settings.min_stops} needed to find down with a known uncertainty; {fix}"
+        )
+    downs = np.array([-_unit(log.acc[a : b + 1].mean(axis=0)) for a, b in stops])
+    down = _unit(downs.mean(axis=0))
+    spread = np.arccos(np.clip(downs @ down, -1.0, 1.0))
+    down_sigma = _standard_error(spread, np.ones(len(stops)), settings.stop_slope, settings)
+
     force = moving_average(log.acc, length)
     gyr = moving_average(log.gyr, length)
-
-    def down_from(mask: NDArray[np.bool_]) -> NDArray[np.float64]:
-        mean = log.acc[mask].mean(axis=0)
-        return -mean / np.linalg.norm(mean)
-
-    down = down_from(stopped)
-    index = np.flatnonzero(stopped)
-    half = index[: index.size // 2], index[index.size // 2 :]
-    halves = [np.isin(np.arange(len(log)), h) for h in half]
-    down_spread = (
-        0.5 * _angle_deg(down_from(halves[0]), down_from(halves[1])) if index.size > 1 else 90.0
-    )
     horizontal = force - np.outer(force @ down, down)
-    yaw_rate = np.abs(gyr @ down)
-    accelerating = (
+    yaw_rate = gyr @ down
+    straight = (
         (~stopped)
-        & (np.linalg.norm(horizontal, axis=1) > min_acceleration)
-        & (yaw_rate < max_yaw_rate)
+        & (np.linalg.norm(horizontal, axis=1) > settings.min_acceleration)
+        & (np.abs(yaw_rate) < settings.max_yaw_rate)
     )
-    if accelerating.sum() < 3 * length:
+    events = [(a, b) for a, b in intervals(straight) if b - a + 1 >= length]
+    if len(events) < settings.min_events:
         raise FuzzynavError(
-            f"{log.metadata.source}: too few straight accelerations or decelerations "
-            f"({accelerating.sum()} samples) to tell forward; give --mounting"
+            f"{source}: {len(events)} straight acceleration(s) or braking(s) above "
+            f"{settings.min_acceleration:g} m/s², {settings.min_events} needed to find forward; "
+            f"{fix}"
         )
+    pushes_h = np.array([horizontal[a : b + 1].mean(axis=0) for a, b in events])
+    # an event weighs as its force squared times its length: the principal axis of the forces
+    weight = np.sum(pushes_h**2, axis=1) * np.array([b - a + 1 for a, b in events])
+    axes = pushes_h / np.linalg.norm(pushes_h, axis=1)[:, None]
+    _, vectors = np.linalg.eigh((axes * weight[:, None]).T @ axes)
+    forward = vectors[:, -1]
+    # each event's direction as an angle about down from the common axis (sign-free)
+    right = _unit(np.cross(down, forward))
+    angles = np.arctan2(axes @ right, axes @ forward)
+    angles = (angles + 0.5 * np.pi) % np.pi - 0.5 * np.pi
+    forward_sigma = _standard_error(angles, weight, 0.0, settings)
 
-    def forward_from(mask: NDArray[np.bool_]) -> NDArray[np.float64]:
-        h = horizontal[mask]
-        _, vectors = np.linalg.eigh(h.T @ h)
-        return vectors[:, -1]
-
-    forward = forward_from(accelerating)
-    starts = [b + 1 for _, b in intervals(stopped) if b + 1 < len(log)]
-    after = np.zeros(len(log), bool)
-    for k in starts:
-        after[k : k + round(3.0 * rate)] = True
-    leaving = after & ~stopped
-    sign = float(np.sign(np.sum(horizontal[leaving] @ forward))) if leaving.any() else 1.0
-    forward = forward * (sign or 1.0)
-    acc_index = np.flatnonzero(accelerating)
-    parts = acc_index[: acc_index.size // 2], acc_index[acc_index.size // 2 :]
-    forward_spread = 0.5 * _angle_deg(
-        forward_from(np.isin(np.arange(len(log)), parts[0])),
-        forward_from(np.isin(np.arange(len(log)), parts[1])),
-    )
-    right = np.cross(down, forward)
-    right /= np.linalg.norm(right)
+    votes, cues = [], []
+    pushes = []
+    for _, b in stops:
+        if b + 1 >= len(log):
+            continue
+        span = slice(b + 1, min(len(log), b + 1 + round(3.0 * rate)))
+        push = float(np.mean(horizontal[span] @ forward))
+        if abs(push) > 0.5 * settings.min_acceleration:
+            pushes.append(np.sign(push))
+    if len(pushes) >= 2:
+        share = max(np.mean(np.array(pushes) > 0), np.mean(np.array(pushes) < 0))
+        if share < settings.min_agreement:
+            raise FuzzynavError(
+                f"{source}: the departures from rest disagree on forward ({100 * share:.0f} % "
+                f"push one way, {100 * settings.min_agreement:.0f} % needed); {fix}"
+            )
+        votes.append(1.0 if np.mean(pushes) > 0 else -1.0)
+        cues.append(f"{len(pushes)} departures from rest")
+    turning = (~stopped) & (np.abs(yaw_rate) >= settings.turn_rate)
+    if turning.sum() >= 3 * length:
+        product = (horizontal[turning] @ right) * yaw_rate[turning]
+        independent = turning.sum() / length
+        z = float(product.mean() / (product.std() / np.sqrt(independent) + 1e-12))
+        if abs(z) >= settings.sign_sigmas:
+            votes.append(float(np.sign(z)))
+            cues.append(f"the lateral force of {turning.sum() / rate:.0f} s of turns")
+    if not votes:
+        raise FuzzynavError(
+            f"{source}: nothing tells forward from backward (fewer than 2 departures from rest "
+            f"and no decisive turn); {fix}"
+        )
+    if len(set(votes)) > 1:
+        raise FuzzynavError(
+            f"{source}: the departures from rest and the lateral force in turns disagree on "
+            f"which way is forward; {fix}"
+        )
+    if votes[0] < 0:
+        forward = -forward
+    worst = max(down_sigma, forward_sigma)
+    if np.radians(worst) > settings.max_uncertainty:
+        raise FuzzynavError(
+            f"{source}: the mounting is uncertain by {worst:.1f}° (1σ; "
+            f"{np.degrees(settings.max_uncertainty):g}° allowed): the stops or the accelerations "
+            f"disagree; {fix}"
+        )
+    right = _unit(np.cross(down, forward))
     forward = np.cross(right, down)
     c_bs = np.stack([forward, right, down])  # rows: body axes in the log's axes
     from fuzzynav.rotations import euler_from_dcm
@@ -200,8 +327,34 @@ def estimate_mounting(
     return MountingEstimate(
         c_bs=c_bs,
         angles_deg=(roll, pitch, yaw),
-        down_uncertainty_deg=down_spread,
-        forward_uncertainty_deg=forward_spread,
-        stopped_samples=int(stopped.sum()),
-        accelerating_samples=int(accelerating.sum()),
+        down_uncertainty_deg=float(down_sigma),
+        forward_uncertainty_deg=float(forward_sigma),
+        stops=len(stops),
+        events=len(events),
+        sign=" and ".join(cues),
     )
+
+
+def level_axes(log: SensorLog) -> NDArray[np.float64]:
+    """A rotation (log axes → axes with z along the log's mean specific force reversed, i.e.
+    roughly down) for a first pass of stop detection on a log of unknown mounting."""
+    down = -_unit(log.acc.mean(axis=0))
+    helper = np.eye(3)[int(np.argmin(np.abs(down)))]
+    forward = _unit(np.cross(np.cross(down, helper), down))
+    right = np.cross(down, forward)
+    return np.stack([forward, right, down])
+
+
+def auto_mounting(
+    log: SensorLog, settings=None, mounting: MountingSettings | None = None
+) -> MountingEstimate:
+    """``--mounting auto``: stops from the estimator on roughly levelled axes, then
+    :func:`estimate_mounting` relative to the log's own axes.
+
+    ``settings`` are the estimator's (:class:`fuzzynav.estimator.EstimatorSettings`).
+    """
+    from fuzzynav.estimator import estimate
+
+    levelled = apply_mounting(log, level_axes(log))
+    moving = estimate(levelled, settings).estimates["moving"].to_numpy()
+    return estimate_mounting(log, moving == 0, mounting)

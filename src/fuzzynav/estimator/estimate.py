@@ -477,6 +477,8 @@ def _fused_attitude(
 
 def _longest_turn(turning: NDArray[np.bool_], t: NDArray[np.float64], rate_z) -> float:
     """Largest |heading change| (rad) over one continuous turn."""
+    if t.size < 2:
+        return 0.0
     turned = rate_z * np.gradient(t)
     return max((abs(float(turned[a : b + 1].sum())) for a, b in intervals(turning)), default=0.0)
 
