@@ -143,8 +143,10 @@ def test_uncalibrated_magnetometer_is_reported_and_gyro_heading_carries_on() -> 
     offset[["mag_x", "mag_y", "mag_z"]] += 2660.0  # like the cloudpose phone
     log = SensorLog.from_frames(offset, reference=drive.log.reference, metadata=drive.log.metadata)
     result = estimate(log)
-    (note,) = [note for note in result.notes if "magnetometer not used" in note]
+    (note,) = [note for note in result.notes if "magnetometer not used at" in note]
     assert "Calibrating it may help: fuzzynav calibrate (this drive covers 290°)" in note
+    # the drive's own fit was tried and judged: the note says what it found
+    assert any("from this drive" in n or "the drive's own fit" in n for n in result.notes)
     assert result.stops["heading"].isna().all()
     assert score(result.estimates, drive.truth).heading_std_deg < 5.0
 

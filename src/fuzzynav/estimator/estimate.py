@@ -48,6 +48,7 @@ from fuzzynav.estimator.integrity import (
     screen_drift_rates,
 )
 from fuzzynav.estimator.motion import decide_motion
+from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
 from fuzzynav.estimator.startup import initial_attitude, initial_speed
@@ -233,26 +234,40 @@ def estimate(
     if mag is None:
         notes.append("no magnetometer: heading from the drift-compensated gyros only")
 
-    solutions = [
-        solve_stop(
-            t,
-            acc,
-            gyr,
-            mag,
-            a,
-            b,
-            settings=settings.static,
-            calibration=calibration,
-            expected_field=expected,
-            declination=declination,
-            rate=rate,
-            full_euler=settings.attitude.full_euler,
-        )
-        for a, b in intervals(stopped)
-    ]
-    solutions, rate_notes = screen_drift_rates(solutions, settings.integrity)
-    notes += rate_notes
-    solutions, rate_notes = combine_drift_rates(solutions, settings.integrity)
+    def solve_stops(
+        calibration: Calibration | None, declination: float
+    ) -> tuple[list[StopSolution], list[str]]:
+        """Every stop's static solution, its drift rate screened and combined, and notes."""
+        solutions = [
+            solve_stop(
+                t,
+                acc,
+                gyr,
+                mag,
+                a,
+                b,
+                settings=settings.static,
+                calibration=calibration,
+                expected_field=expected,
+                declination=declination,
+                rate=rate,
+                full_euler=settings.attitude.full_euler,
+            )
+            for a, b in intervals(stopped)
+        ]
+        solutions, screened = screen_drift_rates(solutions, settings.integrity)
+        solutions, combined = combine_drift_rates(solutions, settings.integrity)
+        return solutions, screened + combined
+
+    solutions, rate_notes = solve_stops(calibration, declination)
+    if calibration is None:
+        own, note = self_calibrate(log, stopped, solutions, declination, settings.self_calibration)
+        if note:
+            notes.append(note)
+        if own is not None:
+            calibration = own
+            declination = declination if own.declination_included else 0.0
+            solutions, rate_notes = solve_stops(calibration, declination)
     notes += rate_notes
     initial, gravity0, start_notes = initial_attitude(
         log, solutions[0] if solutions else None, calibration, declination, expected, settings
