@@ -36,6 +36,7 @@ from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.integrity import (
     GYRO_ATTITUDE,
     LEVELLED,
+    MAGNETIC_DRIFT,
     NO_DRIFT_RATE,
     QUALITY_BITS,
     SPEED_AT_ZERO,
@@ -47,6 +48,7 @@ from fuzzynav.estimator.integrity import (
     level_gyros,
     screen_drift_rates,
 )
+from fuzzynav.estimator.magdrift import magnetic_yaw_drift
 from fuzzynav.estimator.motion import decide_motion
 from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
@@ -310,6 +312,9 @@ def estimate(
             t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
         )
         speed, north, east = reckon(attitude, gravity)
+    if settings.integrity.enabled and mag is not None and not any(s.rate_used for s in solutions):
+        notes += _magnetic_drift(t, mag, stopped, attitude, applied, quality, settings)
+        speed, north, east = reckon(attitude, gravity)
     if settings.attitude.pitch_speed_closure and solutions:
         arrivals = {s.start: s.pitch for s in solutions if s.used}
 
@@ -346,7 +351,7 @@ def estimate(
                 "is marked moving (quality bit 4): eq. 7 went below zero there, a sign of a "
                 "pitch error or a missed stop"
             )
-        for bit in (GYRO_ATTITUDE, TILT_HELD, LEVELLED):
+        for bit in (GYRO_ATTITUDE, TILT_HELD, LEVELLED, MAGNETIC_DRIFT):
             if (quality & bit).any():
                 notes.append(
                     f"{QUALITY_BITS[bit]}: {(quality & bit > 0).sum() / rate:.1f} s "
@@ -488,6 +493,33 @@ def _fused_attitude(
     if settings.attitude.heading_closure:
         _close_heading(t, attitude, stopped, solutions)
     return attitude, turning, gravity, quality, applied
+
+
+def _magnetic_drift(
+    t: NDArray[np.float64],
+    mag: NDArray[np.float64],
+    stopped: NDArray[np.bool_],
+    attitude: NDArray[np.float64],
+    applied: NDArray[np.float64],
+    quality: NDArray[np.int16],
+    settings: EstimatorSettings,
+) -> list[str]:
+    """Each moving segment's yaw less the drift the magnetometer's trend shows
+    (:mod:`.magdrift`), in place, with ``applied`` and ``quality`` updated; returns the notes."""
+    notes = []
+    for a, b in intervals(~stopped):
+        lo = max(a - 1, 0)
+        span = slice(lo, b + 1)
+        drift, note = magnetic_yaw_drift(
+            t[span], mag[span], attitude[span], settings.magnetic_drift
+        )
+        if note:
+            notes.append(note)
+        if drift:
+            attitude[a : b + 1, 2] -= drift * (t[a : b + 1] - t[lo])
+            applied[a : b + 1] += drift
+            quality[a : b + 1] |= MAGNETIC_DRIFT
+    return notes
 
 
 def _longest_turn(turning: NDArray[np.bool_], t: NDArray[np.float64], rate_z) -> float:

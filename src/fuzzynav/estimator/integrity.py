@@ -44,9 +44,10 @@ QUALITY_BITS = {
     8: "speed limited to integrity.max_speed",
     16: "gyro drift not compensated (no accepted eq. 13 rate)",
     32: "roll and pitch drift from the tilt's own trend (no stop gave a rate: level on average)",
+    64: "yaw drift from the magnetometer's trend against the gyros (no stop gave a rate)",
 }
 GYRO_ATTITUDE, TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE = 1, 2, 4, 8, 16
-LEVELLED = 32
+LEVELLED, MAGNETIC_DRIFT = 32, 64
 
 
 @dataclass(frozen=True)
