@@ -22,6 +22,7 @@ from fuzzynav.estimator.fuzzy import FuzzySettings
 from fuzzynav.estimator.integrity import (
     IntegritySettings,
     combine_drift_rates,
+    level_in_circles,
     screen_drift_rates,
 )
 from fuzzynav.estimator.startup import start_course
@@ -226,6 +227,29 @@ def test_drift_rates_that_agree_are_pooled_and_below_their_noise_are_not_applied
     assert [s.compensation[2] for s in kept] == [s.error_rate[2] for s in wander]
     assert kept[0].rate_model == "stop"
     assert combine_drift_rates(stops, IntegritySettings(enabled=False))[0] == stops
+
+
+def test_a_tilt_error_that_turns_with_a_circling_vehicle_is_levelled_out() -> None:
+    """Two laps at 20 °/s and 5 m/s: a 2° tilt error fixed in the navigation frame reads as
+    sinusoids of the heading in roll and pitch; the accelerometers (V ω_z across, nothing along)
+    take it back out, and a segment that turns less than a circle is left alone."""
+    n = int(36 * RATE)
+    t = np.arange(n) / RATE
+    omega, speed, error = math.radians(20.0), 5.0, math.radians(2.0)
+    yaw = omega * t
+    acc = np.tile([0.0, speed * omega, -G], (n, 1))
+    gyr = np.tile([0.0, 0.0, omega], (n, 1))
+    carried = np.column_stack([error * np.cos(yaw + 0.4), -error * np.sin(yaw + 0.4), yaw])
+    levelled, done = level_in_circles(t, acc, gyr, carried, G, 2 * math.pi, math.radians(3.0))
+    assert done
+    assert np.degrees(np.abs(levelled[:, :2]).max()) < 0.05  # from 2°
+    np.testing.assert_array_equal(levelled[:, 2], carried[:, 2])
+    short = slice(0, int(10 * RATE))  # 200°: not a circle
+    kept, done = level_in_circles(
+        t[short], acc[short], gyr[short], carried[short], G, 2 * math.pi, math.radians(3.0)
+    )
+    assert not done
+    np.testing.assert_array_equal(kept, carried[short])
 
 
 def test_the_rate_noise_of_a_stop_is_that_of_its_one_second_means() -> None:

@@ -41,7 +41,9 @@ def test_every_stop_found_and_none_invented(scenario: str, vehicle: str) -> None
     assert scores.aligned_heading_rms_deg <= scores.aligned_gyro_heading_rms_deg
 
 
-@pytest.mark.parametrize(("scenario", "vehicle"), [("roundabout", "van"), ("garage", "compact")])
+@pytest.mark.parametrize(
+    ("scenario", "vehicle"), [("roundabout", "van"), ("roundabout", "compact"), ("garage", "van")]
+)
 def test_sustained_turning_keeps_roll_and_pitch_within_two_degrees(
     scenario: str, vehicle: str
 ) -> None:

@@ -64,6 +64,10 @@ class AttitudeSettings:
     pitch_speed_closure : bool
         Beyond the paper (batch): likewise for pitch, given both its mismatch with the stop's
         static pitch and the speed eq. 7 reaches at a stop where the vehicle is at rest.
+    circle_levelling : bool
+        Beyond the paper (``integrity`` must be enabled): a gyro-carried segment whose heading
+        turns through a full circle or more has the part of its roll and pitch error that turns
+        with the vehicle removed, from the accelerometers (:func:`.integrity.level_in_circles`).
     full_yaw : bool
         Beyond the paper: yaw integrates eq. 3 as written, ψ̇ = (sin φ ω_y + cos φ ω_z) / cos θ,
         with the segment's roll and pitch; the paper's simplified yaw drops sin φ ω_y, which a
@@ -86,6 +90,7 @@ class AttitudeSettings:
     error_rate_source: str = "bracketing"
     heading_closure: bool = True
     pitch_speed_closure: bool = True
+    circle_levelling: bool = True
     full_yaw: bool = True
     max_simplified_turn: float = math.pi
 

@@ -34,6 +34,7 @@ from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.integrity import (
+    CIRCLE_LEVELLED,
     GYRO_ATTITUDE,
     LEVELLED,
     MAGNETIC_DRIFT,
@@ -46,6 +47,7 @@ from fuzzynav.estimator.integrity import (
     heading_disagreement,
     hold_tilt,
     level_gyros,
+    level_in_circles,
     screen_drift_rates,
 )
 from fuzzynav.estimator.magdrift import magnetic_yaw_drift
@@ -351,7 +353,7 @@ def estimate(
                 "is marked moving (quality bit 4): eq. 7 went below zero there, a sign of a "
                 "pitch error or a missed stop"
             )
-        for bit in (GYRO_ATTITUDE, TILT_HELD, LEVELLED, MAGNETIC_DRIFT):
+        for bit in (GYRO_ATTITUDE, TILT_HELD, LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED):
             if (quality & bit).any():
                 notes.append(
                     f"{QUALITY_BITS[bit]}: {(quality & bit > 0).sum() / rate:.1f} s "
@@ -483,6 +485,18 @@ def _fused_attitude(
         if settings.integrity.enabled:
             segment, flags = _guard_segment(segment, turns, t[lo : b + 1], gyros, rates, settings)
             quality[a : b + 1] |= flags[a - lo :]
+            if settings.attitude.circle_levelling and (flags & GYRO_ATTITUDE).any():
+                segment[1:], levelled = level_in_circles(
+                    t[a : b + 1],
+                    acc[a : b + 1],
+                    gyros[1:] if a > 0 else gyros,
+                    segment[1:],
+                    g,
+                    2.0 * math.pi,
+                    settings.attitude.turn_rate_threshold,
+                )
+                if levelled:
+                    quality[a : b + 1] |= CIRCLE_LEVELLED
         if no_drift_rate:
             quality[a : b + 1] |= NO_DRIFT_RATE
         attitude[lo : b + 1] = segment

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.static import StopSolution
+from fuzzynav.runs import intervals
 
 #: ``quality`` bits of ``estimates.csv``.
 QUALITY_BITS = {
@@ -45,9 +46,10 @@ QUALITY_BITS = {
     16: "gyro drift not compensated (no accepted eq. 13 rate)",
     32: "roll and pitch drift from the tilt's own trend (no stop gave a rate: level on average)",
     64: "yaw drift from the magnetometer's trend against the gyros (no stop gave a rate)",
+    128: "roll and pitch levelled in circles: the tilt error that turns with the vehicle removed",
 }
 GYRO_ATTITUDE, TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE = 1, 2, 4, 8, 16
-LEVELLED, MAGNETIC_DRIFT = 32, 64
+LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED = 32, 64, 128
 
 
 @dataclass(frozen=True)
@@ -276,3 +278,63 @@ def heading_disagreement(
         moved += jump
         total += abs(jump)
     return float(gap.max()), float(np.abs(applied).max() + total)
+
+
+def level_in_circles(
+    t: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    attitude: NDArray[np.float64],
+    gravity: float,
+    min_turn: float,
+    turn_rate: float,
+) -> tuple[NDArray[np.float64], bool]:
+    """Roll and pitch through a long turn corrected by the part of their error that turns with
+    the vehicle, from the accelerometers (beyond the paper).
+
+    A gyro-carried tilt error fixed in the navigation frame (misalignment and bias change as the
+    vehicle circles) appears in body roll and pitch as a sinusoid of the heading. The specific
+    force less gravity at the carried tilt is the vehicle's own acceleration plus g times that
+    error: f_x − g sin θ = a_x − g e_θ and f_y + g sin φ cos θ = a_y + g cos φ e_φ. Through a
+    turn the vehicle's acceleration follows its own motion, a constant and a trend along, and
+    V ω_z across, not the heading. Fitted over 1-s means of the longest continuous turn (yaw rate
+    above ``turn_rate`` rad/s, 0.5-s mean) that turns through ``min_turn`` rad or more, the first
+    harmonic of the heading is the error, and it is removed over that turn. Returns the
+    attitude (a copy) and whether it was corrected.
+    """
+    from fuzzynav.estimator.attitude import moving_average
+
+    rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    yaw_rate = moving_average(gyr[:, 2], max(1, round(0.5 * rate)))
+    yaw = np.unwrap(attitude[:, 2])
+    runs = [
+        (a, b)
+        for a, b in intervals(np.abs(yaw_rate) > turn_rate)
+        if abs(yaw[b] - yaw[a]) >= min_turn
+    ]
+    if not runs:
+        return attitude, False
+    a, b = max(runs, key=lambda run: abs(yaw[run[1]] - yaw[run[0]]))
+    span = slice(a, b + 1)
+    block = ((t[span] - t[a]) // 1.0).astype(int)
+    count = np.bincount(block)
+    keep = count > 0
+    means = np.zeros((count.size, 7))
+    columns = np.column_stack(
+        [t[span], acc[span, :2], attitude[span, :2], yaw[span], yaw_rate[span]]
+    )
+    np.add.at(means, block, columns)
+    means = means[keep] / count[keep, None]
+    tm, fx, fy, roll, pitch, heading, omega = means.T
+    centred = tm - tm.mean()
+    harmonic = np.column_stack([np.cos(heading), np.sin(heading)])
+    base = np.column_stack([np.ones(tm.size), centred])
+    along = fx - gravity * np.sin(pitch)
+    across = fy + gravity * np.sin(roll) * np.cos(pitch)
+    pitch_fit, *_ = np.linalg.lstsq(np.column_stack([base, harmonic]), along, rcond=None)
+    roll_fit, *_ = np.linalg.lstsq(np.column_stack([base, omega, harmonic]), across, rcond=None)
+    every = np.column_stack([np.cos(yaw[span]), np.sin(yaw[span])])
+    out = attitude.copy()
+    out[span, 1] += every @ pitch_fit[-2:] / gravity  # e_θ = −(harmonic of along) / g
+    out[span, 0] -= every @ roll_fit[-2:] / (gravity * np.cos(attitude[span, 1]))
+    return out, True

@@ -85,6 +85,7 @@ class EstimatorSettings:
                 error_rate_source="latest",
                 heading_closure=False,
                 pitch_speed_closure=False,
+                circle_levelling=False,
                 full_yaw=False,
             ),
         )
