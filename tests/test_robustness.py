@@ -422,3 +422,19 @@ def test_a_candidate_accelerating_throughout_is_never_still() -> None:
     )
     assert checked[0].confirmed
     assert "never still" in checked[1].reason
+
+
+def test_a_log_that_starts_inside_a_roundabout_is_levelled_in_its_circles() -> None:
+    """The `roundabout` drive cut at 40 s, on the entry: the first segment starts the log and
+    circles 3.5 laps; its tilt is levelled (bit 128) and stays within 1.5° of truth."""
+    from fuzzynav.scoring import score
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    drive = simulate("roundabout", SimulationSettings(seed=2))
+    k = int(np.searchsorted(drive.log.t, 40.0))
+    imu = drive.log.imu.iloc[k:].reset_index(drop=True)
+    log = SensorLog.from_frames(imu, reference=drive.log.reference, metadata=drive.log.metadata)
+    result = estimate(log)
+    scores = score(result.estimates, drive.truth.iloc[k:].reset_index(drop=True))
+    assert ((result.estimates["quality"] & 128) > 0).mean() > 0.5
+    assert scores.pitch_max_deg < 1.5 and scores.roll_max_deg < 1.5

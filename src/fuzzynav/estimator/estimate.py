@@ -486,15 +486,16 @@ def _fused_attitude(
             segment, flags = _guard_segment(segment, turns, t[lo : b + 1], gyros, rates, settings)
             quality[a : b + 1] |= flags[a - lo :]
             if settings.attitude.circle_levelling and (flags & GYRO_ATTITUDE).any():
-                segment[1:], levelled = level_in_circles(
-                    t[a : b + 1],
-                    acc[a : b + 1],
-                    gyros[1:] if a > 0 else gyros,
-                    segment[1:],
+                levelled_segment, levelled = level_in_circles(
+                    t[lo : b + 1],
+                    acc[lo : b + 1],
+                    gyros,
+                    segment,
                     g,
                     2.0 * math.pi,
                     settings.attitude.turn_rate_threshold,
                 )
+                segment[1:] = levelled_segment[1:]  # the sample before keeps its value
                 if levelled:
                     quality[a : b + 1] |= CIRCLE_LEVELLED
         if no_drift_rate:
