@@ -1,9 +1,10 @@
-"""Runs of a boolean series: the stops, turns and gaps of a drive as index intervals."""
+"""Runs of a boolean series: the stops, turns and gaps of a drive as index intervals; and the
+whole-second blocks of a time series."""
 
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 
 def intervals(mask: ArrayLike) -> list[tuple[int, int]]:
@@ -11,3 +12,14 @@ def intervals(mask: ArrayLike) -> list[tuple[int, int]]:
     padded = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(np.int8)
     edges = np.flatnonzero(np.diff(padded))
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def second_means(t: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Means of ``values`` (n, k) over the whole seconds since ``t[0]`` that hold samples, in
+    time order (m, k)."""
+    block = ((np.asarray(t) - t[0]) // 1.0).astype(int)
+    count = np.bincount(block)
+    sums = np.zeros((count.size, values.shape[1]))
+    np.add.at(sums, block, values)
+    keep = count > 0
+    return sums[keep] / count[keep, None]

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.static import StopSolution
-from fuzzynav.runs import intervals
+from fuzzynav.runs import intervals, second_means
 
 #: ``quality`` bits of ``estimates.csv``.
 QUALITY_BITS = {
@@ -316,16 +316,10 @@ def level_in_circles(
         return attitude, False
     a, b = max(runs, key=lambda run: abs(yaw[run[1]] - yaw[run[0]]))
     span = slice(a, b + 1)
-    block = ((t[span] - t[a]) // 1.0).astype(int)
-    count = np.bincount(block)
-    keep = count > 0
-    means = np.zeros((count.size, 7))
     columns = np.column_stack(
         [t[span], acc[span, :2], attitude[span, :2], yaw[span], yaw_rate[span]]
     )
-    np.add.at(means, block, columns)
-    means = means[keep] / count[keep, None]
-    tm, fx, fy, roll, pitch, heading, omega = means.T
+    tm, fx, fy, roll, pitch, heading, omega = second_means(t[span], columns).T
     centred = tm - tm.mean()
     harmonic = np.column_stack([np.cos(heading), np.sin(heading)])
     base = np.column_stack([np.ones(tm.size), centred])

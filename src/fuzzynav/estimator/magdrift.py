@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fuzzynav.estimator.euler import magnetic_heading
+from fuzzynav.runs import second_means
 
 
 @dataclass(frozen=True)
@@ -75,16 +76,6 @@ class MagneticDriftSettings:
     significance: float = 3.0
 
 
-def _second_means(t: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Means of ``values`` (n, k) over whole seconds from ``t[0]``."""
-    block = ((t - t[0]) // 1.0).astype(int)
-    count = np.bincount(block)
-    sums = np.zeros((count.size, values.shape[1]))
-    np.add.at(sums, block, values)
-    keep = count > 0
-    return sums[keep] / count[keep, None]
-
-
 def magnetic_yaw_drift(
     t: NDArray[np.float64],
     mag: NDArray[np.float64],
@@ -101,7 +92,7 @@ def magnetic_yaw_drift(
     if not settings.enabled or t[-1] - t[0] < settings.min_span_s:
         return 0.0, ""
     yaw = np.unwrap(attitude[:, 2])
-    means = _second_means(t, np.column_stack([t, mag, attitude[:, :2], yaw]))
+    means = second_means(t, np.column_stack([t, mag, attitude[:, :2], yaw]))
     times, field, roll, pitch, gyro = (
         means[:, 0],
         means[:, 1:4],
