@@ -438,3 +438,16 @@ def test_a_log_that_starts_inside_a_roundabout_is_levelled_in_its_circles() -> N
     scores = score(result.estimates, drive.truth.iloc[k:].reset_index(drop=True))
     assert ((result.estimates["quality"] & 128) > 0).mean() > 0.5
     assert scores.pitch_max_deg < 1.5 and scores.roll_max_deg < 1.5
+
+
+def test_speed_with_no_stop_to_close_on_is_flagged_after_thirty_seconds() -> None:
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    cruise = simulate("cruise", SimulationSettings(seed=1))
+    result = estimate(cruise.log)
+    flagged = ((result.estimates["quality"] & 256) > 0).to_numpy()
+    t = cruise.log.t
+    assert not flagged[t - t[0] <= 30.0].any() and flagged[t - t[0] > 30.0].all()
+    assert any("no stop to close on" in note for note in result.notes)
+    paper = simulate("paper", SimulationSettings(seed=1))  # ends at a stop: every segment closes
+    assert not ((estimate(paper.log).estimates["quality"] & 256) > 0).any()

@@ -42,6 +42,7 @@ from fuzzynav.estimator.integrity import (
     QUALITY_BITS,
     SPEED_AT_ZERO,
     SPEED_LIMITED,
+    SPEED_UNAIDED,
     TILT_HELD,
     combine_drift_rates,
     heading_disagreement,
@@ -345,6 +346,15 @@ def estimate(
                 f"the speed exceeded {integrity.max_speed:g} m/s for {too_fast.sum() / rate:.1f} "
                 "s and was limited there (quality bit 8)"
             )
+        unaided = _unaided(t, stopped, integrity.max_unaided_s)
+        quality[unaided] |= SPEED_UNAIDED
+        if unaided.any():
+            notes.append(
+                f"the speed has no stop to close on for {unaided.sum() / rate:.0f} s (quality bit "
+                f"256: more than {integrity.max_unaided_s:g} s into a moving segment no stop "
+                "ends); eq. 7's error grows without bound there: treat the speed and track as "
+                "uncertain by several m/s"
+            )
         at_zero = moving & (speed <= 0.0)
         quality[at_zero] |= SPEED_AT_ZERO
         if at_zero.any():
@@ -508,6 +518,17 @@ def _fused_attitude(
     if settings.attitude.heading_closure:
         _close_heading(t, attitude, stopped, solutions)
     return attitude, turning, gravity, quality, applied
+
+
+def _unaided(t: NDArray[np.float64], stopped: NDArray[np.bool_], limit: float) -> NDArray[np.bool_]:
+    """Samples more than ``limit`` s into a moving segment that no stop ends."""
+    out = np.zeros(t.size, bool)
+    runs = intervals(~stopped)
+    if runs and runs[-1][1] == t.size - 1:
+        a, b = runs[-1]
+        start = t[a - 1] if a > 0 else t[0]
+        out[a : b + 1] = t[a : b + 1] - start > limit
+    return out
 
 
 def _magnetic_drift(

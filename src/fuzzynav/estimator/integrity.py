@@ -19,7 +19,9 @@
   a steady slope of the integrated roll or pitch is the gyro's bias, not the road. The trend is
   used only where it exceeds what a road could show over the segment (``level_tilt``).
 * **Speed.** The forward speed is limited to ``max_speed``; samples where the non-negative
-  constraint holds the speed at 0 while the vehicle is marked moving are flagged.
+  constraint holds the speed at 0 while the vehicle is marked moving are flagged, and so are
+  those more than ``max_unaided_s`` into a moving segment that no stop ends (nothing bounds
+  eq. 7's error there).
 
 Every sample carries the ``quality`` bits below in ``estimates.csv`` (0: nothing to report).
 """
@@ -47,9 +49,10 @@ QUALITY_BITS = {
     32: "roll and pitch drift from the tilt's own trend (no stop gave a rate: level on average)",
     64: "yaw drift from the magnetometer's trend against the gyros (no stop gave a rate)",
     128: "roll and pitch levelled in circles: the tilt error that turns with the vehicle removed",
+    256: "speed unaided: no stop to close on for more than integrity.max_unaided_s",
 }
 GYRO_ATTITUDE, TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE = 1, 2, 4, 8, 16
-LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED = 32, 64, 128
+LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED, SPEED_UNAIDED = 32, 64, 128, 256
 
 
 @dataclass(frozen=True)
@@ -84,6 +87,12 @@ class IntegritySettings:
     drift_constancy : float
         The stops' yaw rates are pooled when χ² about their weighted mean is within this many σ of
         its degrees of freedom, ν + k √(2ν) (default 3).
+    max_unaided_s : float
+        A moving segment that no stop ends (the log's last, or a log that never stops) has
+        nothing to close eq. 7's speed on: its samples more than this long (s) after the segment
+        began are flagged (quality bit 256). Default 30 s: on simulated no-stop drives (cruise,
+        highway; every vehicle and grade) the speed error's 90th percentile is 0.9-1.3 m/s at
+        20 s, 2.1-5.2 m/s at 40 s and 4-10 m/s at 60 s.
     level_min_s : float
         Shortest moving segment (s) whose roll and pitch drift the tilt trend may estimate where
         no stop gives a rate (default 60 s).
@@ -101,6 +110,7 @@ class IntegritySettings:
     heading_tolerance: float = math.radians(5.0)
     drift_significance: float = 2.0
     drift_constancy: float = 3.0
+    max_unaided_s: float = 30.0
     level_min_s: float = 60.0
     level_tilt: float = math.radians(5.0)
 
