@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from fuzzynav.estimator import estimate
 from fuzzynav.scoring import aligned_heading_rms
+from fuzzynav.sensorlog import SensorLog
 from fuzzynav.sim import SimulationSettings, simulate
 
 
@@ -16,25 +18,34 @@ def _cruise(grade: str):
     return result, fused, aligned_heading_rms(result.baseline, drive.truth)
 
 
-def test_an_mt9_gyro_that_never_stops_takes_its_drift_from_the_magnetometer() -> None:
-    """Nine minutes with no stop: 0.2-0.5 °/s of yaw bias is 100-300° of heading; the
-    uncalibrated magnetometer (5 µT of hard iron) does not drift, and its trend shows it."""
-    result, fused, gyros = _cruise("mt9")
+@pytest.mark.parametrize("grade", ["mt9", "phone"])
+def test_a_gyro_that_never_stops_takes_its_drift_from_the_magnetometer(grade: str) -> None:
+    """Nine minutes with no stop: 0.2-0.7 °/s of yaw bias is 100-380° of heading; the
+    uncalibrated magnetometer does not drift, and its trend shows it. The phone's 50 µT of hard
+    iron would pin its heading, but the drive's own arc shows where the circle's centre is."""
+    result, fused, gyros = _cruise(grade)
     (note,) = [n for n in result.notes if "from the magnetometer's trend" in n and "±" in n]
     assert "over 5" in note and "with no stop" in note
     assert ((result.estimates["quality"] & 64) > 0).mean() > 0.95
-    assert fused < 10.0 < 50.0 < gyros
+    assert fused < 5.0 < 50.0 < gyros
 
 
-@pytest.mark.parametrize(
-    ("grade", "why"),
-    [
-        ("phone", "times as much as the gyros'"),  # 50 µT of hard iron pins its heading
-        ("tactical", "of zero"),  # 0.003 °/s: below what the magnetometer can tell
-    ],
-)
-def test_the_magnetometer_is_left_out_where_it_cannot_tell(grade: str, why: str) -> None:
-    result, _, _ = _cruise(grade)
+def test_the_magnetometer_is_left_out_where_it_cannot_tell() -> None:
+    """A tactical gyro's 0.003 °/s is below what the magnetometer's trend can tell."""
+    result, _, _ = _cruise("tactical")
     (note,) = [n for n in result.notes if n.startswith("no yaw drift from the magnetometer")]
-    assert why in note
+    assert "of zero" in note
     assert not ((result.estimates["quality"] & 64) > 0).any()
+
+
+def test_a_magnetometer_pinned_by_its_hard_iron_is_not_used() -> None:
+    """The phone's drive with the field's horizontal part pinned: 400 µT of hard iron on x, far
+    beyond the Earth's 20 µT, and too little arc to find its circle."""
+    drive = simulate("cruise", SimulationSettings(grade="phone", seed=1))
+    imu = drive.log.imu.copy()
+    imu["mag_x"] = imu["mag_x"] + 400.0
+    imu[["mag_x", "mag_y", "mag_z"]] += np.random.default_rng(3).normal(0.0, 8.0, (len(imu), 3))
+    log = SensorLog.from_frames(imu, reference=drive.log.reference, metadata=drive.log.metadata)
+    result = estimate(log)
+    (note,) = [n for n in result.notes if n.startswith("no yaw drift from the magnetometer")]
+    assert "times as much as the gyros'" in note

@@ -19,7 +19,9 @@ Two tests keep it honest:
   heading does) and never below what a slowly varying heading error of ``heading_error`` could
   make of it over the segment, so a tactical gyro's 0.003 °/s is left alone.
 
-Disturbances (a passing truck, a bridge) are clipped from the fit at 3σ.
+The compass is the raw field's, tilt-compensated, less the hard iron the drive's own arc shows
+where its circle is well determined (:func:`_compass`). Disturbances (a passing truck, a bridge)
+are clipped from the fit at 3σ.
 """
 
 from __future__ import annotations
@@ -64,6 +66,12 @@ class MagneticDriftSettings:
         sample, so a drift under 3σ of it over the segment is left to the gyros.
     significance : float
         The slope must exceed this many of its σ (default 3).
+    min_arc : float
+        Least arc (rad) the levelled horizontal field must sweep about its own circle's centre
+        for the drive's hard iron to be taken from it (default 90°).
+    max_circle_residual : float
+        Largest RMS distance of the field from that circle, as a fraction of its radius
+        (default 0.1).
     """
 
     enabled: bool = True
@@ -74,6 +82,40 @@ class MagneticDriftSettings:
     max_gain_ratio: float = 2.0
     heading_error: float = math.radians(5.0)
     significance: float = 3.0
+    min_arc: float = math.radians(90.0)
+    max_circle_residual: float = 0.1
+
+
+def _compass(
+    field: NDArray[np.float64],
+    roll: NDArray[np.float64],
+    pitch: NDArray[np.float64],
+    settings: MagneticDriftSettings,
+) -> NDArray[np.float64]:
+    """Tilt-compensated heading (rad) of the raw ``field`` (m, 3), with the hard iron the drive's
+    own arc shows taken out where its circle is well determined.
+
+    The levelled horizontal field traces a circle about the hard iron as the heading turns; a
+    least-squares circle (Kåsa) through the arc is used when the arc spans ``min_arc`` or more
+    about its centre and the points lie within ``max_circle_residual`` of it (fraction of the
+    radius): a phone's 50 µT of hard iron, which pins the raw heading, then no longer does.
+    """
+    sf, cf, st, ct = np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch)
+    xh = field[:, 0] * ct + field[:, 1] * sf * st + field[:, 2] * cf * st
+    yh = field[:, 1] * cf - field[:, 2] * sf
+    design = np.column_stack([2.0 * xh, 2.0 * yh, np.ones(xh.size)])
+    (cx, cy, c), *_ = np.linalg.lstsq(design, xh**2 + yh**2, rcond=None)
+    radius = math.sqrt(max(c + cx**2 + cy**2, 0.0))
+    arc = np.unwrap(np.arctan2(yh - cy, xh - cx))
+    residual = np.hypot(xh - cx, yh - cy) - radius
+    good = (
+        radius > 0.0
+        and float(arc.max() - arc.min()) >= settings.min_arc
+        and float(np.sqrt(np.mean(residual**2))) <= settings.max_circle_residual * radius
+    )
+    if good:
+        return np.arctan2(-(yh - cy), xh - cx)
+    return magnetic_heading(field, roll, pitch)
 
 
 def magnetic_yaw_drift(
@@ -100,7 +142,7 @@ def magnetic_yaw_drift(
         means[:, 5],
         means[:, 6],
     )
-    compass = np.unwrap(magnetic_heading(field, roll, pitch))
+    compass = np.unwrap(_compass(field, roll, pitch, settings))
     step = max(1, round(settings.window_s))
     turned = gyro[step::step] - gyro[:-step:step]
     seen = compass[step::step] - compass[:-step:step]
