@@ -356,16 +356,25 @@ def test_circling_a_roundabout_keeps_tilt_and_speed_bounded(nuance) -> None:
 
 @pytest.mark.realdata
 def test_the_phone_drive_flags_its_speed_held_at_zero(cloudpose_dir) -> None:
+    """The drive's last 59 s end moving. Eq. 7 alone holds the speed at 0 over 305-321 s, where
+    CAN reads 6-16 m/s, and says so; the turns' speed fixes lift it to 5-8 m/s."""
+    from fuzzynav.estimator.speedaid import SpeedAidSettings
     from fuzzynav.readers import read
 
     log = read(cloudpose_dir / "dataset1_phone.csv", can=cloudpose_dir / "dataset1_car.csv")
-    result = estimate(log)
-    est = result.estimates
-    held = ((est["quality"] & 4) > 0).to_numpy()
     t = log.t
-    assert held[(t > 305) & (t < 321)].mean() > 0.5  # CAN 10-16 m/s, the estimate at 0
+    window = (t > 305) & (t < 321)
+    plain = estimate(log, EstimatorSettings(speed_aid=SpeedAidSettings(enabled=False)))
+    est = plain.estimates
+    held = ((est["quality"] & 4) > 0).to_numpy()
+    assert held[window].mean() > 0.5
     assert (est["moving"].to_numpy()[held] == 1).all()
-    assert any("held at 0 m/s" in note for note in result.notes)
+    assert any("held at 0 m/s" in note for note in plain.notes)
+    result = estimate(log)
+    aided = result.estimates
+    assert ((aided["quality"] & 512) > 0).to_numpy()[window].all()
+    assert aided["speed"].to_numpy()[window].min() > 3.0
+    assert any("speed fixes from turns" in note for note in result.notes)
     confirmed = result.stops[result.stops["rejected_because"] == ""]
     assert len(confirmed) == 3
     # Table 1 scaled up by 1.29 for this phone's vibration proposes two one-sample blips too

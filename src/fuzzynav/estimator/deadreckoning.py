@@ -41,6 +41,17 @@ def dead_reckon(
         speed[start + 1 : b + 1] = v
     speed[stopped] = 0.0
     np.minimum(speed, max_speed, out=speed)
+    return (speed, *track(t, speed, pitch, yaw))
+
+
+def track(
+    t: NDArray[np.float64],
+    speed: NDArray[np.float64],
+    pitch: NDArray[np.float64],
+    yaw: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Eq. 8-9: north and east (m) from the forward speed (m/s), pitch and yaw (rad)."""
+    dt = np.diff(t)
     ground = speed * np.cos(pitch)
     north = np.concatenate(
         [
@@ -54,7 +65,7 @@ def dead_reckon(
             np.cumsum(0.5 * (ground[1:] * np.sin(yaw[1:]) + ground[:-1] * np.sin(yaw[:-1])) * dt),
         ]
     )
-    return speed, north, east
+    return north, east
 
 
 def _clamped_cumsum(increments: NDArray[np.float64], start: float = 0.0) -> NDArray[np.float64]:

@@ -29,7 +29,7 @@ from fuzzynav.estimator.calibration import (
     heading_coverage_deg,
 )
 from fuzzynav.estimator.confirmation import Candidate, confirm_stops
-from fuzzynav.estimator.deadreckoning import dead_reckon
+from fuzzynav.estimator.deadreckoning import dead_reckon, track
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.features import compute_features, jerk
 from fuzzynav.estimator.fuzzy import FuzzyEngine
@@ -44,6 +44,7 @@ from fuzzynav.estimator.integrity import (
     SPEED_LIMITED,
     SPEED_UNAIDED,
     TILT_HELD,
+    TURN_SPEED,
     combine_drift_rates,
     heading_disagreement,
     hold_tilt,
@@ -56,6 +57,7 @@ from fuzzynav.estimator.motion import decide_motion
 from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
+from fuzzynav.estimator.speedaid import aid_speed, turn_speed_fixes
 from fuzzynav.estimator.startup import initial_attitude, initial_speed
 from fuzzynav.estimator.static import StopSolution, solve_stop
 from fuzzynav.rotations import wrap_angle
@@ -296,8 +298,9 @@ def estimate(
         non_negative: bool = settings.dead_reckoning.non_negative_speed,
         max_speed: float = np.inf,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Eq. 7-9 on this attitude: speed (at most ``max_speed``), north, east."""
-        return dead_reckon(
+        """Eq. 7-9 on this attitude: speed (at most ``max_speed``), north, east; the clamped
+        speed of a segment no stop ends corrected by the turns' speed fixes (:mod:`.speedaid`)."""
+        speed, north, east = dead_reckon(
             t,
             acc[:, 0],
             attitude[:, 1],
@@ -308,12 +311,26 @@ def estimate(
             v0,
             max_speed=max_speed,
         )
+        if fixes is None or not len(fixes) or not non_negative:
+            return speed, north, east
+        speed, changed = aid_speed(
+            t, speed, stopped, fixes, settings.speed_aid, float(np.median(gravity))
+        )
+        aided[:] = changed
+        speed = np.minimum(speed, max_speed)
+        return (speed, *track(t, speed, attitude[:, 1], attitude[:, 2]))
+
+    fixes = None
+    aided = np.zeros(len(t), bool)
 
     speed = None
     for _ in range(passes):  # the second pass removes ω_z·V (first-pass speed) from f_y
         attitude, turning, gravity, quality, applied = _fused_attitude(
             t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
         )
+        if fixes is None and settings.speed_aid.enabled:  # the roll gyro less its drift
+            compensated = gyr - np.column_stack([applied[:, 0], np.zeros((len(t), 2))])
+            fixes = turn_speed_fixes(t, acc, compensated, ~stopped, settings.speed_aid, rate)
         speed, north, east = reckon(attitude, gravity)
     if settings.integrity.enabled and mag is not None and not any(s.rate_used for s in solutions):
         notes += _magnetic_drift(t, mag, stopped, attitude, applied, quality, settings)
@@ -346,6 +363,13 @@ def estimate(
                 f"the speed exceeded {integrity.max_speed:g} m/s for {too_fast.sum() / rate:.1f} "
                 "s and was limited there (quality bit 8)"
             )
+        quality[aided] |= TURN_SPEED
+        if aided.any():
+            notes.append(
+                f"the speed of the segment no stop ends was corrected by "
+                f"{int(np.sum((fixes.t >= t[aided][0]) & (fixes.t <= t[aided][-1])))} speed "
+                f"fixes from turns, f_y = V ω_z (quality bit 512)"
+            )
         unaided = _unaided(t, stopped, integrity.max_unaided_s)
         quality[unaided] |= SPEED_UNAIDED
         if unaided.any():
@@ -371,7 +395,7 @@ def estimate(
                 )
         headings = [(s.start, s.heading) for s in solutions if s.used and math.isfinite(s.heading)]
         gap, explained = heading_disagreement(
-            t, attitude[:, 2], baseline["yaw"].to_numpy(), applied, headings
+            t, attitude[:, 2], baseline["yaw"].to_numpy(), applied[:, 2], headings
         )
         disagreement = {
             "max_heading_gap_deg": math.degrees(gap),
@@ -436,9 +460,10 @@ def _fused_attitude(
     rate: float,
     speed: NDArray[np.float64] | None,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], NDArray, NDArray]:
-    """Attitude (n, 3), turning flags, the g of eq. 7, the ``quality`` bits and the yaw rate left
-    out of the gyros' per sample (rad/s): the drift compensation while moving, the whole rate
-    while stopped (the heading is held), stop by stop."""
+    """Attitude (n, 3), turning flags, the g of eq. 7, the ``quality`` bits and the rates left out
+    of the gyros' per sample (n, 3; rad/s, Euler-rate form): the drift compensation (and the
+    levelled bias) while moving, the whole rates while stopped (the attitude is held), stop by
+    stop."""
     if settings.attitude.full_euler:
         return _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate)
     n = len(t)
@@ -446,7 +471,7 @@ def _fused_attitude(
     turning = np.zeros(n, bool)
     gravity = np.full(n, gravity0)
     quality = np.zeros(n, np.int16)
-    applied = np.zeros(n)
+    applied = np.zeros((n, 3))
     state = np.array(initial, float)
     error = (0.0, 0.0, 0.0)
     g = gravity0
@@ -470,11 +495,12 @@ def _fused_attitude(
                 g = settings.static.gravity or float(np.linalg.norm(acc[a : b + 1].mean(axis=0)))
             attitude[a : b + 1] = state
             gravity[a : b + 1] = g
-            applied[a : b + 1] = gyr[a : b + 1, 2]  # held: the gyros' whole rate is left out
+            applied[a : b + 1] = gyr[a : b + 1]  # held: the gyros' whole rate is left out
             continue
         lo = max(a - 1, 0)
         rates = _segment_error_rate(a, b, used, error, settings.attitude.error_rate_source)
         gyros = gyr[lo : b + 1]
+        bias = np.zeros(3)
         if settings.integrity.enabled and no_drift_rate:
             bias, drift = level_gyros(t[lo : b + 1], gyros, tuple(state), settings.integrity)
             if bias.any() or any(drift):
@@ -513,7 +539,7 @@ def _fused_attitude(
         attitude[lo : b + 1] = segment
         turning[lo : b + 1] = turns
         gravity[a : b + 1] = g
-        applied[a : b + 1] = rates[2]
+        applied[a : b + 1] = bias + np.asarray(rates)
         state = attitude[b].copy()
     if settings.attitude.heading_closure:
         _close_heading(t, attitude, stopped, solutions)
@@ -553,7 +579,7 @@ def _magnetic_drift(
             notes.append(note)
         if drift:
             attitude[a : b + 1, 2] -= drift * (t[a : b + 1] - t[lo])
-            applied[a : b + 1] += drift
+            applied[a : b + 1, 2] += drift
             quality[a : b + 1] |= MAGNETIC_DRIFT
     return notes
 
@@ -681,7 +707,7 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
         gyr[:, 2] - error[:, 2], max(1, round(settings.attitude.turn_smoothing_s * rate))
     )
     turning = np.abs(rate_z) > settings.attitude.turn_rate_threshold
-    return attitude, turning, gravity, quality, np.where(stopped, gyr[:, 2], error[:, 2])
+    return attitude, turning, gravity, quality, np.where(stopped[:, None], gyr, error)
 
 
 def _check_stops(

@@ -50,9 +50,10 @@ QUALITY_BITS = {
     64: "yaw drift from the magnetometer's trend against the gyros (no stop gave a rate)",
     128: "roll and pitch levelled in circles: the tilt error that turns with the vehicle removed",
     256: "speed unaided: no stop to close on for more than integrity.max_unaided_s",
+    512: "speed corrected by the speed fixes of turns (f_y = V ω_z) where no stop ends the segment",
 }
 GYRO_ATTITUDE, TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE = 1, 2, 4, 8, 16
-LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED, SPEED_UNAIDED = 32, 64, 128, 256
+LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED, SPEED_UNAIDED, TURN_SPEED = 32, 64, 128, 256, 512
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from fuzzynav.estimator.integrity import IntegritySettings
 from fuzzynav.estimator.magdrift import MagneticDriftSettings
 from fuzzynav.estimator.motion import MotionSettings
 from fuzzynav.estimator.selfcal import SelfCalibrationSettings
+from fuzzynav.estimator.speedaid import SpeedAidSettings
 from fuzzynav.estimator.static import StaticSettings
 from fuzzynav.tomlfile import read_toml
 
@@ -59,18 +60,19 @@ class EstimatorSettings:
     integrity: IntegritySettings = field(default_factory=IntegritySettings)
     self_calibration: SelfCalibrationSettings = field(default_factory=SelfCalibrationSettings)
     magnetic_drift: MagneticDriftSettings = field(default_factory=MagneticDriftSettings)
+    speed_aid: SpeedAidSettings = field(default_factory=SpeedAidSettings)
     min_rate_hz: float = 5.0
 
     @classmethod
     def paper(cls) -> EstimatorSettings:
         """The paper's method: fixed membership breakpoints, every Table 2 stop a stop (no
         physical checks), no integrity checks, the magnetometer used even uncalibrated (and
-        never calibrated from the drive itself, nor its trend used for yaw drift), no onset
-        backdating, no centripetal correction of f_y, roll interpolated across turns, the latest
-        stop's error rate from every stop, no closure on the stops, the simplified yaw (the
-        defaults go beyond the paper on these points; docs/estimator.md says why and by how
-        much). Where the paper is silent (how rule 4 and rule 2 combine, the start-up of a log
-        that starts moving) the defaults stay."""
+        never calibrated from the drive itself, nor its trend used for yaw drift), no speed from
+        turns, no onset backdating, no centripetal correction of f_y, roll interpolated across
+        turns, the latest stop's error rate from every stop, no closure on the stops, the
+        simplified yaw (the defaults go beyond the paper on these points; docs/estimator.md says
+        why and by how much). Where the paper is silent (how rule 4 and rule 2 combine, the
+        start-up of a log that starts moving) the defaults stay."""
         return cls(
             vibration=VibrationAdaptationSettings(enabled=False),
             motion=MotionSettings(backdate_onset=False, settle_stop_onset=False),
@@ -78,6 +80,7 @@ class EstimatorSettings:
             integrity=IntegritySettings(enabled=False),
             self_calibration=SelfCalibrationSettings(enabled=False),
             magnetic_drift=MagneticDriftSettings(enabled=False),
+            speed_aid=SpeedAidSettings(enabled=False),
             static=StaticSettings(min_rate_stop_s=0.0, use_uncalibrated_magnetometer=True),
             attitude=AttitudeSettings(
                 centripetal_correction=False,

@@ -1,0 +1,52 @@
+"""Speed fixes from turns, f_y = V ω_z, for the segment no stop ends (issue 8, part 2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fuzzynav.estimator import EstimatorSettings, estimate
+from fuzzynav.estimator.speedaid import SpeedAidSettings, turn_speed_fixes
+from fuzzynav.scoring import score
+from fuzzynav.sim import SimulationSettings, simulate
+
+G = 9.80665
+
+
+def test_a_weaving_vehicle_tells_its_speed_within_its_stated_sigma() -> None:
+    """12 m/s, weaving at ±6 °/s with a period of 8 s, 0.05 m/s² of lateral noise, the body
+    rolling 0.4° per m/s² of lateral force (seen by the x gyro), the IMU 1 m ahead of the axle."""
+    rate, speed = 50.0, 12.0
+    t = np.arange(0.0, 60.0, 1.0 / rate)
+    rng = np.random.default_rng(4)
+    yaw_rate = math.radians(6.0) * np.sin(2 * math.pi * t / 8.0)
+    lateral = speed * yaw_rate
+    roll = -math.radians(0.4) * lateral
+    acc = np.zeros((t.size, 3))
+    acc[:, 1] = lateral + 1.0 * np.gradient(yaw_rate, t) - G * np.sin(roll)
+    acc[:, 1] += 0.05 * rng.standard_normal(t.size)
+    acc[:, 2] = -G
+    gyr = np.zeros((t.size, 3))
+    gyr[:, 0] = np.gradient(roll, t)
+    gyr[:, 2] = yaw_rate
+    fixes = turn_speed_fixes(t, acc, gyr, np.ones(t.size, bool), SpeedAidSettings(), rate)
+    assert len(fixes) >= 10
+    assert np.all(np.abs(fixes.speed - speed) <= 3 * fixes.sigma)
+    assert abs(np.median(fixes.speed) - speed) < 0.2
+
+
+def test_a_drive_that_never_stops_has_its_speed_corrected_by_its_turns() -> None:
+    drive = simulate("cruise", SimulationSettings(rate_hz=100.0, vehicle="sedan", grade="tactical"))
+    aided = estimate(drive.log)
+    plain = estimate(drive.log, EstimatorSettings(speed_aid=SpeedAidSettings(enabled=False)))
+    assert any("speed fixes from turns" in note for note in aided.notes)
+    assert ((aided.estimates["quality"] & 512) > 0).mean() > 0.5
+    with_fixes = score(aided.estimates, drive.truth).speed_rms
+    without = score(plain.estimates, drive.truth).speed_rms
+    assert with_fixes < 0.5 * without  # measured 3.2 against 19.5 m/s (seed 1)
+
+
+def test_a_drive_closed_by_its_stops_is_left_to_the_closure() -> None:
+    result = estimate(simulate("paper", SimulationSettings()).log)
+    assert not ((result.estimates["quality"] & 512) > 0).any()
