@@ -117,11 +117,16 @@ def adapt_to_vibration(
     rate_hz: float,
     fuzzy: FuzzySettings,
     settings: VibrationAdaptationSettings,
+    scatter: NDArray[np.float64] | None = None,
 ) -> Adaptation:
-    """The breakpoint scale for a log from its gyro rates (rad/s) and accumulated jerk (m/s²)."""
+    """The breakpoint scale for a log from its gyro rates (rad/s) and accumulated jerk (m/s²);
+    ``scatter`` is their :func:`rate_scatter` at ``settings.rate_smoothing_s`` when the caller
+    has it."""
     if not settings.enabled:
         return Adaptation(1.0, 0.0, float("nan"))
-    active = rate_scatter(gyr, rate_hz, settings.rate_smoothing_s) > settings.active_rate_std
+    if scatter is None:
+        scatter = rate_scatter(gyr, rate_hz, settings.rate_smoothing_s)
+    active = scatter > settings.active_rate_std
     total = accumulated.sum(axis=1)
     active &= np.isfinite(total)
     active_s = float(active.sum()) / rate_hz

@@ -218,6 +218,7 @@ def confirm_stops(
     rate_hz: float,
     initial_speed: float | None,
     initial_tilt: tuple[float, float],
+    scatter: NDArray[np.float64] | None = None,
 ) -> list[Candidate]:
     """Test each candidate stop against the rotation, centripetal and motion-model checks.
 
@@ -235,6 +236,8 @@ def confirm_stops(
         it; None where it is unknown (the motion model then starts at the first confirmed stop).
     initial_tilt : (float, float)
         Roll and pitch (rad) at the first sample of a log that starts moving.
+    scatter : ndarray, shape (n,), optional
+        :func:`.adaptation.rate_scatter` of ``gyr`` with 0.2-s smoothing, when the caller has it.
     """
     if not candidates:
         return []
@@ -261,7 +264,8 @@ def confirm_stops(
             if not keep.any():
                 keep[np.argmax(durations)] = True
         band = settings.max_residual_rate
-    scatter = rate_scatter(gyr, rate_hz, 0.2)
+    if scatter is None:
+        scatter = rate_scatter(gyr, rate_hz, 0.2)
     walk = angle_random_walk(t, gyr[:, 1])
     yaw_rate = smooth_rates[:, 2]
     lateral = moving_average(acc[:, 1], smoothing)

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.estimator.adaptation import adapt_to_vibration
+from fuzzynav.estimator.adaptation import adapt_to_vibration, rate_scatter
 from fuzzynav.estimator.attitude import moving_average, moving_segment
 from fuzzynav.estimator.baseline import gyro_only
 from fuzzynav.estimator.calibration import (
@@ -199,8 +199,9 @@ def estimate(
         )
     notes: list[str] = []
     features = compute_features(t, acc, settings.features)
+    scatter = rate_scatter(gyr, rate, settings.vibration.rate_smoothing_s)  # shared by both
     adaptation = adapt_to_vibration(
-        gyr, features.accumulated, rate, settings.fuzzy, settings.vibration
+        gyr, features.accumulated, rate, settings.fuzzy, settings.vibration, scatter
     )
     if adaptation.scale != 1.0:
         quiet = adaptation.scale < 1.0
@@ -216,7 +217,8 @@ def estimate(
     decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
     if not decision.decided:
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
-    candidates = _check_stops(log, decision.moving, settings)
+    shared = scatter if settings.vibration.rate_smoothing_s == 0.2 else None
+    candidates = _check_stops(log, decision.moving, settings, shared)
     rejected = [c for c in candidates if not c.confirmed]
     moving = np.ones(len(t), bool) if candidates else decision.moving.copy()
     for c in candidates:
@@ -330,7 +332,8 @@ def estimate(
         )
         if fixes is None and settings.speed_aid.enabled:  # the roll gyro less its drift
             compensated = gyr - np.column_stack([applied[:, 0], np.zeros((len(t), 2))])
-            fixes = turn_speed_fixes(t, acc, compensated, ~stopped, settings.speed_aid, rate)
+            open_end = _unaided(t, stopped, 0.0)  # the only segment the fixes correct
+            fixes = turn_speed_fixes(t, acc, compensated, open_end, settings.speed_aid, rate)
         speed, north, east = reckon(attitude, gravity)
     if settings.integrity.enabled and mag is not None and not any(s.rate_used for s in solutions):
         notes += _magnetic_drift(t, mag, stopped, attitude, applied, quality, settings)
@@ -711,7 +714,10 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
 
 
 def _check_stops(
-    log: SensorLog, moving: NDArray[np.bool_], settings: EstimatorSettings
+    log: SensorLog,
+    moving: NDArray[np.bool_],
+    settings: EstimatorSettings,
+    scatter: NDArray[np.float64] | None = None,
 ) -> list[Candidate]:
     """Table 2's stops tested against physics (:mod:`.confirmation`)."""
     candidates = intervals(~moving)
@@ -730,6 +736,7 @@ def _check_stops(
         rate_hz=log.metadata.rate_hz,
         initial_speed=speed0,
         initial_tilt=tilt0,
+        scatter=scatter,
     )
 
 
