@@ -12,8 +12,8 @@ Two tests keep it honest:
 * **the magnetometer follows the heading**: over windows of ``window_s`` (at least
   ``min_windows`` of them turning by ``min_turn`` or more), the magnetometer's heading change
   regressed on the gyros' (with a constant: the gyros' drift over a window) must have a gain
-  within a factor ``max_gain_ratio`` of 1 (a hard iron larger than the horizontal field, as on a
-  phone, pins the magnetometer's heading and fails this);
+  within a factor ``max_gain_ratio`` of 1 (a hard iron larger than the horizontal field that the
+  drive's own arc cannot take out pins the magnetometer's heading and fails this);
 * **the trend is significant**: the slope must exceed ``significance`` times its own σ, taken
   from the residuals with their correlation time (the hard-iron error changes only as the
   heading does) and never below what a slowly varying heading error of ``heading_error`` could
@@ -58,7 +58,7 @@ class MagneticDriftSettings:
         [1 / this, this] (default 2): a hard iron h bends the local gain between
         (1 − h/H) / (1 + h/H) and its inverse, so 2 admits h up to a third of the horizontal
         field H, whose heading error (up to 20°) the harmonics of the fit take; a larger one
-        (a phone's 50 µT against 20 µT) pins the heading and fails it.
+        that the drive's own arc cannot take out pins the heading and fails it.
     heading_error : float
         1σ (rad) of the magnetometer heading's slowly varying error that no harmonic takes
         (default 5°: a 3° tilt error at a 60° dip, soft iron beyond the second harmonic): the
