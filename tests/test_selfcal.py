@@ -4,8 +4,11 @@ something (issue 8, part 2)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator import EstimatorSettings, estimate
+from fuzzynav.estimator.calibration import _fit_ellipse
 from fuzzynav.estimator.selfcal import SelfCalibrationSettings
 from fuzzynav.scoring import aligned_heading_rms
 from fuzzynav.sim import SimulationSettings, simulate
@@ -47,3 +50,9 @@ def test_a_drive_without_heading_diversity_is_not_self_calibrated() -> None:
     notes = [n for n in result.notes if "not calibrated from this drive" in n]
     assert notes and ("heading diversity" in notes[0] or "stops" in notes[0])
     assert np.isnan(result.stops["magnetic_heading"]).all()
+
+
+def test_a_degenerate_field_cloud_is_a_clear_refusal_not_a_crash() -> None:
+    """A stuck sensor's samples all at one point: no conic through them, and no LinAlgError."""
+    with pytest.raises(FuzzynavError, match="do not outline an ellipse"):
+        _fit_ellipse(np.zeros((50, 2)))

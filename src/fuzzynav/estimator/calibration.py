@@ -132,7 +132,10 @@ def _fit_ellipse(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDAr
     design = np.stack([x * x, x * y, y * y, x, y], axis=1)
     a, b, c, d, e = np.linalg.lstsq(design, np.ones_like(x), rcond=None)[0]
     shape = np.array([[a, b / 2.0], [b / 2.0, c]])
-    centre = np.linalg.solve(2.0 * shape, -np.array([d, e]))
+    try:
+        centre = np.linalg.solve(2.0 * shape, -np.array([d, e]))
+    except np.linalg.LinAlgError:  # a degenerate cloud (a stuck sensor): no conic through it
+        raise FuzzynavError("the magnetometer samples do not outline an ellipse") from None
     scale = 1.0 + centre @ shape @ centre
     shape = shape / scale
     if np.any(np.linalg.eigvalsh(shape) <= 0.0):
