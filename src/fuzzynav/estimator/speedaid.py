@@ -114,7 +114,7 @@ def turn_speed_fixes(
             solution, *_ = np.linalg.lstsq(design, y, rcond=None)
             speed = float(solution[0])
             residual = y - design @ solution
-            inverse = np.linalg.inv(design.T @ design)
+            inverse = np.linalg.pinv(design.T @ design)  # never singular-raising
             sigma = float(np.std(residual)) * math.sqrt(inverse[0, 0] * length / independent)
             if 0.0 < sigma <= settings.max_sigma:
                 times.append(float(t[span].mean()))
