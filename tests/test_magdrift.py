@@ -49,3 +49,16 @@ def test_a_magnetometer_pinned_by_its_hard_iron_is_not_used() -> None:
     result = estimate(log)
     (note,) = [n for n in result.notes if n.startswith("no yaw drift from the magnetometer")]
     assert "times as much as the gyros'" in note
+
+
+def test_the_correlation_time_is_that_of_the_residuals() -> None:
+    """An AR(1) series with coefficient 0.9 decorrelates to 1/e in about 10 samples."""
+    from fuzzynav.estimator.magdrift import _correlation_time
+
+    rng = np.random.default_rng(1)
+    series = np.zeros(5000)
+    noise = rng.standard_normal(5000)
+    for k in range(1, series.size):
+        series[k] = 0.9 * series[k - 1] + noise[k]
+    assert 8 <= _correlation_time(series) <= 12
+    assert _correlation_time(np.ones(10)) == 1.0

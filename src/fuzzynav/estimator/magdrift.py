@@ -86,6 +86,19 @@ class MagneticDriftSettings:
     max_circle_residual: float = 0.1
 
 
+def _correlation_time(residual: NDArray[np.float64]) -> float:
+    """Samples until the autocorrelation of ``residual`` falls below 1/e (FFT, O(n log n)); 1
+    for a constant series, the series' length if it never does."""
+    r = residual - residual.mean()
+    power = float(r @ r)
+    if r.size < 2 or power <= 0.0:
+        return 1.0
+    spectrum = np.fft.rfft(r, 2 * r.size)
+    correlation = np.fft.irfft(spectrum * np.conj(spectrum))[: r.size] / power
+    below = np.flatnonzero(correlation < math.exp(-1.0))
+    return float(below[0]) if below.size else float(r.size)
+
+
 def _compass(
     field: NDArray[np.float64],
     roll: NDArray[np.float64],
@@ -183,10 +196,7 @@ def magnetic_yaw_drift(
         residual = difference - design @ solution
         spread = float(np.std(residual[keep]))
         keep = np.abs(residual) <= 3.0 * spread  # disturbances out at 3σ
-    r = residual[keep] - residual[keep].mean()
-    correlation = np.correlate(r, r, "full")[r.size - 1 :] / (r @ r)
-    below = np.flatnonzero(correlation < math.exp(-1.0))
-    lag = float(below[0]) if below.size else float(r.size)
+    lag = _correlation_time(residual[keep])
     covariance = np.linalg.pinv(design[keep].T @ design[keep])
     sigma = spread * math.sqrt(max(lag, 1.0) * covariance[1, 1])
     sigma = max(sigma, math.sqrt(12.0) * settings.heading_error / float(times[-1] - times[0]))
