@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fuzzynav.estimator import estimate
+from fuzzynav.estimator.magdrift import _correlation_time
 from fuzzynav.scoring import aligned_heading_rms
 from fuzzynav.sensorlog import SensorLog
 from fuzzynav.sim import SimulationSettings, simulate
@@ -53,8 +54,6 @@ def test_a_magnetometer_pinned_by_its_hard_iron_is_not_used() -> None:
 
 def test_the_correlation_time_is_that_of_the_residuals() -> None:
     """An AR(1) series with coefficient 0.9 decorrelates to 1/e in about 10 samples."""
-    from fuzzynav.estimator.magdrift import _correlation_time
-
     rng = np.random.default_rng(1)
     series = np.zeros(5000)
     noise = rng.standard_normal(5000)
