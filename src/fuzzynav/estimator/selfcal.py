@@ -36,7 +36,8 @@ class SelfCalibrationSettings:
     enabled : bool
         Try it when no calibration is given (False: the gyros alone carry the heading).
     min_stops : int
-        Stops needed to check the fit against the gyros (default 3).
+        Stops needed to check the fit against the gyros (default 4: the check fits three
+        parameters, a constant, a drift and a scale factor, so it needs a degree of freedom).
     max_heading_scatter : float
         Largest RMS (rad) of the stops' magnetometer-minus-gyro headings about the fitted gyro
         error (default 3°: a good fit leaves about 1°, the mt9 magnetometer's noise and the
