@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 from numpy.typing import NDArray
+from scipy.integrate import cumulative_trapezoid
 
 from fuzzynav.atomic import write_text_atomic
 from fuzzynav.errors import FuzzynavError
@@ -267,9 +268,7 @@ def _require_heading_diversity(log: SensorLog, stopped: NDArray[np.bool_] | None
     rate_z = log.gyr[:, 2]
     bias = float(rate_z[stopped].mean()) if stopped is not None and stopped.any() else 0.0
     t = log.t
-    yaw = np.concatenate(
-        [[0.0], np.cumsum(0.5 * (rate_z[1:] + rate_z[:-1] - 2 * bias) * np.diff(t))]
-    )
+    yaw = cumulative_trapezoid(rate_z - bias, t, initial=0.0)
     coverage = heading_coverage_deg(yaw)
     if coverage < MIN_HEADING_COVERAGE_DEG:
         raise FuzzynavError(
