@@ -240,13 +240,13 @@ def test_a_tilt_error_that_turns_with_a_circling_vehicle_is_levelled_out() -> No
     acc = np.tile([0.0, speed * omega, -G], (n, 1))
     gyr = np.tile([0.0, 0.0, omega], (n, 1))
     carried = np.column_stack([error * np.cos(yaw + 0.4), -error * np.sin(yaw + 0.4), yaw])
-    levelled, done = level_in_circles(t, acc, gyr, carried, G, 2 * math.pi, math.radians(3.0))
+    levelled, done = level_in_circles(t, acc, gyr, carried, G, 2 * math.pi, math.radians(3.0), RATE)
     assert done
     assert np.degrees(np.abs(levelled[:, :2]).max()) < 0.05  # from 2°
     np.testing.assert_array_equal(levelled[:, 2], carried[:, 2])
     short = slice(0, int(10 * RATE))  # 200°: not a circle
     kept, done = level_in_circles(
-        t[short], acc[short], gyr[short], carried[short], G, 2 * math.pi, math.radians(3.0)
+        t[short], acc[short], gyr[short], carried[short], G, 2 * math.pi, math.radians(3.0), RATE
     )
     assert not done
     np.testing.assert_array_equal(kept, carried[short])

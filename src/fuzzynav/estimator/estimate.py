@@ -533,6 +533,7 @@ def _fused_attitude(
                     g,
                     2.0 * math.pi,
                     settings.attitude.turn_rate_threshold,
+                    rate,
                 )
                 segment[1:] = levelled_segment[1:]  # the sample before keeps its value
                 if levelled:

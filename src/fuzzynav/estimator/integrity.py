@@ -298,6 +298,7 @@ def level_in_circles(
     gravity: float,
     min_turn: float,
     turn_rate: float,
+    rate_hz: float,
 ) -> tuple[NDArray[np.float64], bool]:
     """Roll and pitch through a long turn corrected by the part of their error that turns with
     the vehicle, from the accelerometers (beyond the paper).
@@ -309,13 +310,12 @@ def level_in_circles(
     turn the vehicle's acceleration follows its own motion, a constant and a trend along, and
     V ω_z across, not the heading. Fitted over 1-s means of the longest continuous turn (yaw rate
     above ``turn_rate`` rad/s, 0.5-s mean) that turns through ``min_turn`` rad or more, the first
-    harmonic of the heading is the error, and it is removed over that turn. Returns the
-    attitude (a copy) and whether it was corrected.
+    harmonic of the heading is the error, and it is removed over that turn (``rate_hz``: the
+    log's rate). Returns the attitude (a copy) and whether it was corrected.
     """
     from fuzzynav.estimator.attitude import moving_average
 
-    rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else 1.0
-    yaw_rate = moving_average(gyr[:, 2], max(1, round(0.5 * rate)))
+    yaw_rate = moving_average(gyr[:, 2], max(1, round(0.5 * rate_hz)))
     yaw = np.unwrap(attitude[:, 2])
     runs = [
         (a, b)
