@@ -193,7 +193,7 @@ def _build_parser() -> argparse.ArgumentParser:
             "--format",
             default="auto",
             dest="fmt",
-            help="auto (default), canonical, sensorlog, generic",
+            help="auto (default), canonical, sensorlog, generic, rosbag",
         )
         command.add_argument(
             "--reference", type=Path, help="reference table (canonical) or CAN CSV (sensorlog)"
@@ -202,6 +202,18 @@ def _build_parser() -> argparse.ArgumentParser:
             "--can", type=Path, help="the vehicle's CAN CSV (sensorlog): speed reference"
         )
         command.add_argument("--mapping", type=Path, help="column/unit/axis mapping TOML (generic)")
+        for kind, what in (
+            ("imu", "sensor_msgs/Imu"),
+            ("mag", "sensor_msgs/MagneticField"),
+            ("fix", "sensor_msgs/NavSatFix"),
+            ("odom", "nav_msgs/Odometry"),
+            ("twist", "geometry_msgs/TwistStamped"),
+        ):
+            command.add_argument(
+                f"--{kind}-topic",
+                metavar="TOPIC",
+                help=f"ROS bag: the {what} topic (default: the busiest of its type)",
+            )
         command.add_argument(
             "--mounting",
             help="sensor axes to body FRD: 'x=-z,y=y,z=x', 'roll,pitch,yaw' (deg), or 'auto' "
@@ -437,9 +449,16 @@ def _read(args: argparse.Namespace, console: Console):
 
     Returns the log and the estimated ``C_bs`` (None unless ``auto``).
     """
-    from fuzzynav.readers import read
+    from fuzzynav.readers import Topics, read
 
     auto = args.mounting == "auto"
+    topics = Topics(
+        imu=args.imu_topic,
+        mag=args.mag_topic,
+        fix=args.fix_topic,
+        odom=args.odom_topic,
+        twist=args.twist_topic,
+    )
     log = read(
         args.log,
         fmt=args.fmt,
@@ -447,6 +466,7 @@ def _read(args: argparse.Namespace, console: Console):
         can=args.can,
         mapping=args.mapping,
         mounting=None if auto else args.mounting,
+        topics=topics,
     )
     if auto:
         from fuzzynav.mounting import apply_mounting, auto_mounting
@@ -480,6 +500,11 @@ def _metrics_table(evaluation) -> list[str]:
     for label, unit, key in rows:
         other = f"{base[key]:>12.3f}" if base else f"{'-':>12s}"
         lines.append(f"{label + ' (' + unit + ')':30s}{fused[key]:>10.3f}{other}")
+    if evaluation.odometry_final is not None:
+        fused_end = evaluation.odometry_final["fused"]
+        base_end = evaluation.odometry_final.get("baseline")
+        other = f"{base_end:>12.3f}" if base_end is not None else f"{'-':>12s}"
+        lines.append(f"{'final position vs odometry (m)':30s}{fused_end:>10.3f}{other}")
     stops = evaluation.stops
     lines.append(
         f"stops ({evaluation.speed_source}): {stops.true_stops - stops.missed}/{stops.true_stops} "

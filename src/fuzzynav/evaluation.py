@@ -30,15 +30,24 @@ class EvaluationSettings:
     Parameters
     ----------
     moving_speed : float
-        The GNSS course is a heading reference only above this speed (m/s).
+        The GNSS course is a heading reference only above this speed (m/s), or, for a vehicle
+        whose reference never reaches it (a robot), above ``slow_fraction`` of its 95th
+        percentile speed.
+    slow_fraction : float
+        See ``moving_speed``.
     stop_speed : float
-        The reference counts the vehicle stopped below this speed (m/s) ...
+        The GNSS speed counts the vehicle stopped below this speed (m/s) ...
+    measured_stop_speed : float
+        ... and a speed the vehicle measured itself (CAN, wheel odometry), which reads zero at
+        rest, below this one (m/s) ...
     min_stop_s : float
         ... held for at least this long (s).
     """
 
     moving_speed: float = 2.0
+    slow_fraction: float = 0.5
     stop_speed: float = 0.5
+    measured_stop_speed: float = 0.1
     min_stop_s: float = 2.0
 
 
@@ -71,6 +80,8 @@ class Evaluation:
     series: pd.DataFrame
     speed_source: str
     distance: float
+    odometry: pd.DataFrame | None = None
+    odometry_final: dict[str, float] | None = None
 
     def to_dict(self) -> dict:
         """metrics.json: the metrics, their units, and each reference stop as a record."""
@@ -85,6 +96,11 @@ class Evaluation:
             "stops": stops,
             "speed_source": self.speed_source,
             "distance_m": self.distance,
+            **(
+                {"final_position_vs_odometry_m": self.odometry_final}
+                if self.odometry_final is not None
+                else {}
+            ),
             "units": UNITS,
         }
 
@@ -114,6 +130,7 @@ UNITS = {
     "heading_*_deg": "deg",
     "speed_mean, speed_std, speed_rms": "m/s",
     "final_position": "m",
+    "final_position_vs_odometry_m": "m (to the end of the vehicle's own track)",
     "final_position_percent": "% of distance_m",
     "epochs": "reference fixes compared",
     "onset_latency_s, stop_latency_s, t_start, t_end": "s",
@@ -232,7 +249,11 @@ def evaluate(
     # the estimate starts at (0, 0) at t[0]: shift the reference there
     origin = np.array([np.interp(t[0], ref["t"], positions[:, k]) for k in range(2)])
     position_ref = positions[inside.to_numpy()] - origin
-    heading_ref = reference_heading(ref, settings.moving_speed)[inside.to_numpy()]
+    moving_speed = settings.moving_speed
+    if "speed" in ref:
+        top = float(np.percentile(ref["speed"], 95))
+        moving_speed = min(moving_speed, settings.slow_fraction * top) if top > 0 else moving_speed
+    heading_ref = reference_heading(ref, moving_speed)[inside.to_numpy()]
     if log.speed_reference is not None:
         source, speed_t, speed_v = (
             "speed reference",
@@ -253,7 +274,8 @@ def evaluate(
     )
     # stops at the estimates' rate against the reference speed
     speed_at_t = np.interp(t, speed_t, speed_v)
-    slow = speed_at_t < settings.stop_speed
+    threshold = settings.stop_speed if source == "GNSS speed" else settings.measured_stop_speed
+    slow = speed_at_t < threshold
     true_stopped = np.zeros_like(slow)
     for a, b in intervals(slow):
         if t[b] - t[a] >= settings.min_stop_s:
@@ -272,6 +294,15 @@ def evaluate(
         if solution is not None:
             for name, values in _errors(solution, epochs, heading_ref, speed_ref, position_ref):
                 series[prefix + name] = values
+    odometry = odometry_final = None
+    if log.odometry is not None:
+        odometry = aligned_odometry(log.odometry, t[0], epochs, position_ref)
+        end = np.array([np.interp(t[-1], odometry["t"], odometry[c]) for c in ("north", "east")])
+        odometry_final = {
+            name: float(np.hypot(*(solution[["north", "east"]].to_numpy()[-1] - end)))
+            for name, solution in (("fused", estimates), ("baseline", baseline))
+            if solution is not None
+        }
     return Evaluation(
         fused=fused,
         baseline=base,
@@ -279,4 +310,29 @@ def evaluate(
         series=series,
         speed_source=source,
         distance=distance,
+        odometry=odometry,
+        odometry_final=odometry_final,
     )
+
+
+def aligned_odometry(
+    odometry: pd.DataFrame, t0: float, epochs: NDArray, positions: NDArray
+) -> pd.DataFrame:
+    """The vehicle's own track (``t north east``) shifted to start at (0, 0) at ``t0`` and rotated
+    about that start onto the reference ``positions`` at ``epochs`` (least squares; both relative
+    to the first sample), so the two can be drawn and compared on one map."""
+    track = np.column_stack(
+        [
+            odometry[c].to_numpy() - np.interp(t0, odometry["t"], odometry[c])
+            for c in ("north", "east")
+        ]
+    )
+    at_fixes = np.column_stack([np.interp(epochs, odometry["t"], track[:, k]) for k in range(2)])
+    # the angle that best turns the odometry onto the reference (2D Procrustes about the start)
+    cross = float(np.sum(at_fixes[:, 0] * positions[:, 1] - at_fixes[:, 1] * positions[:, 0]))
+    dot = float(np.sum(at_fixes * positions))
+    angle = np.arctan2(cross, dot)
+    c, s = np.cos(angle), np.sin(angle)
+    north = c * track[:, 0] - s * track[:, 1]
+    east = s * track[:, 0] + c * track[:, 1]
+    return pd.DataFrame({"t": odometry["t"].to_numpy(), "north": north, "east": east})

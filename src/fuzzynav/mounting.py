@@ -164,11 +164,16 @@ class MountingEstimate:
 
     def describe(self) -> str:
         roll, pitch, yaw = self.angles_deg
+        basis = (
+            f"from {self.stops} stops and {self.events} straight accelerations; forward's sign "
+            f"from {self.sign}"
+            if self.stops or self.events
+            else f"from {self.sign}"
+        )
         return (
             f"mounting estimate (the sensor in the vehicle, deg): roll {roll:+.2f}, pitch "
             f"{pitch:+.2f}, yaw {yaw:+.2f}; 1σ down {self.down_uncertainty_deg:.2f}°, forward "
-            f"{self.forward_uncertainty_deg:.2f}° (from {self.stops} stops and {self.events} "
-            f"straight accelerations; forward's sign from {self.sign})"
+            f"{self.forward_uncertainty_deg:.2f}° ({basis})"
         )
 
 
@@ -358,3 +363,126 @@ def auto_mounting(
     levelled = apply_mounting(log, level_axes(log))
     moving = estimate(levelled, settings).estimates["moving"].to_numpy()
     return estimate_mounting(log, moving == 0, mounting)
+
+
+def mounting_from_speed(
+    log: SensorLog,
+    speed_t: NDArray[np.float64],
+    speed: NDArray[np.float64],
+    settings: MountingSettings | None = None,
+    *,
+    what: str = "the reference speed",
+) -> MountingEstimate:
+    """The mounting from a speed the vehicle measured itself (wheel odometry, CAN): the sensed
+    force is fitted, per log axis, as
+
+        f = G + v̇ F + V ω L,
+
+    ``settings.window_s`` means of the force, the speed and its derivative, with ω the rate about
+    the mean gravity direction. Down is −G, forward the part of F across it, and L, the lateral
+    axis, must agree with down × forward (an independent check of forward's sign: a turn pushes
+    the sensor outwards whatever its accelerations did).
+
+    Parameters
+    ----------
+    log : SensorLog
+        In any axes.
+    speed_t, speed : ndarray
+        The speed's times (s, the log's clock) and values (m/s, forwards positive).
+    settings : MountingSettings, optional
+        ``window_s``, ``systematic`` and ``max_uncertainty`` apply.
+    what : str
+        The speed's name, for the messages.
+
+    Raises
+    ------
+    FuzzynavError
+        The speed barely changes or turns, the fitted forward or lateral response is too weak
+        (below half its expected size), the lateral axis contradicts forward, or the result is
+        uncertain beyond ``max_uncertainty``; the message says which and to give --mounting.
+    """
+    from fuzzynav.estimator.attitude import moving_average
+
+    settings = settings or MountingSettings()
+    source = log.metadata.source or "log"
+    fix = "give --mounting (an axis mapping or three angles)"
+    t = log.t
+    length = max(1, round(settings.window_s * log.metadata.rate_hz))
+    force = moving_average(log.acc, length)
+    inside = (t >= speed_t[0]) & (t <= speed_t[-1])
+    v = moving_average(np.interp(t, speed_t, speed), length)
+    accel = np.gradient(v, t)
+    down = -_unit(force[inside].mean(axis=0))
+    for _ in range(2):  # ω about the current down, then down from the fit
+        turn = v * (moving_average(log.gyr, length) @ down)
+        signal = max(np.std(accel[inside]), np.std(turn[inside]))
+        if signal * np.sqrt(inside.sum() / length) < 1.0:
+            raise FuzzynavError(
+                f"{source}: {what} barely changes and the vehicle barely turns "
+                f"({signal:.3f} m/s² 1σ): the sensed force follows it too weakly to find "
+                f"forward; {fix}"
+            )
+        design = np.column_stack([np.ones(len(t)), accel, turn])[inside]
+        coef, *_ = np.linalg.lstsq(design, force[inside], rcond=None)
+        down = -_unit(coef[0])
+    residual = force[inside] - design @ coef
+    effective = inside.sum() / length  # window means are correlated over a window
+    covariance = np.linalg.pinv(design.T @ design)
+    noise = residual.var(axis=0).mean() * inside.sum() / effective
+    # forward as an angle about down, from F directly and from L (90° to its right)
+    e1 = _unit(np.cross(np.cross(down, np.eye(3)[int(np.argmin(np.abs(down)))]), down))
+    e2 = np.cross(down, e1)
+    cues = []
+    for k, offset, name in ((1, 0.0, "accelerations"), (2, 0.5 * np.pi, "turns")):
+        size = float(np.hypot(coef[k] @ e1, coef[k] @ e2))
+        sigma = float(np.sqrt(noise * covariance[k, k])) / max(size, 1e-9)
+        if size >= 0.5 and sigma < np.radians(30.0):
+            angle = float(np.arctan2(coef[k] @ e2, coef[k] @ e1)) - offset
+            cues.append((angle, sigma, name, size))
+    if not cues:
+        raise FuzzynavError(
+            f"{source}: the sensed force follows {what} too weakly in its changes and its turns "
+            f"to find forward; {fix}"
+        )
+    if len(cues) == 2:
+        (a1, s1, *_), (a2, s2, *_) = cues
+        gap = float(np.remainder(a2 - a1 + np.pi, 2 * np.pi) - np.pi)
+        if abs(gap) > 3.0 * np.hypot(s1, s2) + 3.0 * settings.systematic:
+            raise FuzzynavError(
+                f"{source}: {what}'s accelerations and the force in its turns put forward "
+                f"{np.degrees(abs(gap)):.0f}° apart; {fix}"
+            )
+        w1, w2 = 1.0 / s1**2, 1.0 / s2**2
+        angle = a1 + gap * w2 / (w1 + w2)
+        forward_sigma = 1.0 / np.sqrt(w1 + w2)
+    else:
+        angle, forward_sigma = cues[0][0], cues[0][1]
+    forward = np.cos(angle) * e1 + np.sin(angle) * e2
+    right = np.cross(down, forward)
+    down_sigma = np.sqrt(noise * covariance[0, 0]) / np.linalg.norm(coef[0])
+    forward_sigma = float(np.degrees(np.hypot(forward_sigma, settings.systematic)))
+    down_sigma = float(np.degrees(np.hypot(down_sigma, settings.systematic)))
+    worst = max(down_sigma, forward_sigma)
+    if np.radians(worst) > settings.max_uncertainty:
+        raise FuzzynavError(
+            f"{source}: the mounting from {what} is uncertain by {worst:.1f}° (1σ; "
+            f"{np.degrees(settings.max_uncertainty):g}° allowed); {fix}"
+        )
+    basis = " and ".join(
+        f"its {name} ({np.degrees(sigma):.1f}° 1σ, gain {size:.2f})"
+        for _, sigma, name, size in cues
+    )
+    forward = np.cross(right, down)
+    c_bs = np.stack([forward, right, down])
+    from fuzzynav.rotations import euler_from_dcm
+
+    roll, pitch, yaw = (float(np.degrees(a)) for a in euler_from_dcm(c_bs))
+    return MountingEstimate(
+        c_bs=c_bs,
+        angles_deg=(roll, pitch, yaw),
+        down_uncertainty_deg=down_sigma,
+        forward_uncertainty_deg=forward_sigma,
+        stops=0,
+        events=0,
+        sign=f"{what}: {basis}",
+    )

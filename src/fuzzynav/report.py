@@ -247,6 +247,16 @@ def write_report(
             s["east_ref"], s["north_ref"], color=_COLORS["reference"], lw=1.5, label="reference"
         )
         extent = np.concatenate([s["east_ref"], s["north_ref"]])
+        if evaluation.odometry is not None:
+            odo = evaluation.odometry
+            ax.plot(
+                odo["east"],
+                odo["north"],
+                color=_COLORS["reference"],
+                lw=1.0,
+                ls="--",
+                label="the vehicle's odometry (rotated onto the reference)",
+            )
     elif truth is not None:
         ax.plot(truth["east"], truth["north"], color=_COLORS["truth"], lw=1.5, label="truth")
         extent = np.concatenate([truth["east"], truth["north"]])

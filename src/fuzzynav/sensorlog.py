@@ -74,7 +74,10 @@ class SensorLog:
     optionally, ``mag_x mag_y mag_z`` (s, m/s², rad/s, µT); ``reference`` holds ``t`` and
     ``lat lon`` and/or ``north east`` and optionally ``alt speed course`` (s, deg, m, m/s, rad);
     ``speed_reference`` (optional) holds ``t speed`` (s, m/s) from a better speed source than the
-    GNSS, such as a vehicle's CAN bus, used for stops and speed in evaluation.
+    GNSS, such as a vehicle's CAN bus, used for stops and speed in evaluation; ``odometry``
+    (optional) holds ``t north east`` (s, m) of a track the vehicle measured itself (wheel
+    odometry) in its own frame, which need not point north: the report rotates it onto the
+    reference.
     Build it with :meth:`from_frames` or :meth:`from_arrays`, or read files with
     :func:`fuzzynav.read_log`: those validate the tables (the constructor itself does not).
     """
@@ -83,6 +86,7 @@ class SensorLog:
     metadata: LogMetadata
     reference: pd.DataFrame | None = None
     speed_reference: pd.DataFrame | None = None
+    odometry: pd.DataFrame | None = None
 
     @classmethod
     def from_frames(

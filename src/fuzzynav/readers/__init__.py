@@ -2,7 +2,8 @@
 
 Formats: ``canonical`` (DESIGN.md's tables, :func:`fuzzynav.read_log`), ``sensorlog`` (the iOS
 SensorLog app's CSV export, optionally with a CAN-bus file for speed), ``generic`` (any CSV with a
-small TOML mapping of columns, units and axes).
+small TOML mapping of columns, units and axes), ``rosbag`` (ROS 1 and ROS 2 bags, with the
+``[ros]`` extra).
 """
 
 from __future__ import annotations
@@ -11,20 +12,32 @@ import os
 from pathlib import Path
 
 from fuzzynav.errors import FuzzynavError
+from fuzzynav.readers.rosbag import Topics
 from fuzzynav.sensorlog import SensorLog
 
-FORMATS = ("auto", "canonical", "sensorlog", "generic")
+__all__ = ["FORMATS", "Topics", "detect_format", "read"]
+
+FORMATS = ("auto", "canonical", "sensorlog", "generic", "rosbag")
 
 
 def detect_format(path: Path) -> str:
-    """Guess a log's format from its header."""
-    if path.is_dir() or path.suffix.lower() == ".parquet":
+    """Guess a log's format from its name and its first bytes."""
+    from fuzzynav.readers.rosbag import SUFFIXES
+
+    if path.is_dir():
+        return "rosbag" if (path / "metadata.yaml").is_file() else "canonical"
+    if path.suffix.lower() == ".parquet":
         return "canonical"
+    if path.suffix.lower() in SUFFIXES:
+        return "rosbag"
     try:
-        with path.open(encoding="utf-8", errors="replace") as handle:
-            header = handle.readline()
+        with path.open("rb") as handle:
+            start = handle.read(4096)
     except OSError as exc:
         raise FuzzynavError(f"{path}: cannot be read ({exc.strerror})") from None
+    if start.startswith(b"#ROSBAG"):
+        return "rosbag"
+    header = start.decode("utf-8", errors="replace").splitlines()[0] if start else ""
     if "accelerometerAcceleration" in header and "loggingTime" in header:
         return "sensorlog"
     return "canonical"
@@ -38,6 +51,7 @@ def read(
     can: str | os.PathLike[str] | None = None,
     mapping: str | os.PathLike[str] | None = None,
     mounting: str | None = None,
+    topics: Topics | None = None,
 ) -> SensorLog:
     """Read a log in any supported format, with the mounting applied.
 
@@ -54,8 +68,11 @@ def read(
         The TOML column mapping (``generic``).
     mounting : str, optional
         Sensor axes → body FRD, ``"x=-z,y=y,z=x"`` or ``"roll,pitch,yaw"`` (deg). For
-        ``sensorlog`` it replaces the reader's phone mounting; for the others it is applied after
-        reading.
+        ``sensorlog`` it replaces the reader's phone mounting, for ``rosbag`` the bag's transform
+        or estimate (applied to the IMU's axes after REP-103 → FRD); for the others it is applied
+        after reading.
+    topics : Topics, optional
+        ROS topics to read instead of the automatic choice (``rosbag``).
     """
     from fuzzynav.mounting import apply_mounting, parse_mounting
 
@@ -64,6 +81,10 @@ def read(
         raise FuzzynavError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
     if fmt == "auto":
         fmt = "generic" if mapping is not None else detect_format(path)
+    if fmt == "rosbag":
+        from fuzzynav.readers.rosbag import read_rosbag
+
+        return read_rosbag(path, topics=topics, mounting=mounting)
     if fmt == "sensorlog":
         from fuzzynav.readers.ios_sensorlog import read_sensorlog
 
