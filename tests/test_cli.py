@@ -41,7 +41,14 @@ def test_simulate_writes_the_five_files(tmp_path, capsys) -> None:
     status = main(["-q", "simulate", "--scenario", "paper", "--seed", "1", "--out", str(out)])
     assert status == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["imu.csv", "log.toml", "reference.csv", "scenario.toml", "truth.csv"]
+    assert names == [
+        ".fuzzynav-run",  # marks the directory as one run's, for --overwrite
+        "imu.csv",
+        "log.toml",
+        "reference.csv",
+        "scenario.toml",
+        "truth.csv",
+    ]
     imu = pd.read_csv(out / "imu.csv")
     assert list(imu.columns) == [
         "t",

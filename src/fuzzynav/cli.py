@@ -81,6 +81,14 @@ def _add_simulation_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_overwrite_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a previous run's --out directory (otherwise an existing one is refused)",
+    )
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fuzzynav",
@@ -136,6 +144,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="write the segment table as TOML to FILE (a start for your own) and stop",
     )
     sim.add_argument("--out", type=Path, help="output directory")
+    _add_overwrite_option(sim)
     sim.set_defaults(handler=_cmd_simulate, parser=sim)
 
     scen = commands.add_parser(
@@ -231,6 +240,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--calibration", type=Path, help="calibration TOML from 'fuzzynav calibrate'")
     run.add_argument("--config", type=Path, help="settings TOML (see 'fuzzynav settings --dump')")
     run.add_argument("--out", type=Path, required=True, help="output directory")
+    _add_overwrite_option(run)
     add_full_rate_option(run)
     run.set_defaults(handler=_cmd_run)
 
@@ -257,6 +267,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--baseline", type=Path, help="baseline.csv to score beside it")
     ev.add_argument("--out", type=Path, help="directory to write metrics.json and errors.csv to")
+    _add_overwrite_option(ev)
     ev.set_defaults(handler=_cmd_evaluate)
 
     st = commands.add_parser(
@@ -281,7 +292,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         default=Path("fuzzynav-demo"),
-        help="output directory (default ./fuzzynav-demo)",
+        help="output directory (default ./fuzzynav-demo; a previous demo there is replaced)",
     )
     add_full_rate_option(demo)
     demo.set_defaults(handler=_cmd_demo)
@@ -316,10 +327,14 @@ def _cmd_simulate(args: argparse.Namespace, console: Console) -> int:
         vibration=not args.no_vibration,
         disturbances=not args.no_disturbances,
     )
+    from fuzzynav.outdir import check_output_directory, final_paths, output_directory
+
+    check_output_directory(args.out, args.overwrite)
     console.expect(4)
     drive = simulate(scenario, settings, progress=lambda s: console.progress(f"simulating {s}"))
     console.progress(f"writing {args.out}")
-    files = drive.write(args.out)
+    with output_directory(args.out, overwrite=args.overwrite, command="simulate") as staging:
+        files = final_paths(staging, args.out, drive.write(staging))
     console.result(_drive_summary(drive))
     console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
@@ -372,40 +387,46 @@ def _cmd_check(args: argparse.Namespace, console: Console) -> int:
 
 def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import calibrate, estimate
+    from fuzzynav.evaluation import evaluate
+    from fuzzynav.outdir import check_output_directory, final_paths, output_directory
     from fuzzynav.scoring import score, stop_scores
     from fuzzynav.sim import SimulationSettings, simulate
 
-    out = args.out
+    check_output_directory(args.out, overwrite=True)  # a previous demo is replaced
     console.expect(5)
     drives = {}
     for name, seed in (("calibration", 2), ("paper", 1)):
         console.progress(f"simulating the {name} drive (sensor seed 0, run seed {seed})")
         drives[name] = simulate(name, SimulationSettings(seed=seed, sensor_seed=0))
-        drives[name].write(out / name)
     console.progress("calibrating on the calibration drive")
     cal_drive = drives["calibration"]
     calibration = calibrate(cal_drive.log, stopped=cal_drive.truth["moving"].to_numpy() == 0)
-    calibration.save(out / "calibration.toml")
     console.progress("estimating the paper drive (fused and gyro-only baseline)")
     drive = drives["paper"]
     result = estimate(drive.log, calibration=calibration)
-    result.write(out / "paper" / "estimates")
-    from fuzzynav.evaluation import evaluate
-
     evaluation = evaluate(result.estimates, drive.log, baseline=result.baseline)
     rate = None if args.full_rate else 1.0
     fused = score(result.estimates, drive.truth, rate_hz=rate)
     base = score(result.baseline, drive.truth, rate_hz=rate)
-    report = _report(
-        out,
-        drive.log,
-        result,
-        evaluation,
-        drive.truth,
-        "fuzzynav demo: the paper's drive, simulated (mt9 grade)",
-        console,
-        (fused, base, _at(args.full_rate, drive.log)),
-    )
+    with output_directory(args.out, overwrite=True, command="demo") as out:
+        for name, simulated in drives.items():
+            simulated.write(out / name)
+        calibration.save(out / "calibration.toml")
+        result.write(out / "paper" / "estimates")
+        report = _report(
+            out,
+            drive.log,
+            result,
+            evaluation,
+            drive.truth,
+            "fuzzynav demo: the paper's drive, simulated (mt9 grade)",
+            console,
+            (fused, base, _at(args.full_rate, drive.log)),
+        )
+        _write_metrics(
+            out, evaluation, fused, base, _at(args.full_rate, drive.log), result.integrity
+        )
+        report = final_paths(out, args.out, report)
     t = drive.truth["t"].to_numpy()
     stops = stop_scores(
         t, drive.truth["moving"].to_numpy() == 0, result.estimates["moving"].to_numpy() == 0
@@ -434,10 +455,9 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     )
     for note in result.notes:
         console.result(f"note: {note}")
-    _write_metrics(out, evaluation, fused, base, _at(args.full_rate, drive.log), result.integrity)
     console.result(
         f"wrote the drives, calibration.toml, the estimates, metrics.json and errors.csv "
-        f"under {out}"
+        f"under {args.out}"
     )
     if report:
         console.result(f"report: {report[0]}")
@@ -517,7 +537,9 @@ def _metrics_table(evaluation) -> list[str]:
 def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import Calibration, estimate
     from fuzzynav.evaluation import evaluate
+    from fuzzynav.outdir import check_output_directory, final_paths, output_directory
 
+    check_output_directory(args.out, args.overwrite)
     console.expect(3 + (args.mounting == "auto"))
     console.progress(f"reading {args.log}")
     log, _ = _read(args, console)
@@ -534,7 +556,6 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
     )
     result = estimate(log, settings, calibration=calibration)
-    files = result.write(args.out)
     for note in result.notes:
         console.result(f"note: {note}")
     rejected = int((result.stops["rejected_because"] != "").sum())
@@ -569,12 +590,15 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         )
     else:
         fused = base = None
-    files += _write_metrics(
-        args.out, evaluation, fused, base, _at(args.full_rate, log), result.integrity
-    )
     scores = None if fused is None else (fused, base, _at(args.full_rate, log))
     title = f"fuzzynav run: {args.log}"
-    files += _report(args.out, log, result, evaluation, truth, title, console, scores)
+    with output_directory(args.out, overwrite=args.overwrite, command="run") as out:
+        files = result.write(out)
+        files += _write_metrics(
+            out, evaluation, fused, base, _at(args.full_rate, log), result.integrity
+        )
+        files += _report(out, log, result, evaluation, truth, title, console, scores)
+        files = final_paths(out, args.out, files)
     console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
 
@@ -692,6 +716,11 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.tables import read_table
     from fuzzynav.validation import require_columns, require_numeric_finite
 
+    if args.out is not None:
+        from fuzzynav.outdir import check_output_directory
+
+        check_output_directory(args.out, args.overwrite)
+
     def table(path: Path) -> pd.DataFrame:
         frame, origin = read_table(path)
         require_columns(frame, list(ESTIMATE_COLUMNS), origin, what="estimates")
@@ -724,8 +753,10 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
     for line in _metrics_table(evaluation):
         console.result(line)
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        files = _write_metrics(args.out, evaluation, None, None, "")
+        from fuzzynav.outdir import final_paths, output_directory
+
+        with output_directory(args.out, overwrite=args.overwrite, command="evaluate") as out:
+            files = final_paths(out, args.out, _write_metrics(out, evaluation, None, None, ""))
         console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
 

@@ -36,6 +36,14 @@ _UNIT_COLUMNS = {"acc": ACC_COLUMNS, "gyr": GYR_COLUMNS, "mag": MAG_COLUMNS}
 
 #: Float format of written CSV files: 10 significant digits, enough for t up to 10⁵ s at 10 µs.
 CSV_FLOAT_FORMAT = "%.10g"
+#: Times keep 1 µs whatever their size: a Unix epoch (1.7e9 s) needs 16 digits.
+CSV_TIME_FORMAT = "%.6f"
+
+
+def is_time_column(name: object) -> bool:
+    """``t``, ``t_start``, ``t_s``...: the columns written with :data:`CSV_TIME_FORMAT`."""
+    return str(name) == "t" or str(name).startswith("t_")
+
 
 _METADATA_FILE = "log.toml"
 
@@ -94,12 +102,18 @@ def write_table(frame: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
             np.savetxt(
                 tmp,
                 frame.to_numpy(dtype=float),
-                fmt=CSV_FLOAT_FORMAT,
+                fmt=[CSV_TIME_FORMAT if is_time_column(c) else CSV_FLOAT_FORMAT for c in frame],
                 delimiter=",",
                 header=",".join(map(str, frame.columns)),
                 comments="",
             )
         else:
+            frame = frame.copy()
+            for column in [c for c in frame.columns if is_time_column(c)]:
+                if pd.api.types.is_float_dtype(frame[column]):
+                    frame[column] = [
+                        "" if v != v else CSV_TIME_FORMAT % v for v in frame[column].to_numpy()
+                    ]
             frame.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
     return path
 

@@ -103,7 +103,7 @@ class Result:
     stops : pandas.DataFrame
         One row per detected stop: times, static tilt and heading, field, error rates, notes.
     diagnostics : pandas.DataFrame
-        Per sample: AJx/AJy/AJz (m/s²), forward jerk (m/s³), each rule's firing strength, the
+        Per sample: t (s), AJx/AJy/AJz (m/s²), forward jerk (m/s³), each rule's firing strength, the
         Stop/Uncertainty/Move strengths, the Table 2 rule that decided, turning. Built on first
         access from ``diagnostic_columns``.
     notes : tuple of str
@@ -425,7 +425,7 @@ def estimate(
         baseline=baseline,
         stops=_stops_frame(solutions, rejected, t),
         diagnostic_columns=_diagnostics(
-            features, forward_jerk, fuzzy, decision, moving, turning, settings
+            t, features, forward_jerk, fuzzy, decision, moving, turning, settings
         ),
         notes=tuple(notes),
         settings=settings,
@@ -786,9 +786,10 @@ def _stops_frame(
 
 
 def _diagnostics(
-    features, forward_jerk, fuzzy, decision, moving, turning, settings
+    t, features, forward_jerk, fuzzy, decision, moving, turning, settings
 ) -> dict[str, NDArray]:
     columns = {
+        "t": t,
         "AJx": features.accumulated[:, 0],
         "AJy": features.accumulated[:, 1],
         "AJz": features.accumulated[:, 2],

@@ -1,0 +1,124 @@
+"""Outputs that lose nothing (issue 9, part 3): µs times, the umask, one run per --out."""
+
+from __future__ import annotations
+
+import os
+import stat
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fuzzynav import cli
+from fuzzynav.cli import main
+from fuzzynav.outdir import MARKER
+from fuzzynav.sim import SimulationSettings, simulate
+from fuzzynav.tables import read_table, write_log, write_table
+
+EPOCH = 1_700_000_000.0
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.integers(0, 10**12), min_size=1, max_size=20, unique=True))
+def test_times_round_trip_to_a_microsecond(tmp_path_factory, micros) -> None:
+    t = EPOCH + np.sort(np.array(micros)) * 1e-6
+    path = tmp_path_factory.mktemp("t") / "times.csv"
+    write_table(pd.DataFrame({"t": t, "x": np.arange(len(t)) / 3.0}), path)
+    back, _ = read_table(path)
+    assert np.max(np.abs(back["t"].to_numpy() - t)) <= 1e-6
+    assert np.all(np.diff(back["t"].to_numpy()) > 0)
+
+
+@pytest.fixture(scope="module")
+def epoch_log(tmp_path_factory):
+    """A simulated drive on the Unix clock, as ROS bags and loggers stamp them."""
+    drive = simulate("paper", SimulationSettings(seed=1))
+    log = drive.log
+    imu = log.imu.assign(t=log.imu["t"] + EPOCH)
+    reference = log.reference.assign(t=log.reference["t"] + EPOCH)
+    directory = tmp_path_factory.mktemp("epoch") / "log"
+    write_log(type(log).from_frames(imu, reference=reference, metadata=log.metadata), directory)
+    return directory
+
+
+def test_run_then_evaluate_reads_back_its_own_epoch_estimates(epoch_log, tmp_path) -> None:
+    out = tmp_path / "run"
+    assert main(["-q", "run", str(epoch_log), "--out", str(out)]) == 0
+    estimates = pd.read_csv(out / "estimates.csv")
+    imu = pd.read_csv(epoch_log / "imu.csv")
+    np.testing.assert_allclose(estimates["t"], imu["t"], atol=1e-6, rtol=0)
+    assert estimates["t"].diff().iloc[1:].gt(0).all()
+    assert "t" in pd.read_csv(out / "diagnostics.csv", nrows=1).columns
+    scored = tmp_path / "scored"
+    status = main(
+        [
+            "-q",
+            "evaluate",
+            str(out / "estimates.csv"),
+            str(epoch_log / "reference.csv"),
+            "--baseline",
+            str(out / "baseline.csv"),
+            "--out",
+            str(scored),
+        ]
+    )
+    assert status == 0 and (scored / "metrics.json").is_file()
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o077])
+def test_files_follow_the_umask(tmp_path, mask) -> None:
+    old = os.umask(mask)
+    try:
+        out = tmp_path / "drive"
+        assert (
+            main(["-q", "simulate", "--scenario", "static", "--rate", "2", "--out", str(out)]) == 0
+        )
+    finally:
+        os.umask(old)
+    for path in [out, *out.iterdir()]:
+        mode = stat.S_IMODE(path.stat().st_mode)
+        full = 0o777 if path.is_dir() else 0o666
+        assert mode == full & ~mask, path
+
+
+def _simulate(out, *extra) -> int:
+    return main(
+        ["-q", "simulate", "--scenario", "static", "--rate", "2", "--out", str(out), *extra]
+    )
+
+
+def test_an_existing_out_is_refused_unless_overwrite(tmp_path, capsys) -> None:
+    out = tmp_path / "drive"
+    assert _simulate(out) == 0
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert _simulate(out) == cli.EXIT_INPUT_ERROR
+    assert "already holds files; give --overwrite" in capsys.readouterr().err
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    assert _simulate(out, "--overwrite", "--seed", "2") == 0
+    assert (out / MARKER).is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["drive"]  # no staging left
+
+
+def test_overwrite_never_replaces_a_directory_fuzzynav_did_not_write(tmp_path, capsys) -> None:
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    assert _simulate(mine, "--overwrite") == cli.EXIT_INPUT_ERROR
+    assert "fuzzynav did not write" in capsys.readouterr().err
+    assert (mine / "thesis.tex").read_text() == "precious"
+
+
+def test_a_run_stopped_half_way_leaves_the_previous_outputs(epoch_log, tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    assert main(["-q", "run", str(epoch_log), "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_report", interrupted)
+    assert main(["-q", "run", str(epoch_log), "--out", str(out), "--overwrite"]) == 130
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
