@@ -202,7 +202,7 @@ def _build_parser() -> argparse.ArgumentParser:
             "--format",
             default="auto",
             dest="fmt",
-            help="auto (default), canonical, sensorlog, generic, rosbag",
+            help="auto (default), canonical, sensorlog, generic, rosbag, comma2k19, nuance",
         )
         command.add_argument(
             "--reference", type=Path, help="reference table (canonical) or CAN CSV (sensorlog)"

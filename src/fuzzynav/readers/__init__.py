@@ -3,7 +3,8 @@
 Formats: ``canonical`` (DESIGN.md's tables, :func:`fuzzynav.read_log`), ``sensorlog`` (the iOS
 SensorLog app's CSV export, optionally with a CAN-bus file for speed), ``generic`` (any CSV with a
 small TOML mapping of columns, units and axes), ``rosbag`` (ROS 1 and ROS 2 bags, with the
-``[ros]`` extra).
+``[ros]`` extra), ``comma2k19`` (a comma2k19 segment folder of numpy arrays), ``nuance`` (the
+NUANCE car's IMU + GPS CSV export). docs/formats.md has what each reads and one command each.
 """
 
 from __future__ import annotations
@@ -17,15 +18,19 @@ from fuzzynav.sensorlog import SensorLog
 
 __all__ = ["FORMATS", "Topics", "detect_format", "read"]
 
-FORMATS = ("auto", "canonical", "sensorlog", "generic", "rosbag")
+FORMATS = ("auto", "canonical", "sensorlog", "generic", "rosbag", "comma2k19", "nuance")
 
 
 def detect_format(path: Path) -> str:
     """Guess a log's format from its name and its first bytes."""
+    from fuzzynav.readers.comma2k19 import segment_root
+    from fuzzynav.readers.nuance import looks_like_nuance
     from fuzzynav.readers.rosbag import SUFFIXES
 
     if path.is_dir():
-        return "rosbag" if (path / "metadata.yaml").is_file() else "canonical"
+        if (path / "metadata.yaml").is_file():
+            return "rosbag"
+        return "comma2k19" if segment_root(path) is not None else "canonical"
     if path.suffix.lower() == ".parquet":
         return "canonical"
     if path.suffix.lower() in SUFFIXES:
@@ -40,6 +45,8 @@ def detect_format(path: Path) -> str:
     header = start.decode("utf-8", errors="replace").splitlines()[0] if start else ""
     if "accelerometerAcceleration" in header and "loggingTime" in header:
         return "sensorlog"
+    if looks_like_nuance(header):
+        return "nuance"
     return "canonical"
 
 
@@ -85,7 +92,15 @@ def read(
         from fuzzynav.readers.rosbag import read_rosbag
 
         return read_rosbag(path, topics=topics, mounting=mounting)
-    if fmt == "sensorlog":
+    if fmt == "comma2k19":
+        from fuzzynav.readers.comma2k19 import read_comma2k19
+
+        log = read_comma2k19(path)
+    elif fmt == "nuance":
+        from fuzzynav.readers.nuance import read_nuance
+
+        log = read_nuance(path)
+    elif fmt == "sensorlog":
         from fuzzynav.readers.ios_sensorlog import read_sensorlog
 
         log = read_sensorlog(
