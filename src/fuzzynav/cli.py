@@ -81,6 +81,87 @@ def _add_simulation_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_log_options(command: argparse.ArgumentParser) -> None:
+    """The input options every command that reads a log shares (issue 9)."""
+    command.add_argument(
+        "log",
+        type=Path,
+        help="the log: canonical directory or imu.csv, a SensorLog CSV, or a CSV with --mapping",
+    )
+    command.add_argument(
+        "--format",
+        default="auto",
+        dest="fmt",
+        help="auto (default), canonical, sensorlog, generic, rosbag, comma2k19, nuance",
+    )
+    command.add_argument(
+        "--reference", type=Path, help="reference table (canonical) or CAN CSV (sensorlog)"
+    )
+    command.add_argument(
+        "--can", type=Path, help="the vehicle's CAN CSV (sensorlog): speed reference"
+    )
+    command.add_argument("--mapping", type=Path, help="column/unit/axis mapping TOML (generic)")
+    for kind, what in (
+        ("imu", "sensor_msgs/Imu"),
+        ("mag", "sensor_msgs/MagneticField"),
+        ("fix", "sensor_msgs/NavSatFix"),
+        ("odom", "nav_msgs/Odometry"),
+        ("twist", "geometry_msgs/TwistStamped"),
+    ):
+        command.add_argument(
+            f"--{kind}-topic",
+            metavar="TOPIC",
+            help=f"ROS bag: the {what} topic (default: the busiest of its type)",
+        )
+    command.add_argument(
+        "--mounting",
+        help="sensor axes to body FRD: 'x=-z,y=y,z=x', 'roll,pitch,yaw' (deg), or 'auto' "
+        "(estimated from the drive)",
+    )
+    command.add_argument(
+        "--acc-unit", help="accelerometer unit in the file (canonical, generic): m/s^2, g"
+    )
+    command.add_argument(
+        "--gyr-unit", help="gyro unit in the file (canonical, generic): rad/s, deg/s"
+    )
+    command.add_argument(
+        "--mag-unit",
+        help="magnetometer unit in the file (canonical, generic): uT, T, mT, nT, gauss, mG",
+    )
+    command.add_argument(
+        "--time-unit", help="time unit of a generic log's t: s, ms, us, ns, datetime"
+    )
+    command.add_argument(
+        "--max-gap",
+        type=float,
+        default=5.0,
+        metavar="PERIODS",
+        help="largest allowed time step in sample periods (default 5; 0 accepts any)",
+    )
+    command.add_argument(
+        "--trim",
+        type=_span,
+        metavar="START:END",
+        help="keep the samples from START to END seconds after the first (either may be empty)",
+    )
+    command.add_argument(
+        "--no-mag", action="store_true", help="leave the magnetometer out (a dead sensor)"
+    )
+
+
+def _span(text: str) -> tuple[float, float]:
+    start, sep, end = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        span = (float(start) if start.strip() else 0.0, float(end) if end.strip() else float("inf"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not START:END in seconds") from None
+    if not span[0] < span[1] or span[0] < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: START must be ≥ 0 and below END")
+    return span
+
+
 def _add_overwrite_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--overwrite",
@@ -101,6 +182,19 @@ def _build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS
+    )
+    common.add_argument(
+        "--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS
+    )
+    add_parser = commands.add_parser
+
+    def command(name: str, **kwargs) -> argparse.ArgumentParser:
+        return add_parser(name, parents=[common], **kwargs)
+
+    commands.add_parser = command  # type: ignore[method-assign]
 
     sim = commands.add_parser(
         "simulate",
@@ -156,31 +250,12 @@ def _build_parser() -> argparse.ArgumentParser:
 
     check = commands.add_parser(
         "check",
-        help="validate a log and summarise it",
-        description="Read a canonical log (directory or imu.csv), validate it and summarise it.",
+        help="read and validate a log as run would, and summarise it",
+        description="Read a log exactly as 'fuzzynav run' reads it (any format, the same input "
+        "options), check it as the estimator would, and summarise it.",
     )
-    check.add_argument("log", type=Path, help="directory with imu.csv, or the IMU table itself")
-    check.add_argument(
-        "--reference", type=Path, help="reference table (default: reference.csv beside it)"
-    )
-    check.add_argument(
-        "--acc-unit", default="m/s^2", help="accelerometer unit in the file: m/s^2 (default) or g"
-    )
-    check.add_argument(
-        "--gyr-unit", default="rad/s", help="gyro unit in the file: rad/s (default) or deg/s"
-    )
-    check.add_argument(
-        "--mag-unit",
-        default="uT",
-        help="magnetometer unit in the file: uT (default), gauss, mG, nT",
-    )
-    check.add_argument(
-        "--max-gap",
-        type=float,
-        default=5.0,
-        metavar="PERIODS",
-        help="largest allowed time step in sample periods (default 5)",
-    )
+    add_log_options(check)
+    check.add_argument("--config", type=Path, help="settings TOML (the estimator's own checks)")
     check.set_defaults(handler=_cmd_check)
 
     def add_full_rate_option(command: argparse.ArgumentParser) -> None:
@@ -189,44 +264,6 @@ def _build_parser() -> argparse.ArgumentParser:
             action="store_true",
             help="score against a simulated truth at every sample instead of at 1 Hz (the "
             "paper's DGPS rate)",
-        )
-
-    def add_log_options(command: argparse.ArgumentParser) -> None:
-        command.add_argument(
-            "log",
-            type=Path,
-            help="the log: canonical directory or imu.csv, "
-            "a SensorLog CSV, or a CSV with --mapping",
-        )
-        command.add_argument(
-            "--format",
-            default="auto",
-            dest="fmt",
-            help="auto (default), canonical, sensorlog, generic, rosbag, comma2k19, nuance",
-        )
-        command.add_argument(
-            "--reference", type=Path, help="reference table (canonical) or CAN CSV (sensorlog)"
-        )
-        command.add_argument(
-            "--can", type=Path, help="the vehicle's CAN CSV (sensorlog): speed reference"
-        )
-        command.add_argument("--mapping", type=Path, help="column/unit/axis mapping TOML (generic)")
-        for kind, what in (
-            ("imu", "sensor_msgs/Imu"),
-            ("mag", "sensor_msgs/MagneticField"),
-            ("fix", "sensor_msgs/NavSatFix"),
-            ("odom", "nav_msgs/Odometry"),
-            ("twist", "geometry_msgs/TwistStamped"),
-        ):
-            command.add_argument(
-                f"--{kind}-topic",
-                metavar="TOPIC",
-                help=f"ROS bag: the {what} topic (default: the busiest of its type)",
-            )
-        command.add_argument(
-            "--mounting",
-            help="sensor axes to body FRD: 'x=-z,y=y,z=x', 'roll,pitch,yaw' (deg), or 'auto' "
-            "(estimated from the drive)",
         )
 
     run = commands.add_parser(
@@ -371,17 +408,13 @@ def _cmd_scenarios(args: argparse.Namespace, console: Console) -> int:
 
 
 def _cmd_check(args: argparse.Namespace, console: Console) -> int:
-    from fuzzynav.tables import read_log
+    from fuzzynav.estimator import check_estimable
 
-    log = read_log(
-        args.log,
-        reference=args.reference,
-        acc_unit=args.acc_unit,
-        gyr_unit=args.gyr_unit,
-        mag_unit=args.mag_unit,
-        max_gap_periods=args.max_gap,
-    )
+    log, _ = _read(args, console)
+    check_estimable(log, _settings(args.config))
     console.result(f"{args.log}: OK: {log!r}")
+    if log.metadata.description:
+        console.result(f"read: {log.metadata.description}")
     return 0
 
 
@@ -487,6 +520,15 @@ def _read(args: argparse.Namespace, console: Console):
         mapping=args.mapping,
         mounting=None if auto else args.mounting,
         topics=topics,
+        units={
+            "t": args.time_unit,
+            "acc": args.acc_unit,
+            "gyr": args.gyr_unit,
+            "mag": args.mag_unit,
+        },
+        max_gap_periods=args.max_gap if args.max_gap > 0 else None,
+        magnetometer=not args.no_mag,
+        trim=args.trim,
     )
     if auto:
         from fuzzynav.mounting import apply_mounting, auto_mounting

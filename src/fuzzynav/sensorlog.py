@@ -10,6 +10,7 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
+from fuzzynav.errors import LogFormatError
 from fuzzynav.validation import (
     DEFAULT_MAX_GAP_PERIODS,
     Origin,
@@ -101,9 +102,16 @@ class SensorLog:
         speed_origin: Origin | None = None,
         max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
         check_units: bool = True,
+        magnetometer: bool = True,
     ) -> SensorLog:
-        """Validate canonical tables and wrap them; ``metadata.rate_hz`` is taken from the data."""
+        """Validate canonical tables and wrap them; ``metadata.rate_hz`` is taken from the data.
+
+        ``magnetometer=False`` leaves the magnetometer columns out before they are checked (a
+        dead or unwanted sensor: ``--no-mag``).
+        """
         origin = origin or Origin("SensorLog.imu")
+        if not magnetometer:
+            imu = imu.drop(columns=[c for c in MAG_COLUMNS if c in imu.columns])
         imu = validate_imu_frame(
             imu, origin, max_gap_periods=max_gap_periods, check_units=check_units
         )
@@ -179,6 +187,32 @@ class SensorLog:
         """Time from the first to the last sample (s)."""
         t = self.t
         return float(t[-1] - t[0])
+
+    def between(self, start: float, end: float) -> SensorLog:
+        """The samples from ``start`` to ``end`` seconds after the first one (``--trim``), with
+        the reference tables cut to the same span."""
+        t0 = float(self.t[0])
+        keep = (self.imu["t"] >= t0 + start) & (self.imu["t"] <= t0 + end)
+        if keep.sum() < 2:
+            raise LogFormatError(
+                f"{self.metadata.source or 'log'}: --trim {start:g}:{end:g} keeps "
+                f"{int(keep.sum())} samples of a {self.duration:.1f}-s log"
+            )
+        lo, hi = t0 + start, t0 + end
+
+        def cut(frame: pd.DataFrame | None) -> pd.DataFrame | None:
+            if frame is None:
+                return None
+            inside = frame[(frame["t"] >= lo) & (frame["t"] <= hi)].reset_index(drop=True)
+            return inside if len(inside) else None
+
+        return replace(
+            self,
+            imu=self.imu[keep].reset_index(drop=True),
+            reference=cut(self.reference),
+            speed_reference=cut(self.speed_reference),
+            odometry=cut(self.odometry),
+        )
 
     def __len__(self) -> int:
         return len(self.imu)

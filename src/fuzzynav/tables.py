@@ -11,7 +11,7 @@ import datetime as _dt
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,9 +30,20 @@ from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
 UNIT_FACTORS: Mapping[str, Mapping[str, float]] = {
     "acc": {"m/s^2": 1.0, "m/s2": 1.0, "g": 9.80665},
     "gyr": {"rad/s": 1.0, "deg/s": math.pi / 180.0},
-    "mag": {"uT": 1.0, "µT": 1.0, "gauss": 100.0, "G": 100.0, "mG": 0.1, "nT": 1e-3},
+    "mag": {
+        "uT": 1.0,
+        "µT": 1.0,
+        "T": 1e6,
+        "mT": 1e3,
+        "nT": 1e-3,
+        "gauss": 100.0,
+        "G": 100.0,
+        "mG": 0.1,
+    },
 }
 _UNIT_COLUMNS = {"acc": ACC_COLUMNS, "gyr": GYR_COLUMNS, "mag": MAG_COLUMNS}
+#: The units fuzzynav works and writes in.
+SI_UNITS = {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT"}
 
 #: Float format of written CSV files: 10 significant digits, enough for t up to 10⁵ s at 10 µs.
 CSV_FLOAT_FORMAT = "%.10g"
@@ -61,16 +72,96 @@ def read_table(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, Origin]:
             raise LogFormatError(f"{path}: not a readable Parquet file ({exc})") from None
     if path.stat().st_size == 0:
         raise LogFormatError(f"{path}: the file is empty; expected a CSV header line and samples")
+    layout = sniff_csv(path)
     try:
-        frame = pd.read_csv(path, skipinitialspace=True)
+        frame = pd.read_csv(
+            path,
+            sep=layout.sep,
+            skiprows=layout.skip,
+            header=None if layout.names else 0,
+            names=layout.names,
+            skipinitialspace=True,
+        )
     except pd.errors.EmptyDataError:
         raise LogFormatError(
             f"{path}: the file has no CSV content; expected a header line and samples"
         ) from None
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+    except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
         raise LogFormatError(f"{path}: not a readable CSV file ({_first_line(exc)})") from None
     frame.columns = [str(c).strip() for c in frame.columns]
-    return frame, Origin(str(path), first_line=2)
+    return frame, Origin(str(path), first_line=layout.first_line)
+
+
+@dataclass(frozen=True)
+class CsvLayout:
+    """How a text table is laid out: its separator, the lines before its data, and its header.
+
+    ``names`` is set when the header is a comment line (``% Time dt accelX ...``, as KITTI and
+    the Málaga dataset write it); ``first_line`` is the file line of the first data row.
+    """
+
+    sep: str
+    skip: int
+    names: list[str] | None
+    first_line: int
+
+
+#: Separators tried in order; whitespace is the fallback.
+_SEPARATORS = (",", ";", "\t", "|")
+_COMMENTS = ("#", "%", "//")
+
+
+def sniff_csv(path: Path, *, lines: int = 50) -> CsvLayout:
+    """The layout of a CSV, semicolon-, tab- or whitespace-separated file with optional comment
+    lines (``#``, ``%``, ``//``) before its header; a header that is itself the last comment line
+    is taken when the first line after the comments is numbers."""
+    try:
+        with path.open(encoding="utf-8-sig", errors="strict") as handle:
+            head = [line.rstrip("\r\n") for _, line in zip(range(lines), handle, strict=False)]
+    except UnicodeDecodeError:
+        return CsvLayout(",", 0, None, 2)  # let pandas say what it cannot read
+    comments = 0
+    while comments < len(head) and (
+        not head[comments].strip() or head[comments].lstrip().startswith(_COMMENTS)
+    ):
+        comments += 1
+    body = [line for line in head[comments:] if line.strip()]
+    if not body:
+        return CsvLayout(",", comments, None, comments + 2)
+    sep = _separator(body)
+    first = _split(body[0], sep)
+    numeric = all(_is_number(token) for token in first if token)
+    if numeric and comments:
+        header = head[comments - 1].lstrip()
+        for mark in _COMMENTS:
+            header = header.removeprefix(mark)
+        names = _split(header.strip(), sep if sep != "," or "," in header else r"\s+")
+        if len(names) == len(first):
+            return CsvLayout(sep, comments, names, comments + 1)
+    return CsvLayout(sep, comments, None, comments + 2)
+
+
+def _separator(body: list[str]) -> str:
+    """The separator the first line uses most (a ragged file keeps it, for pandas to report)."""
+    counts = [(body[0].count(sep), sep) for sep in _SEPARATORS]
+    count, sep = max(counts, key=lambda pair: pair[0])
+    return sep if count > 0 else r"\s+"
+
+
+def _split(line: str, sep: str) -> list[str]:
+    import re
+
+    if sep == r"\s+":
+        return line.split()
+    return [token.strip() for token in re.split(re.escape(sep), line)]
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
 
 
 def _parquet(path: Path, verb: str) -> Any:
@@ -156,11 +247,12 @@ def read_log(
     path: str | os.PathLike[str],
     *,
     reference: str | os.PathLike[str] | None = None,
-    acc_unit: str = "m/s^2",
-    gyr_unit: str = "rad/s",
-    mag_unit: str = "uT",
+    acc_unit: str | None = None,
+    gyr_unit: str | None = None,
+    mag_unit: str | None = None,
     max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
     check_units: bool = True,
+    magnetometer: bool = True,
 ) -> SensorLog:
     """Read a canonical log: a directory with ``imu.csv`` (or ``.parquet``), or the file itself.
 
@@ -171,13 +263,16 @@ def read_log(
         ``log.toml``), or the IMU table file.
     reference : path-like, optional
         Reference table; by default ``reference.csv``/``.parquet`` beside the IMU table if present.
-    acc_unit, gyr_unit, mag_unit : str
-        Units of the file's sensor columns, converted to SI on reading (see :data:`UNIT_FACTORS`).
+    acc_unit, gyr_unit, mag_unit : str, optional
+        Units of the file's sensor columns, converted to SI on reading (see :data:`UNIT_FACTORS`);
+        by default those of ``log.toml``'s ``[log.units]``, else SI.
     max_gap_periods : float or None
         Largest allowed time step in median sample periods; ``None`` accepts gaps.
     check_units : bool
         Reject an accelerometer plainly in g, a gyro plainly in deg/s or a magnetometer plainly in
-        gauss/nT (after conversion).
+        tesla, gauss or nT (after conversion).
+    magnetometer : bool
+        False leaves the magnetometer out (``--no-mag``).
 
     Returns
     -------
@@ -193,11 +288,14 @@ def read_log(
     directory = imu_path.parent
     ref_path = Path(reference) if reference is not None else _find(directory, "reference")
     frame, origin = read_table(imu_path)
-    frame = convert_units(frame, origin, acc_unit=acc_unit, gyr_unit=gyr_unit, mag_unit=mag_unit)
+    metadata, file_units = read_metadata(directory / _METADATA_FILE, default_source=str(imu_path))
+    given = {"acc": acc_unit, "gyr": gyr_unit, "mag": mag_unit}
+    units = {k: given[k] or file_units.get(k, SI_UNITS[k]) for k in SI_UNITS}
+    frame = convert_units(
+        frame, origin, acc_unit=units["acc"], gyr_unit=units["gyr"], mag_unit=units["mag"]
+    )
     ref_frame, ref_origin = read_table(ref_path) if ref_path is not None else (None, None)
-    metadata = read_metadata(directory / _METADATA_FILE, default_source=str(imu_path))
-    units = {"acc": acc_unit, "gyr": gyr_unit, "mag": mag_unit}
-    if units != {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT"}:
+    if units != SI_UNITS:
         metadata = replace(metadata, units=units)
     return SensorLog.from_frames(
         frame,
@@ -207,6 +305,7 @@ def read_log(
         reference_origin=ref_origin,
         max_gap_periods=max_gap_periods,
         check_units=check_units,
+        magnetometer=magnetometer,
     )
 
 
@@ -235,12 +334,17 @@ def write_log(log: SensorLog, directory: str | os.PathLike[str], *, fmt: str = "
 
 
 def metadata_to_dict(metadata: LogMetadata) -> dict[str, Any]:
-    """TOML-ready dictionary of :class:`LogMetadata` (units in key names)."""
+    """TOML-ready dictionary of :class:`LogMetadata` (units in key names).
+
+    ``units`` are those of the tables written beside it (SI, as fuzzynav writes them), which a
+    reader honours; ``source_units`` those the samples came in.
+    """
     out: dict[str, Any] = {
         "rate_hz": float(metadata.rate_hz),
         "source": metadata.source,
         "description": metadata.description,
-        "units": dict(metadata.units),
+        "units": dict(SI_UNITS),
+        "source_units": dict(metadata.units),
         "mounting_c_bs": [list(map(float, row)) for row in metadata.mounting],
     }
     if metadata.date is not None:
@@ -261,22 +365,31 @@ def write_metadata(metadata: LogMetadata, path: str | os.PathLike[str]) -> Path:
     return path
 
 
-def read_metadata(path: Path, *, default_source: str) -> LogMetadata:
-    """Read ``log.toml`` if it exists, else metadata naming ``default_source``."""
+def read_metadata(path: Path, *, default_source: str) -> tuple[LogMetadata, dict[str, str]]:
+    """Read ``log.toml`` if it exists, else metadata naming ``default_source``; with it the
+    units of the tables beside it (``[log.units]``, SI by default)."""
     if not path.is_file():
-        return LogMetadata(rate_hz=float("nan"), source=default_source)
+        return LogMetadata(rate_hz=float("nan"), source=default_source), dict(SI_UNITS)
     table = read_toml(path, "metadata file", LogFormatError).get("log", {})
+    file_units = table.get("units", {})
+    if not isinstance(file_units, dict) or any(
+        k not in SI_UNITS or v not in UNIT_FACTORS[k] for k, v in file_units.items()
+    ):
+        raise LogFormatError(
+            f"{path}: [log.units] {file_units!r}: give acc, gyr and mag units among "
+            + "; ".join(f"{k}: {', '.join(UNIT_FACTORS[k])}" for k in SI_UNITS)
+        )
     place = table.get("place")
     date = table.get("date")
     if isinstance(date, str):
         date = _dt.date.fromisoformat(date)
     mounting = table.get("mounting_c_bs")
     try:
-        return LogMetadata(
+        metadata = LogMetadata(
             rate_hz=float(table.get("rate_hz", float("nan"))),
             source=str(table.get("source", default_source)),
             description=str(table.get("description", "")),
-            units=dict(table.get("units", {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT"})),
+            units=dict(table.get("source_units", {**SI_UNITS, **file_units})),
             mounting=tuple(tuple(float(v) for v in row) for row in np.asarray(mounting, float))
             if mounting is not None
             else IDENTITY_MOUNTING,
@@ -285,3 +398,4 @@ def read_metadata(path: Path, *, default_source: str) -> LogMetadata:
         )
     except (TypeError, ValueError) as exc:
         raise LogFormatError(f"{path}: [log] table is malformed ({exc})") from None
+    return metadata, {**SI_UNITS, **file_units}

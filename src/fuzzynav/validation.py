@@ -26,6 +26,7 @@ _ACC_IN_G_RANGE = (0.7, 1.3)  # the same figure if the file is in g
 _GYR_REST_MAX = 0.2  # rad/s: no MEMS gyro has a bias this large (11 °/s)
 _GYR_P99_MAX = 6.0  # rad/s: a land vehicle never turns at 340 °/s
 _MAG_GAUSS_MAX = 2.0  # µT: a median field below this is a file in gauss (Earth: 0.25-0.65 G)
+_MAG_TESLA_MAX = 0.01  # µT: ... and below this one in tesla (Earth: 2.5e-5 to 6.5e-5 T)
 _MAG_NT_MIN = 20_000.0  # µT: a median field above this is a file in nT (Earth: 25,000-65,000 nT)
 
 
@@ -153,7 +154,7 @@ def check_imu_units(
     t: np.ndarray, acc: np.ndarray, gyr: np.ndarray, mag: np.ndarray | None, origin: Origin
 ) -> None:
     """Fail when the accelerometer is plainly in g, the gyro plainly in deg/s, or the magnetometer
-    plainly in gauss or nT (judged from magnitudes; see docs/data.md).
+    plainly in tesla, gauss or nT, or dead (judged from magnitudes; see docs/data.md).
 
     Parameters
     ----------
@@ -193,6 +194,14 @@ def check_imu_units(
         raise _looks_like(origin, GYR_COLUMNS, observed, "deg/s", "gyr_unit")
     if mag is not None:
         field = float(np.median(np.linalg.norm(mag, axis=1)))
+        if float(np.max(np.abs(mag))) == 0.0:
+            raise LogFormatError(
+                f"{origin.name}: columns {'/'.join(MAG_COLUMNS)}: the field is 0 on every "
+                "sample: a dead or absent magnetometer; leave it out (CLI: --no-mag)"
+            )
+        if field < _MAG_TESLA_MAX:
+            observed = f"median magnitude {field:.3g} (Earth: 25-65 µT)"
+            raise _looks_like(origin, MAG_COLUMNS, observed, "T", "mag_unit")
         if field < _MAG_GAUSS_MAX:
             observed = f"median magnitude {field:.3f} (Earth: 25-65 µT)"
             raise _looks_like(origin, MAG_COLUMNS, observed, "gauss", "mag_unit")

@@ -7,7 +7,7 @@ sample), :mod:`.baseline` (gyro only); :mod:`.estimate` runs them (the entry poi
 """
 
 from fuzzynav.estimator.calibration import Calibration, calibrate
-from fuzzynav.estimator.estimate import Result, estimate
+from fuzzynav.estimator.estimate import Result, check_estimable, estimate
 from fuzzynav.estimator.settings import EstimatorSettings
 
 __all__ = [
@@ -15,5 +15,6 @@ __all__ = [
     "EstimatorSettings",
     "Result",
     "calibrate",
+    "check_estimable",
     "estimate",
 ]

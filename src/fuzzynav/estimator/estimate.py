@@ -155,6 +155,30 @@ def estimates_frame(t, roll, pitch, yaw, speed, north, east, rating, moving) -> 
     )
 
 
+def check_estimable(log: SensorLog, settings: EstimatorSettings | None = None) -> None:
+    """What the estimator needs of a log beyond a valid table (``fuzzynav check`` runs it too).
+
+    Raises
+    ------
+    FuzzynavError
+        A log too slow (below ``min_rate_hz``) or shorter than the accumulation window.
+    """
+    settings = settings or EstimatorSettings()
+    rate = log.metadata.rate_hz
+    source = log.metadata.source or "log"
+    if rate < settings.min_rate_hz:
+        raise FuzzynavError(
+            f"{source}: {rate:.3g} Hz is below {settings.min_rate_hz:g} Hz; vehicle jerk (the "
+            f"fuzzy system's input) is not observable at this rate; record faster"
+        )
+    window_s = settings.features.window_length(rate) / rate
+    if log.duration < window_s:
+        raise FuzzynavError(
+            f"{source}: the log lasts {log.duration:.2f} s, shorter than the {window_s:g} s "
+            f"accumulation window (features.window_s)"
+        )
+
+
 def estimate(
     log: SensorLog,
     settings: EstimatorSettings | None = None,
@@ -183,20 +207,9 @@ def estimate(
         A log too slow (below ``min_rate_hz``) or shorter than the accumulation window.
     """
     settings = settings or EstimatorSettings()
+    check_estimable(log, settings)
     t, acc, gyr, mag = log.t, log.acc, log.gyr, log.mag
     rate = log.metadata.rate_hz
-    source = log.metadata.source or "log"
-    if rate < settings.min_rate_hz:
-        raise FuzzynavError(
-            f"{source}: {rate:.3g} Hz is below {settings.min_rate_hz:g} Hz; vehicle jerk (the "
-            f"fuzzy system's input) is not observable at this rate; record faster"
-        )
-    window_s = settings.features.window_length(rate) / rate
-    if log.duration < window_s:
-        raise FuzzynavError(
-            f"{source}: the log lasts {log.duration:.2f} s, shorter than the {window_s:g} s "
-            f"accumulation window (features.window_s)"
-        )
     notes: list[str] = []
     features = compute_features(t, acc, settings.features)
     scatter = rate_scatter(gyr, rate, settings.vibration.rate_smoothing_s)  # shared by both

@@ -15,6 +15,7 @@ from pathlib import Path
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.readers.rosbag import Topics
 from fuzzynav.sensorlog import SensorLog
+from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
 __all__ = ["FORMATS", "Topics", "detect_format", "read"]
 
@@ -27,6 +28,8 @@ def detect_format(path: Path) -> str:
     from fuzzynav.readers.nuance import looks_like_nuance
     from fuzzynav.readers.rosbag import SUFFIXES
 
+    if not path.exists():
+        raise FuzzynavError(f"{path}: no such file or directory")
     if path.is_dir():
         if (path / "metadata.yaml").is_file():
             return "rosbag"
@@ -59,16 +62,21 @@ def read(
     mapping: str | os.PathLike[str] | None = None,
     mounting: str | None = None,
     topics: Topics | None = None,
+    units: dict[str, str | None] | None = None,
+    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
+    magnetometer: bool = True,
+    trim: tuple[float, float] | None = None,
 ) -> SensorLog:
     """Read a log in any supported format, with the mounting applied.
 
     Parameters
     ----------
     path : path-like
-        The log (file or canonical directory).
-    fmt : {"auto", "canonical", "sensorlog", "generic"}
+        The log (file or directory).
+    fmt : str
+        One of :data:`FORMATS`; ``"auto"`` detects it (:func:`detect_format`).
     reference : path-like, optional
-        A canonical reference table (canonical logs), or a CAN file for ``sensorlog``.
+        A canonical reference table (canonical and generic logs), or a CAN file for ``sensorlog``.
     can : path-like, optional
         The vehicle's CAN-bus CSV (``sensorlog``): its speed becomes ``speed_reference``.
     mapping : path-like, optional
@@ -80,6 +88,15 @@ def read(
         after reading.
     topics : Topics, optional
         ROS topics to read instead of the automatic choice (``rosbag``).
+    units : dict, optional
+        ``t``, ``acc``, ``gyr``, ``mag`` units of the file's columns (canonical and generic logs;
+        the other formats fix their own units, and giving one is an error).
+    max_gap_periods : float or None
+        Largest time step allowed, in sample periods (None: any).
+    magnetometer : bool
+        False leaves the magnetometer out (a dead or unwanted sensor).
+    trim : (float, float), optional
+        Keep the samples from ``trim[0]`` to ``trim[1]`` seconds after the first.
     """
     from fuzzynav.mounting import apply_mounting, parse_mounting
 
@@ -88,23 +105,36 @@ def read(
         raise FuzzynavError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
     if fmt == "auto":
         fmt = "generic" if mapping is not None else detect_format(path)
+    units = {k: v for k, v in (units or {}).items() if v is not None}
+    if units and fmt not in ("canonical", "generic"):
+        option = f"--{next(iter(units))}-unit".replace("--t-", "--time-")
+        raise FuzzynavError(
+            f"{path}: {option} applies to canonical and generic logs; a {fmt} log's units are "
+            "fixed by its format"
+        )
+    if "t" in units and fmt == "canonical":
+        raise FuzzynavError(
+            f"{path}: --time-unit applies to generic logs (a canonical log's t is in seconds)"
+        )
+    checks = {"max_gap_periods": max_gap_periods, "magnetometer": magnetometer}
     if fmt == "rosbag":
         from fuzzynav.readers.rosbag import read_rosbag
 
-        return read_rosbag(path, topics=topics, mounting=mounting)
-    if fmt == "comma2k19":
+        log = read_rosbag(path, topics=topics, mounting=mounting, **checks)
+        mounting = None  # replaces the bag's transform or estimate rather than adding to it
+    elif fmt == "comma2k19":
         from fuzzynav.readers.comma2k19 import read_comma2k19
 
-        log = read_comma2k19(path)
+        log = read_comma2k19(path, **checks)
     elif fmt == "nuance":
         from fuzzynav.readers.nuance import read_nuance
 
-        log = read_nuance(path)
+        log = read_nuance(path, **checks)
     elif fmt == "sensorlog":
         from fuzzynav.readers.ios_sensorlog import read_sensorlog
 
         log = read_sensorlog(
-            path, can=can or reference, **({"mounting": mounting} if mounting else {})
+            path, can=can or reference, **({"mounting": mounting} if mounting else {}), **checks
         )
         mounting = None  # replaces the phone's default mounting rather than adding to it
     elif fmt == "generic":
@@ -112,11 +142,20 @@ def read(
 
         if mapping is None:
             raise FuzzynavError(f"{path}: the generic format needs a mapping file (--mapping)")
-        log = read_generic(path, mapping, reference=reference)
+        log = read_generic(path, mapping, reference=reference, units=units, **checks)
     else:
         from fuzzynav.tables import read_log
 
-        log = read_log(path, reference=reference)
+        log = read_log(
+            path,
+            reference=reference,
+            acc_unit=units.get("acc"),
+            gyr_unit=units.get("gyr"),
+            mag_unit=units.get("mag"),
+            **checks,
+        )
     if mounting is not None:
         log = apply_mounting(log, parse_mounting(mounting))
+    if trim is not None:
+        log = log.between(*trim)
     return log

@@ -25,6 +25,7 @@ import pandas as pd
 
 from fuzzynav.errors import LogFormatError
 from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
+from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
 
 #: Largest difference (rad) between the field's measured and modelled angle to gravity.
 MAX_DIP_ERROR = math.radians(20.0)
@@ -50,8 +51,14 @@ def _array(root: Path, *parts: str) -> np.ndarray:
         raise LogFormatError(f"{path}: not a numpy array ({exc})") from None
 
 
-def read_comma2k19(path: str | os.PathLike[str]) -> SensorLog:
-    """Read a comma2k19 segment into a :class:`SensorLog` (module docstring)."""
+def read_comma2k19(
+    path: str | os.PathLike[str],
+    *,
+    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
+    magnetometer: bool = True,
+) -> SensorLog:
+    """Read a comma2k19 segment into a :class:`SensorLog` (module docstring); ``max_gap_periods``
+    and ``magnetometer`` are :meth:`SensorLog.from_frames`'s."""
     from fuzzynav.geomagnetism import earth_field
 
     path = Path(path)
@@ -120,5 +127,11 @@ def read_comma2k19(path: str | os.PathLike[str]) -> SensorLog:
         description=", ".join(notes),
     )
     return SensorLog.from_frames(
-        frame, reference=reference, metadata=metadata, speed_reference=speed
+        frame,
+        reference=reference,
+        metadata=metadata,
+        speed_reference=speed,
+        origin=Origin(str(root / _IMU)),
+        max_gap_periods=max_gap_periods,
+        magnetometer=magnetometer,
     )

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.errors import LogFormatError
 from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
+from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
 IMU_STAMP = ("timestamp_sec_imu", "timestamp_nanosec_imu")
 GPS_STAMP = ("timestamp_sec_gps", "timestamp_nanosec_gps")
@@ -45,8 +46,14 @@ def looks_like_nuance(header: str) -> bool:
     return all(name in header for name in (*IMU_STAMP, *GPS_STAMP, "utm_easting"))
 
 
-def read_nuance(path: str | os.PathLike[str]) -> SensorLog:
-    """Read the NUANCE CSV into a :class:`SensorLog` (module docstring)."""
+def read_nuance(
+    path: str | os.PathLike[str],
+    *,
+    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
+    magnetometer: bool = True,
+) -> SensorLog:
+    """Read the NUANCE CSV into a :class:`SensorLog` (module docstring); ``max_gap_periods`` and
+    ``magnetometer`` are :meth:`SensorLog.from_frames`'s."""
     from fuzzynav.evaluation import reference_positions
     from fuzzynav.tables import read_table
     from fuzzynav.validation import require_columns, require_numeric_finite
@@ -116,7 +123,14 @@ def read_nuance(path: str | os.PathLike[str]) -> SensorLog:
             f"{lag:+.2f} s onto the IMU clock (the lag that fits its courses to the gyro heading)"
         ),
     )
-    return SensorLog.from_frames(out, reference=reference, metadata=metadata, origin=origin)
+    return SensorLog.from_frames(
+        out,
+        reference=reference,
+        metadata=metadata,
+        origin=origin,
+        max_gap_periods=max_gap_periods,
+        magnetometer=magnetometer,
+    )
 
 
 def gnss_lag_from_turns(
