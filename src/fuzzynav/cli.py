@@ -92,7 +92,8 @@ def add_log_options(command: argparse.ArgumentParser) -> None:
         "--format",
         default="auto",
         dest="fmt",
-        help="auto (default), canonical, sensorlog, generic, rosbag, comma2k19, nuance",
+        help="auto (default), canonical, sensorlog, generic, rosbag, comma2k19, nuance, kitti, "
+        "sensorlogger, phyphox",
     )
     command.add_argument(
         "--reference", type=Path, help="reference table (canonical) or CAN CSV (sensorlog)"
@@ -296,12 +297,23 @@ def _build_parser() -> argparse.ArgumentParser:
         "evaluate",
         help="score an estimates.csv against a reference",
         description="Score estimates (DESIGN.md's estimates.csv) against a canonical reference "
-        "table: heading vs course while moving, speed, final position, stops.",
+        "table, or against the reference of the log they came from (any format): heading vs "
+        "course while moving, speed, final position, stops.",
     )
     ev.add_argument("estimates", type=Path, help="estimates.csv")
     ev.add_argument(
-        "reference", type=Path, help="reference.csv (t, lat/lon or north/east, speed, course)"
+        "reference",
+        type=Path,
+        help="reference.csv (t, lat/lon or north/east, speed, course), or the log itself",
     )
+    ev.add_argument(
+        "--format",
+        default="auto",
+        dest="fmt",
+        help="the log's format when REFERENCE is a log (see 'fuzzynav run --help')",
+    )
+    ev.add_argument("--mapping", type=Path, help="the log's mapping TOML (generic)")
+    ev.add_argument("--can", type=Path, help="the log's CAN CSV (sensorlog)")
     ev.add_argument("--baseline", type=Path, help="baseline.csv to score beside it")
     ev.add_argument("--out", type=Path, help="directory to write metrics.json and errors.csv to")
     _add_overwrite_option(ev)
@@ -771,6 +783,10 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
 
     estimates = table(args.estimates)
     baseline = table(args.baseline) if args.baseline else None
+    source = _reference_log(args)
+    if source is not None:
+        evaluation = evaluate(estimates, source, baseline=baseline)
+        return _print_evaluation(args, console, evaluation)
     reference, origin = read_table(args.reference)
     n = len(estimates)
     # a stand-in IMU table carries the reference into the evaluation (only its clock is used)
@@ -791,7 +807,35 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
         check_units=False,
         max_gap_periods=None,
     )
-    evaluation = evaluate(estimates, log, baseline=baseline)
+    return _print_evaluation(args, console, evaluate(estimates, log, baseline=baseline))
+
+
+def _reference_log(args: argparse.Namespace):
+    """The log REFERENCE names, when it is one rather than a reference table."""
+    from fuzzynav.readers import detect_format, read
+
+    path = args.reference
+    if not path.exists():
+        return None  # read_table says what is missing
+    if args.fmt == "auto" and args.mapping is None:
+        if path.is_file() and path.suffix.lower() in (".csv", ".parquet", ".txt"):
+            from fuzzynav.tables import read_table
+
+            frame, _ = read_table(path)
+            columns = set(frame.columns)
+            if "t" in columns and ({"lat", "lon"} <= columns or {"north", "east"} <= columns):
+                return None  # a reference table
+        if detect_format(path) == "canonical" and path.is_file():
+            return None
+    log = read(path, fmt=args.fmt, mapping=args.mapping, can=args.can, max_gap_periods=None)
+    if log.reference is None:
+        from fuzzynav.errors import FuzzynavError
+
+        raise FuzzynavError(f"{path}: the log has no reference to evaluate against")
+    return log
+
+
+def _print_evaluation(args: argparse.Namespace, console: Console, evaluation) -> int:
     for line in _metrics_table(evaluation):
         console.result(line)
     if args.out is not None:

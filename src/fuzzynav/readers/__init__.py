@@ -4,7 +4,9 @@ Formats: ``canonical`` (DESIGN.md's tables, :func:`fuzzynav.read_log`), ``sensor
 SensorLog app's CSV export, optionally with a CAN-bus file for speed), ``generic`` (any CSV with a
 small TOML mapping of columns, units and axes), ``rosbag`` (ROS 1 and ROS 2 bags, with the
 ``[ros]`` extra), ``comma2k19`` (a comma2k19 segment folder of numpy arrays), ``nuance`` (the
-NUANCE car's IMU + GPS CSV export). docs/formats.md has what each reads and one command each.
+NUANCE car's IMU + GPS CSV export), ``kitti`` (a KITTI raw drive's OXTS folder),
+``sensorlogger`` and ``phyphox`` (phone logger exports, zip or folder). docs/formats.md has what
+each reads and one command each.
 """
 
 from __future__ import annotations
@@ -19,12 +21,41 @@ from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
 __all__ = ["FORMATS", "Topics", "detect_format", "read"]
 
-FORMATS = ("auto", "canonical", "sensorlog", "generic", "rosbag", "comma2k19", "nuance")
+FORMATS = (
+    "auto",
+    "canonical",
+    "sensorlog",
+    "generic",
+    "rosbag",
+    "comma2k19",
+    "nuance",
+    "kitti",
+    "sensorlogger",
+    "phyphox",
+)
+#: First bytes of formats fuzzynav knows but does not read, and what to do with them.
+UNSUPPORTED = (
+    (
+        b"ULog",
+        "a PX4 ULog file; convert it with pyulog's ulog2csv and read the sensor_combined "
+        "CSV with --mapping",
+    ),
+    (b"\x89HDF", "an HDF5 file; export its IMU datasets to CSV and read them with --mapping"),
+    (
+        b"SQLite format 3",
+        "an SQLite database; a ROS 2 bag is read from its folder with "
+        "metadata.yaml, a Sensor Logger export from its zip",
+    ),
+    (b"\x1f\x8b", "a gzip file; decompress it first"),
+    (b"BZh", "a bzip2 file; decompress it first"),
+)
 
 
 def detect_format(path: Path) -> str:
     """Guess a log's format from its name and its first bytes."""
+    from fuzzynav.readers.android import looks_like
     from fuzzynav.readers.comma2k19 import segment_root
+    from fuzzynav.readers.kitti import oxts_folder
     from fuzzynav.readers.nuance import looks_like_nuance
     from fuzzynav.readers.rosbag import SUFFIXES
 
@@ -33,7 +64,11 @@ def detect_format(path: Path) -> str:
     if path.is_dir():
         if (path / "metadata.yaml").is_file():
             return "rosbag"
-        return "comma2k19" if segment_root(path) is not None else "canonical"
+        if segment_root(path) is not None:
+            return "comma2k19"
+        if oxts_folder(path) is not None:
+            return "kitti"
+        return looks_like(path) or "canonical"
     if path.suffix.lower() == ".parquet":
         return "canonical"
     if path.suffix.lower() in SUFFIXES:
@@ -43,8 +78,24 @@ def detect_format(path: Path) -> str:
             start = handle.read(4096)
     except OSError as exc:
         raise FuzzynavError(f"{path}: cannot be read ({exc.strerror})") from None
-    if start.startswith(b"#ROSBAG"):
+    if start.startswith((b"#ROSBAG", b"\x89MCAP")):
         return "rosbag"
+    if start.startswith(b"PK\x03\x04"):
+        found = looks_like(path)
+        if found is None:
+            raise FuzzynavError(
+                f"{path}: a zip archive that is neither a Sensor Logger nor a phyphox export; "
+                "unzip it and give the log inside"
+            )
+        return found
+    for magic, what in UNSUPPORTED:
+        if start.startswith(magic):
+            raise FuzzynavError(f"{path}: {what}")
+    if b"\x00" in start:
+        raise FuzzynavError(
+            f"{path}: a binary file, not a text table; fuzzynav reads CSV, Parquet, ROS bags and "
+            "the formats of docs/formats.md"
+        )
     header = start.decode("utf-8", errors="replace").splitlines()[0] if start else ""
     if "accelerometerAcceleration" in header and "loggingTime" in header:
         return "sensorlog"
@@ -126,6 +177,16 @@ def read(
         from fuzzynav.readers.comma2k19 import read_comma2k19
 
         log = read_comma2k19(path, **checks)
+    elif fmt == "kitti":
+        from fuzzynav.readers.kitti import read_kitti
+
+        log = read_kitti(path, max_gap_periods=max_gap_periods)
+    elif fmt in ("sensorlogger", "phyphox"):
+        from fuzzynav.readers.android import read_phyphox, read_sensorlogger
+
+        reader = read_sensorlogger if fmt == "sensorlogger" else read_phyphox
+        log = reader(path, mounting=mounting, **checks)
+        mounting = None  # the phone's axes as the user gives them, not added to the default
     elif fmt == "nuance":
         from fuzzynav.readers.nuance import read_nuance
 
