@@ -8,8 +8,8 @@ import zipfile
 
 import numpy as np
 import pytest
-from formatfixtures import EPOCH, write_kitti, write_phyphox, write_sensorlogger
 
+from formatfixtures import EPOCH, write_kitti, write_phyphox, write_sensorlogger
 from fuzzynav.cli import EXIT_INPUT_ERROR, main
 from fuzzynav.errors import FuzzynavError, LogFormatError
 from fuzzynav.readers import detect_format, read
@@ -65,8 +65,9 @@ def test_an_ios_sensor_logger_export_has_its_sign_turned(tmp_path, log) -> None:
     with zipfile.ZipFile(archive) as source:
         files = {n: source.read(n).decode() for n in source.namelist()}
     flipped = tmp_path / "ios-flipped.zip"
-    import pandas as pd
     from io import StringIO
+
+    import pandas as pd
 
     total = pd.read_csv(StringIO(files["TotalAcceleration.csv"]))
     total[["x", "y", "z"]] *= -1.0  # iOS's inertial-force convention
