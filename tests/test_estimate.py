@@ -50,8 +50,23 @@ def test_every_true_stop_is_detected_and_no_false_stop(paper_run) -> None:
 def test_result_tables_have_canonical_columns_and_write(paper_run, tmp_path) -> None:
     _, result = paper_run
     columns = ["t", "roll", "pitch", "yaw", "speed", "north", "east", "rating", "moving"]
+    placement = ["qw", "qx", "qy", "qz", "lat", "lon"]  # the simulated reference is geodetic
     assert list(result.estimates.columns) == [*columns, "quality"]
+    assert list(result.placed.columns) == [*columns, "quality", *placement]  # estimates.csv
     assert list(result.baseline.columns) == columns
+    # the quaternion is the Euler angles' rotation
+    from fuzzynav.rotations import dcm_from_euler
+
+    est = result.placed.iloc[::500]
+    w, x, y, z = est[["qw", "qx", "qy", "qz"]].to_numpy().T
+    c = dcm_from_euler(est["roll"], est["pitch"], est["yaw"])
+    np.testing.assert_allclose(c[:, 1, 0], 2 * (x * y + w * z), atol=1e-12)
+    np.testing.assert_allclose(c[:, 2, 1], 2 * (y * z + w * x), atol=1e-12)
+    np.testing.assert_allclose(c[:, 0, 2], 2 * (x * z + w * y), atol=1e-12)
+    # lat/lon put the track's start where the reference is at the first sample
+    first = result.placed.iloc[0]
+    ref = paper_run[0].log.reference
+    assert first["lat"] == pytest.approx(np.interp(first["t"], ref["t"], ref["lat"]), abs=1e-7)
     rating = result.estimates["rating"].dropna()
     assert rating.between(0.05 - 1e-12, 0.95 + 1e-12).all()
     assert (result.estimates.loc[result.estimates["moving"] == 0, "speed"] == 0).all()

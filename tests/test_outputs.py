@@ -122,3 +122,27 @@ def test_a_run_stopped_half_way_leaves_the_previous_outputs(epoch_log, tmp_path,
     assert main(["-q", "run", str(epoch_log), "--out", str(out), "--overwrite"]) == 130
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_run_exports_the_track_for_map_tools(epoch_log, tmp_path) -> None:
+    import json
+    import xml.etree.ElementTree as ET
+
+    out = tmp_path / "run"
+    assert main(["-q", "run", str(epoch_log), "--out", str(out)]) == 0
+    estimates = pd.read_csv(out / "estimates.csv")
+    assert {"lat", "lon", "qw", "qx", "qy", "qz"} <= set(estimates.columns)
+    geo = json.loads((out / "track.geojson").read_text())
+    line = geo["features"][0]["geometry"]
+    assert line["type"] == "LineString"
+    assert line["coordinates"][0] == pytest.approx(
+        [estimates["lon"].iloc[0], estimates["lat"].iloc[0]], abs=1e-7
+    )
+    assert len(line["coordinates"]) == pytest.approx(estimates["t"].iloc[-1] - EPOCH, abs=2)
+    stops = [f for f in geo["features"] if f["properties"].get("kind") == "stop"]
+    assert len(stops) == 6
+    gpx = ET.parse(out / "track.gpx").getroot()
+    ns = {"g": "http://www.topografix.com/GPX/1/1"}
+    points = gpx.findall(".//g:trkpt", ns)
+    assert len(points) == len(line["coordinates"])
+    assert points[0].find("g:time", ns).text.startswith("2023-11-14T22:13:20")

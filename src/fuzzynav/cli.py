@@ -648,6 +648,12 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     title = f"fuzzynav run: {args.log}"
     with output_directory(args.out, overwrite=args.overwrite, command="run") as out:
         files = result.write(out)
+        if "lat" in result.placed:
+            from fuzzynav.trackexport import write_geojson, write_gpx
+
+            name = Path(args.log).name
+            files.append(write_geojson(result.placed, out / "track.geojson", name))
+            files.append(write_gpx(result.placed, out / "track.gpx", name))
         files += _write_metrics(
             out, evaluation, fused, base, _at(args.full_rate, log), result.integrity
         )

@@ -41,6 +41,17 @@ def dcm_from_euler(roll: ArrayLike, pitch: ArrayLike, yaw: ArrayLike) -> NDArray
     return c
 
 
+def quaternion_from_euler(roll: ArrayLike, pitch: ArrayLike, yaw: ArrayLike) -> NDArray[np.float64]:
+    """The unit quaternion ``(w, x, y, z)`` of :func:`dcm_from_euler`'s ``C_nb`` (Hamilton
+    convention, body to NED, ``w ≥ 0``), shape ``(..., 4)``."""
+    half = 0.5 * np.stack(np.broadcast_arrays(*(np.asarray(a, float) for a in (roll, pitch, yaw))))
+    (cf, ct, cp), (sf, st, sp) = np.cos(half), np.sin(half)
+    cc, ss, cs, sc = ct * cp, st * sp, ct * sp, st * cp
+    q = np.stack([cf * cc + sf * ss, sf * cc - cf * ss, cf * sc + sf * cs, cf * cs - sf * sc], -1)
+    q *= np.where(q[..., :1] < 0, -1.0, 1.0)
+    return q
+
+
 def euler_from_dcm(c_nb: ArrayLike) -> tuple[NDArray[np.float64], ...]:
     """ZYX Euler angles (roll, pitch, yaw) in rad from ``C_nb``; yaw wrapped to (-π, π]."""
     c = np.asarray(c_nb, float)

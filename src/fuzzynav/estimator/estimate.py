@@ -112,6 +112,10 @@ class Result:
     integrity : dict
         What the integrity checks found: rejected stops and drift rates, seconds flagged per
         ``quality`` bit, the fused vs gyro-only heading disagreement (:mod:`.integrity`).
+    reference : pandas.DataFrame or None
+        The log's reference, which places the track on the Earth (:attr:`placed`).
+    t0 : float
+        The first sample's time (s).
     """
 
     estimates: pd.DataFrame
@@ -121,6 +125,14 @@ class Result:
     notes: tuple[str, ...]
     settings: EstimatorSettings
     integrity: dict = field(default_factory=dict)
+    reference: pd.DataFrame | None = None
+    t0: float = 0.0
+
+    @functools.cached_property
+    def placed(self) -> pd.DataFrame:
+        """``estimates`` with the attitude quaternion and, when the reference is geodetic, the
+        track's latitude and longitude: what ``estimates.csv`` holds (:func:`with_placement`)."""
+        return with_placement(self.estimates, self.reference, self.t0)
 
     @functools.cached_property
     def diagnostics(self) -> pd.DataFrame:
@@ -131,7 +143,7 @@ class Result:
         """Write ``estimates.csv``, ``baseline.csv``, ``stops.csv``, ``diagnostics.csv``."""
         directory = Path(directory)
         return [
-            write_table(self.estimates, directory / "estimates.csv"),
+            write_table(self.placed, directory / "estimates.csv"),
             write_table(self.baseline, directory / "baseline.csv"),
             write_table(self.stops, directory / "stops.csv"),
             write_table(self.diagnostics, directory / "diagnostics.csv"),
@@ -177,6 +189,25 @@ def check_estimable(log: SensorLog, settings: EstimatorSettings | None = None) -
             f"{source}: the log lasts {log.duration:.2f} s, shorter than the {window_s:g} s "
             f"accumulation window (features.window_s)"
         )
+
+
+def with_placement(
+    solution: pd.DataFrame, reference: pd.DataFrame | None, t0: float
+) -> pd.DataFrame:
+    """``solution`` with the attitude quaternion ``qw qx qy qz`` (body to NED) and, when the
+    ``reference`` has latitude and longitude, the track's ``lat lon`` (deg, WGS84), the track's
+    start (its first sample, at ``t0``) placed where the reference is then."""
+    from fuzzynav.geodesy import geodetic_track, has_geodetic_origin
+    from fuzzynav.rotations import quaternion_from_euler
+
+    out = solution.copy()
+    q = quaternion_from_euler(out["roll"], out["pitch"], out["yaw"])
+    for k, name in enumerate(("qw", "qx", "qy", "qz")):
+        out[name] = q[:, k]
+    if has_geodetic_origin(reference):
+        lat, lon = geodetic_track(reference, t0, out["north"].to_numpy(), out["east"].to_numpy())
+        out["lat"], out["lon"] = lat, lon
+    return out
 
 
 def estimate(
@@ -443,6 +474,8 @@ def estimate(
         notes=tuple(notes),
         settings=settings,
         integrity=_integrity_summary(quality, rate, rejected, solutions, disagreement),
+        reference=log.reference,
+        t0=float(t[0]),
     )
 
 
