@@ -209,3 +209,57 @@ def test_a_unit_option_on_a_format_with_fixed_units_is_refused(tmp_path, capsys)
     message = _fails(capsys, None, "check", str(bag), "--acc-unit", "g")
     assert "--acc-unit applies to canonical and generic logs" in message
     assert math.isfinite(read(bag).t[-1])
+
+
+@pytest.mark.parametrize(
+    ("toml", "fragment"),
+    [
+        ("[features]\nwindow_s = -1\n", "[features] window_s = -1: must be above 0"),
+        (
+            "[motion]\nmove_rating = 0.05\nstop_rating = 0.95\n",
+            "stop_rating must be below move_rating",
+        ),
+        ('[motion]\nstop_rating = "low"\n', "[motion] stop_rating = 'low': must be a number"),
+        ("[integrity]\nenabled = 1\n", "[integrity] enabled = 1: must be true or false"),
+        ("[self_calibration]\nmin_stops = 2.5\n", "min_stops = 2.5: must be a whole number"),
+        (
+            "[fuzzy.output]\nStop = [0.0, 0.1, 0.1, 0.2]\nUncertainty = [0.1, 0.5, 0.5, 0.9]\n"
+            "Move = [0.8, 0.9, 0.9, 1.0]\n",
+            "Stop defuzzifies to 0.1 but [motion] stop_rating = 0.05",
+        ),
+    ],
+)
+def test_settings_are_range_checked_in_one_line(canonical, tmp_path, capsys, toml, fragment):
+    config = tmp_path / "settings.toml"
+    config.write_text(toml)
+    out = tmp_path / "out"
+    message = _fails(capsys, out, "run", str(canonical), "--out", str(out), "--config", str(config))
+    assert str(config) in message and fragment in message, message
+
+
+@pytest.mark.parametrize(
+    ("line", "fragment"),
+    [
+        ("heading_bias = nan", "heading_bias = nan: must be finite numbers"),
+        ("hard_iron = [5000.0, 0.0, 0.0]", "beyond 1000 µT"),
+        (
+            "soft_iron = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]",
+            "positive determinant",
+        ),
+        ("level_roll = 1.2", "level_roll = 1.2 rad: beyond ±30°"),
+    ],
+)
+def test_calibration_files_are_checked(canonical, tmp_path, capsys, line, fragment) -> None:
+    key = line.split(" = ")[0]
+    base = {
+        "hard_iron": "hard_iron = [1.0, 2.0, 3.0]",
+        "soft_iron": "soft_iron = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]",
+    }
+    base[key] = line
+    calibration = tmp_path / "cal.toml"
+    calibration.write_text("[magnetometer]\n" + "\n".join(base.values()) + "\n")
+    out = tmp_path / "out"
+    message = _fails(
+        capsys, out, "run", str(canonical), "--out", str(out), "--calibration", str(calibration)
+    )
+    assert str(calibration) in message and fragment in message, message

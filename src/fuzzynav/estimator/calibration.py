@@ -79,6 +79,9 @@ class Calibration:
     declination_included: bool = True
     quality: dict = field(default_factory=dict, compare=False)
 
+    def __post_init__(self) -> None:
+        check_calibration(self)
+
     def apply(self, mag: NDArray[np.float64]) -> NDArray[np.float64]:
         """Calibrated field (µT) of raw samples (n, 3)."""
         return (np.asarray(mag, float) - np.asarray(self.hard_iron)) @ np.asarray(self.soft_iron).T
@@ -123,8 +126,80 @@ class Calibration:
             )
         except FileNotFoundError:
             raise FuzzynavError(f"{path}: no such calibration file") from None
+        except FuzzynavError as exc:
+            raise FuzzynavError(f"{path}: {exc}") from None
         except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
             raise FuzzynavError(f"{path}: not a fuzzynav calibration ({exc!r})") from None
+
+
+#: Limits of a calibration a sensor could have: hard iron (µT), the soft-iron matrix's condition
+#: number, eq. 6's scale, the level tilt (rad) and a field magnitude's range (µT).
+MAX_HARD_IRON = 1000.0
+MAX_SOFT_IRON_CONDITION = 10.0
+MAX_HEADING_SCALE = 0.5
+MAX_LEVEL_TILT = np.radians(30.0)
+FIELD_RANGE = (1.0, 1000.0)
+
+
+def check_calibration(cal: Calibration) -> None:
+    """Every value finite and within what a magnetometer and an installation can be; one line
+    naming the key.
+
+    Raises
+    ------
+    FuzzynavError
+    """
+    values = {
+        "hard_iron": np.asarray(cal.hard_iron, float),
+        "soft_iron": np.asarray(cal.soft_iron, float),
+        "heading_bias": np.asarray(cal.heading_bias, float),
+        "heading_scale": np.asarray(cal.heading_scale, float),
+        "level_roll": np.asarray(cal.level_roll, float),
+        "level_pitch": np.asarray(cal.level_pitch, float),
+    }
+    shapes = {"hard_iron": (3,), "soft_iron": (3, 3)}
+    for key, value in values.items():
+        if value.shape != shapes.get(key, ()):
+            raise FuzzynavError(f"calibration {key}: shape {value.shape}, {shapes.get(key)} needed")
+        if not np.isfinite(value).all():
+            raise FuzzynavError(f"calibration {key} = {value.tolist()}: must be finite numbers")
+    if np.linalg.norm(values["hard_iron"]) > MAX_HARD_IRON:
+        raise FuzzynavError(
+            f"calibration hard_iron = {values['hard_iron'].tolist()} µT: beyond "
+            f"{MAX_HARD_IRON:g} µT, no vehicle's offset"
+        )
+    soft = values["soft_iron"]
+    if np.linalg.det(soft) <= 0 or np.linalg.cond(soft) > MAX_SOFT_IRON_CONDITION:
+        raise FuzzynavError(
+            f"calibration soft_iron = {soft.tolist()}: must be a correction with a positive "
+            f"determinant and a condition number up to {MAX_SOFT_IRON_CONDITION:g}"
+        )
+    if abs(cal.heading_scale) > MAX_HEADING_SCALE:
+        raise FuzzynavError(
+            f"calibration heading_scale = {cal.heading_scale:g}: eq. 6's s_ψ must lie within "
+            f"±{MAX_HEADING_SCALE:g}"
+        )
+    for key in ("level_roll", "level_pitch"):
+        if abs(float(values[key])) > MAX_LEVEL_TILT:
+            raise FuzzynavError(
+                f"calibration {key} = {float(values[key]):g} rad: beyond ±30°; a sensor that "
+                "tilted needs a mounting, not a level correction"
+            )
+    magnitude = cal.field_magnitude
+    if magnitude == magnitude and not FIELD_RANGE[0] <= magnitude <= FIELD_RANGE[1]:
+        raise FuzzynavError(
+            f"calibration field_magnitude = {magnitude:g} µT: outside {FIELD_RANGE[0]:g}-"
+            f"{FIELD_RANGE[1]:g} µT"
+        )
+    if cal.mounting is not None:
+        c = np.asarray(cal.mounting, float)
+        if c.shape != (3, 3) or not np.isfinite(c).all():
+            raise FuzzynavError("calibration mounting: must be a 3 × 3 matrix of numbers")
+        if np.abs(c @ c.T - np.eye(3)).max() > 1e-6 or np.linalg.det(c) < 0:
+            raise FuzzynavError(
+                f"calibration mounting = {c.tolist()}: must be a rotation (orthonormal, "
+                "determinant +1)"
+            )
 
 
 def _fit_ellipse(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import tomli_w
 
 from fuzzynav.atomic import write_text_atomic
@@ -63,6 +64,9 @@ class EstimatorSettings:
     speed_aid: SpeedAidSettings = field(default_factory=SpeedAidSettings)
     min_rate_hz: float = 5.0
 
+    def __post_init__(self) -> None:
+        check_settings(self)
+
     @classmethod
     def paper(cls) -> EstimatorSettings:
         """The paper's method: fixed membership breakpoints, every Table 2 stop a stop (no
@@ -113,9 +117,12 @@ class EstimatorSettings:
             if key not in known:
                 raise FuzzynavError(f"{source}: unknown section {key!r}; known: {', '.join(known)}")
             if key == "fuzzy":
-                kwargs[key] = FuzzySettings.from_dict(value)
+                try:
+                    kwargs[key] = FuzzySettings.from_dict(value)
+                except FuzzynavError as exc:
+                    raise FuzzynavError(f"{source}: [fuzzy] {exc}") from None
             elif key == "min_rate_hz":
-                kwargs[key] = float(value)
+                kwargs[key] = value
             else:
                 group = type(getattr(cls(), key))
                 names = {f.name for f in fields(group)}
@@ -129,7 +136,12 @@ class EstimatorSettings:
                     kwargs[key] = group(**value)
                 except (TypeError, ValueError) as exc:
                     raise FuzzynavError(f"{source}: [{key}] {exc}") from None
-        return cls(**kwargs)
+                except FuzzynavError as exc:
+                    raise FuzzynavError(f"{source}: [{key}] {exc}") from None
+        try:
+            return cls(**kwargs)
+        except FuzzynavError as exc:
+            raise FuzzynavError(f"{source}: {exc}") from None
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the settings as TOML (atomically)."""
@@ -140,6 +152,137 @@ class EstimatorSettings:
     def load(cls, path: str | os.PathLike[str]) -> EstimatorSettings:
         """Read settings written by :meth:`save` (or any subset of them)."""
         return cls.from_dict(read_toml(path, "settings file"), source=str(Path(path)))
+
+
+#: Settings that must be above zero (every other number must be zero or more).
+POSITIVE = frozenset(
+    {
+        "features.window_s",
+        "features.jerk_timescale_s",
+        "vibration.rate_smoothing_s",
+        "vibration.active_rate_std",
+        "vibration.min_scale",
+        "motion.forward_jerk_timescale_s",
+        "stop_checks.yaw_smoothing_s",
+        "stop_checks.trim_still_s",
+        "stop_checks.max_rate_scatter",
+        "stop_checks.arrival_sigmas",
+        "static.min_stop_s",
+        "attitude.turn_smoothing_s",
+        "attitude.roll_smoothing_s",
+        "attitude.turn_rate_threshold",
+        "attitude.max_simplified_turn",
+        "integrity.max_tilt",
+        "integrity.max_speed",
+        "integrity.max_drift_rate",
+        "integrity.max_unaided_s",
+        "magnetic_drift.window_s",
+        "speed_aid.window_s",
+        "speed_aid.smoothing_s",
+        "min_rate_hz",
+    }
+)
+#: Settings that are fractions of the rating's universe, or shares.
+FRACTIONS = frozenset(
+    {
+        "motion.move_rating",
+        "motion.stop_rating",
+        "motion.move_confirm_rating",
+        "motion.rating_tolerance",
+        "static.field_tolerance",
+    }
+)
+#: Counts of at least one.
+COUNTS = frozenset({"self_calibration.min_stops", "magnetic_drift.min_windows"})
+
+
+def _number_error(key: str, value: Any, rule: str) -> FuzzynavError:
+    return FuzzynavError(f"{key} = {value!r}: must be {rule}")
+
+
+def _check_value(key: str, value: Any, default: Any) -> None:
+    """A setting's type from its default's, and its range from the tables above; ``key`` is
+    ``"[section] name"`` (or a top-level name)."""
+    dotted = key.replace("[", "").replace("] ", ".")
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise _number_error(key, value, "true or false")
+        return
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise _number_error(key, value, "text")
+        return
+    if default is None and value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _number_error(key, value, "a number")
+    if isinstance(default, int) and not isinstance(value, int):
+        raise _number_error(key, value, "a whole number")
+    if not np.isfinite(value):
+        raise _number_error(key, value, "a finite number")
+    if dotted in COUNTS and value < 1:
+        raise _number_error(key, value, "1 or more")
+    if dotted in FRACTIONS and not 0.0 <= value <= 1.0:
+        raise _number_error(key, value, "between 0 and 1")
+    if (dotted in POSITIVE or default is None) and value <= 0:
+        raise _number_error(key, value, "above 0")
+    if value < 0:
+        raise _number_error(key, value, "0 or more")
+
+
+def check_settings(settings: EstimatorSettings) -> None:
+    """Every setting's type and range, and the invariants between stages (one-line errors
+    naming the key and what it must be).
+
+    Raises
+    ------
+    FuzzynavError
+    """
+    _check_value("min_rate_hz", settings.min_rate_hz, 5.0)
+    for f in fields(settings):
+        group = getattr(settings, f.name)
+        if f.name == "fuzzy" or not dataclasses.is_dataclass(group):
+            continue
+        for g in fields(group):
+            default = g.default if g.default is not dataclasses.MISSING else g.default_factory()
+            _check_value(f"[{f.name}] {g.name}", getattr(group, g.name), default)
+    motion, vibration = settings.motion, settings.vibration
+    if not motion.stop_rating < motion.move_rating:
+        raise FuzzynavError(
+            f"[motion] stop_rating = {motion.stop_rating:g} and move_rating = "
+            f"{motion.move_rating:g}: stop_rating must be below move_rating"
+        )
+    if not vibration.min_scale <= 1.0 <= vibration.max_scale:
+        raise FuzzynavError(
+            f"[vibration] min_scale = {vibration.min_scale:g}, max_scale = "
+            f"{vibration.max_scale:g}: must bracket 1 (Table 1 as the paper gives it)"
+        )
+    if settings.integrity.max_tilt > np.pi / 2:
+        raise _number_error("[integrity] max_tilt", settings.integrity.max_tilt, "at most π/2 rad")
+    _check_output_sets(settings)
+
+
+def _check_output_sets(settings: EstimatorSettings) -> None:
+    """The rating a Stop or Move rule alone gives must pass the motion thresholds: the output
+    sets and ``[motion]`` move together (issue 9: sets moved to 0.1/0.9 silently removed every
+    stop while the thresholds waited for 0.05/0.95)."""
+    motion = settings.motion
+    for name, mf in settings.fuzzy.output.terms:
+        x = np.linspace(mf.a, mf.d, 2001)
+        weight = mf(x)
+        centroid = float((x * weight).sum() / weight.sum()) if weight.sum() > 0 else mf.b
+        if name.lower() == "stop" and centroid > motion.stop_rating + motion.rating_tolerance:
+            raise FuzzynavError(
+                f"[fuzzy.output] Stop defuzzifies to {centroid:.3g} but [motion] stop_rating = "
+                f"{motion.stop_rating:g} (± rating_tolerance {motion.rating_tolerance:g}): no "
+                "sample could be a stop; move stop_rating with the set"
+            )
+        if name.lower() == "move" and centroid < motion.move_rating - motion.rating_tolerance:
+            raise FuzzynavError(
+                f"[fuzzy.output] Move defuzzifies to {centroid:.3g} but [motion] move_rating = "
+                f"{motion.move_rating:g} (± rating_tolerance {motion.rating_tolerance:g}): no "
+                "sample could be moving; move move_rating with the set"
+            )
 
 
 def _field_docs(cls: type) -> dict[str, str]:
