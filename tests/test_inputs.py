@@ -263,3 +263,27 @@ def test_calibration_files_are_checked(canonical, tmp_path, capsys, line, fragme
         capsys, out, "run", str(canonical), "--out", str(out), "--calibration", str(calibration)
     )
     assert str(calibration) in message and fragment in message, message
+
+
+def test_one_absurd_sample_is_refused_or_bridged(canonical, tmp_path, capsys) -> None:
+    """A single accelerometer sample of 1e30 passed check and run before, reporting a speed
+    error of 2e26 m/s."""
+    imu = pd.read_csv(canonical / "imu.csv")
+    clean = imu.copy()
+    imu.loc[1000, "acc_x"] = 1e30
+    imu.to_csv(canonical / "imu.csv", index=False)
+    out = tmp_path / "out"
+    message = _fails(capsys, out, "run", str(canonical), "--out", str(out))
+    assert "line 1002, column 'acc_x': 1e+30 m/s² is beyond the accelerometer's ±156.9" in message
+    assert "--bridge-spikes" in message and "--acc-range" in message
+    assert "--bridge-spikes" in _fails(capsys, None, "check", str(canonical))
+    log = read(canonical, bridge_spikes=True)
+    expected = 0.5 * (clean.loc[999, "acc_x"] + clean.loc[1001, "acc_x"])
+    assert log.acc[1000, 0] == pytest.approx(expected)
+    assert "1 spike sample(s) beyond the sensors' range bridged" in log.metadata.description
+    assert main(["-q", "run", str(canonical), "--out", str(out), "--bridge-spikes"]) == 0
+    imu.loc[1000:1010, "acc_x"] = 500.0  # eleven in a row: not a spike
+    imu.to_csv(canonical / "imu.csv", index=False)
+    message = _fails(capsys, None, "check", str(canonical), "--bridge-spikes")
+    assert "11 samples in a row" in message
+    assert main(["-q", "check", str(canonical), "--acc-range", "600"]) == 0

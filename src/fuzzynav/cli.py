@@ -148,6 +148,23 @@ def add_log_options(command: argparse.ArgumentParser) -> None:
     command.add_argument(
         "--no-mag", action="store_true", help="leave the magnetometer out (a dead sensor)"
     )
+    command.add_argument(
+        "--acc-range",
+        type=float,
+        metavar="M/S2",
+        help="accelerometer full scale: samples beyond it are spikes (default 157 = 16 g)",
+    )
+    command.add_argument(
+        "--gyr-range",
+        type=float,
+        metavar="RAD/S",
+        help="gyro full scale: samples beyond it are spikes (default 34.9 = 2000 deg/s)",
+    )
+    command.add_argument(
+        "--bridge-spikes",
+        action="store_true",
+        help="replace isolated samples beyond the ranges by their neighbours (and say so)",
+    )
 
 
 def _span(text: str) -> tuple[float, float]:
@@ -541,6 +558,8 @@ def _read(args: argparse.Namespace, console: Console):
         max_gap_periods=args.max_gap if args.max_gap > 0 else None,
         magnetometer=not args.no_mag,
         trim=args.trim,
+        ranges=_ranges(args),
+        bridge_spikes=args.bridge_spikes,
     )
     if auto:
         from fuzzynav.mounting import apply_mounting, auto_mounting
@@ -550,6 +569,21 @@ def _read(args: argparse.Namespace, console: Console):
         console.result(m.describe())
         return apply_mounting(log, m.c_bs), m.c_bs
     return log, None
+
+
+def _ranges(args: argparse.Namespace):
+    from dataclasses import replace
+
+    from fuzzynav.sensorlog import SensorRanges
+
+    ranges = SensorRanges()
+    for name in ("acc", "gyr"):
+        value = getattr(args, f"{name}_range")
+        if value is not None:
+            if not value > 0:
+                raise _UsageError(f"--{name}-range {value:g}: must be above 0")
+            ranges = replace(ranges, **{name: value})
+    return ranges
 
 
 def _settings(path: Path | None):

@@ -15,6 +15,7 @@ from fuzzynav.validation import (
     DEFAULT_MAX_GAP_PERIODS,
     Origin,
     require_overlap,
+    screen_spikes,
     validate_imu_frame,
     validate_reference_frame,
     validate_speed_frame,
@@ -31,6 +32,48 @@ class Place:
     lat_deg: float
     lon_deg: float
     alt_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class SensorRanges:
+    """The largest magnitude a sensor axis can report: beyond it a sample is a spike.
+
+    Parameters
+    ----------
+    acc : float
+        Accelerometer full scale (m/s²); default 16 g, the widest common MEMS range.
+    gyr : float
+        Gyro full scale (rad/s); default 2000 °/s.
+    mag : float
+        Magnetometer full scale (µT); default 5000 µT.
+    """
+
+    acc: float = 16.0 * 9.80665
+    gyr: float = 2000.0 * np.pi / 180.0
+    mag: float = 5000.0
+
+
+@dataclass(frozen=True)
+class InputChecks:
+    """What reading a log checks beyond the tables' form: the input options every command shares.
+
+    Parameters
+    ----------
+    max_gap_periods : float or None
+        Largest time step allowed, in median sample periods (None: any).
+    magnetometer : bool
+        False leaves the magnetometer out before it is checked (``--no-mag``).
+    ranges : SensorRanges
+        Each sensor's full scale (``--acc-range``, ``--gyr-range``).
+    bridge_spikes : bool
+        Replace isolated samples beyond ``ranges`` (at most ``MAX_SPIKE_SAMPLES`` in a row) by
+        interpolating their neighbours, and say so, instead of refusing the log.
+    """
+
+    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS
+    magnetometer: bool = True
+    ranges: SensorRanges = SensorRanges()
+    bridge_spikes: bool = False
 
 
 @dataclass(frozen=True)
@@ -103,18 +146,23 @@ class SensorLog:
         max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
         check_units: bool = True,
         magnetometer: bool = True,
+        checks: InputChecks | None = None,
     ) -> SensorLog:
         """Validate canonical tables and wrap them; ``metadata.rate_hz`` is taken from the data.
 
         ``magnetometer=False`` leaves the magnetometer columns out before they are checked (a
-        dead or unwanted sensor: ``--no-mag``).
+        dead or unwanted sensor: ``--no-mag``). ``checks``, when given, replaces
+        ``max_gap_periods`` and ``magnetometer`` and adds the sensors' ranges (spikes refused, or
+        bridged and described in ``metadata.description``).
         """
+        checks = checks or InputChecks(max_gap_periods=max_gap_periods, magnetometer=magnetometer)
         origin = origin or Origin("SensorLog.imu")
-        if not magnetometer:
+        if not checks.magnetometer:
             imu = imu.drop(columns=[c for c in MAG_COLUMNS if c in imu.columns])
         imu = validate_imu_frame(
-            imu, origin, max_gap_periods=max_gap_periods, check_units=check_units
-        )
+            imu, origin, max_gap_periods=checks.max_gap_periods, check_units=check_units
+        )  # units first: a file in nT or deg/s is not a file of spikes
+        imu, bridged = screen_spikes(imu, origin, checks.ranges, bridge=checks.bridge_spikes)
         t = imu["t"].to_numpy()
         if reference is not None:
             reference_origin = reference_origin or Origin("SensorLog.reference")
@@ -126,6 +174,9 @@ class SensorLog:
             require_overlap(speed_reference["t"].to_numpy(), t, speed_origin)
         rate = 1.0 / float(np.median(np.diff(imu["t"].to_numpy())))
         metadata = replace(metadata or LogMetadata(rate_hz=rate), rate_hz=rate)
+        if bridged:
+            text = "; ".join(filter(None, [metadata.description, bridged]))
+            metadata = replace(metadata, description=text)
         return cls(imu=imu, metadata=metadata, reference=reference, speed_reference=speed_reference)
 
     @classmethod

@@ -22,7 +22,7 @@ import tomli_w
 from fuzzynav.atomic import atomic_path, write_text_atomic
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
 from fuzzynav.errors import LogFormatError
-from fuzzynav.sensorlog import IDENTITY_MOUNTING, LogMetadata, Place, SensorLog
+from fuzzynav.sensorlog import IDENTITY_MOUNTING, InputChecks, LogMetadata, Place, SensorLog
 from fuzzynav.tomlfile import read_toml
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
 
@@ -253,6 +253,7 @@ def read_log(
     max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
     check_units: bool = True,
     magnetometer: bool = True,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
     """Read a canonical log: a directory with ``imu.csv`` (or ``.parquet``), or the file itself.
 
@@ -273,6 +274,8 @@ def read_log(
         tesla, gauss or nT (after conversion).
     magnetometer : bool
         False leaves the magnetometer out (``--no-mag``).
+    checks : InputChecks, optional
+        Replaces ``max_gap_periods`` and ``magnetometer``, and adds the sensors' ranges.
 
     Returns
     -------
@@ -306,6 +309,7 @@ def read_log(
         max_gap_periods=max_gap_periods,
         check_units=check_units,
         magnetometer=magnetometer,
+        checks=checks,
     )
 
 

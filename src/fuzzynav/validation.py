@@ -219,6 +219,82 @@ def _rest_mask(t: np.ndarray, acc: np.ndarray, window_s: float = 1.0) -> np.ndar
     return (counts >= 3) & np.all(std < 0.1, axis=1)
 
 
+#: Consecutive samples beyond a sensor's range that ``--bridge-spikes`` still bridges.
+MAX_SPIKE_SAMPLES = 3
+_RANGE_GROUPS = (
+    ("acc", "accelerometer", ACC_COLUMNS, "m/s²"),
+    ("gyr", "gyro", GYR_COLUMNS, "rad/s"),
+    ("mag", "magnetometer", MAG_COLUMNS, "µT"),
+)
+
+
+def screen_spikes(
+    frame: pd.DataFrame, origin: Origin, ranges, *, bridge: bool
+) -> tuple[pd.DataFrame, str]:
+    """Refuse samples beyond a sensor's full scale (``ranges.acc``, ``.gyr``, ``.mag``), or, with
+    ``bridge``, replace isolated ones (up to :data:`MAX_SPIKE_SAMPLES` in a row) by linear
+    interpolation in time between their neighbours; return the table and what was bridged.
+
+    Raises
+    ------
+    LogFormatError
+        A sample beyond range (without ``bridge``), or a run too long to be a spike.
+    """
+    bridged, out, first = 0, frame, None
+    for key, sensor, columns, unit in _RANGE_GROUPS:
+        present = [c for c in columns if c in frame.columns]
+        if not present:
+            continue
+        limit = float(getattr(ranges, key))
+        values = frame[present].apply(pd.to_numeric, errors="coerce").to_numpy(dtype=float)
+        with np.errstate(invalid="ignore"):  # NaN and inf are validation's to name
+            beyond = np.isfinite(values) & (np.abs(values) > limit)
+        rows = np.flatnonzero(beyond.any(axis=1))
+        if rows.size == 0:
+            continue
+        row = int(rows[0])
+        column = present[int(np.argmax(beyond[row]))]
+        option = f"--{key}-range" if key != "mag" else "--no-mag"
+        if not bridge:
+            others = f" ({rows.size} samples in all)" if rows.size > 1 else ""
+            value = values[row, present.index(column)]
+            raise LogFormatError(
+                f"{origin.name}: {origin.at(row)}, column {column!r}: {value:g} "
+                f"{unit} is beyond the {sensor}'s ±{limit:g} {unit}, a spike{others}; give "
+                f"--bridge-spikes to replace isolated ones by their neighbours, or {option} if "
+                "the sensor measures more"
+            )
+        runs = np.split(rows, np.flatnonzero(np.diff(rows) > 1) + 1)
+        longest = max(runs, key=len)
+        t = (
+            pd.to_numeric(frame["t"], errors="coerce").to_numpy(dtype=float)
+            if "t" in frame
+            else None
+        )
+        if len(longest) > MAX_SPIKE_SAMPLES or t is None or not np.isfinite(t).all():
+            raise LogFormatError(
+                f"{origin.name}: {origin.at(int(longest[0]))}: {len(longest)} samples in a row "
+                f"beyond the {sensor}'s ±{limit:g} {unit}: not a spike to bridge; cut them out "
+                f"(--trim) or check the sensor"
+            )
+        good = ~beyond.any(axis=1)
+        if out is frame:
+            out = frame.copy()
+        for k, name in enumerate(present):
+            column_values = values[:, k].copy()
+            column_values[~good] = np.interp(t[~good], t[good], values[good, k])
+            out[name] = column_values
+        bridged += rows.size
+        first = row if first is None else min(first, row)
+    note = (
+        f"{bridged} spike sample(s) beyond the sensors' range bridged by interpolation (first at "
+        f"{origin.at(first)})"
+        if bridged
+        else ""
+    )
+    return out, note
+
+
 def validate_imu_frame(
     frame: pd.DataFrame, origin: Origin, *, max_gap_periods: float | None, check_units: bool
 ) -> pd.DataFrame:

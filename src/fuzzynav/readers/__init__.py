@@ -16,7 +16,7 @@ from pathlib import Path
 
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.readers.rosbag import Topics
-from fuzzynav.sensorlog import SensorLog
+from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
 __all__ = ["FORMATS", "Topics", "detect_format", "read"]
@@ -117,6 +117,8 @@ def read(
     max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
     magnetometer: bool = True,
     trim: tuple[float, float] | None = None,
+    ranges: SensorRanges | None = None,
+    bridge_spikes: bool = False,
 ) -> SensorLog:
     """Read a log in any supported format, with the mounting applied.
 
@@ -148,6 +150,11 @@ def read(
         False leaves the magnetometer out (a dead or unwanted sensor).
     trim : (float, float), optional
         Keep the samples from ``trim[0]`` to ``trim[1]`` seconds after the first.
+    ranges : SensorRanges, optional
+        The sensors' full scales; samples beyond them are spikes (default: 16 g, 2000 °/s,
+        5000 µT).
+    bridge_spikes : bool
+        Bridge isolated spikes by interpolation (and say so) instead of refusing the log.
     """
     from fuzzynav.mounting import apply_mounting, parse_mounting
 
@@ -167,7 +174,14 @@ def read(
         raise FuzzynavError(
             f"{path}: --time-unit applies to generic logs (a canonical log's t is in seconds)"
         )
-    checks = {"max_gap_periods": max_gap_periods, "magnetometer": magnetometer}
+    checks = {
+        "checks": InputChecks(
+            max_gap_periods=max_gap_periods,
+            magnetometer=magnetometer,
+            ranges=ranges or SensorRanges(),
+            bridge_spikes=bridge_spikes,
+        )
+    }
     if fmt == "rosbag":
         from fuzzynav.readers.rosbag import read_rosbag
 
@@ -180,7 +194,7 @@ def read(
     elif fmt == "kitti":
         from fuzzynav.readers.kitti import read_kitti
 
-        log = read_kitti(path, max_gap_periods=max_gap_periods)
+        log = read_kitti(path, **checks)
     elif fmt in ("sensorlogger", "phyphox"):
         from fuzzynav.readers.android import read_phyphox, read_sensorlogger
 

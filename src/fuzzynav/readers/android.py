@@ -35,8 +35,8 @@ import numpy as np
 import pandas as pd
 
 from fuzzynav.errors import LogFormatError
-from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
-from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
+from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
+from fuzzynav.validation import Origin
 
 #: Phone axes (x right, y top, z out of the screen) → body FRD for a phone flat, top forwards.
 FLAT_PHONE = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -110,8 +110,7 @@ def read_sensorlogger(
     path: str | os.PathLike[str],
     *,
     mounting: str | None = None,
-    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
-    magnetometer: bool = True,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
     """Read a Sensor Logger export (zip or folder) into a :class:`SensorLog` (module docstring)."""
     path = Path(path)
@@ -171,8 +170,7 @@ def read_sensorlogger(
         place,
         notes,
         mounting,
-        max_gap_periods,
-        magnetometer,
+        checks or InputChecks(),
     )
 
 
@@ -180,8 +178,7 @@ def read_phyphox(
     path: str | os.PathLike[str],
     *,
     mounting: str | None = None,
-    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
-    magnetometer: bool = True,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
     """Read a phyphox CSV export (zip or folder) into a :class:`SensorLog` (module docstring)."""
     path = Path(path)
@@ -218,7 +215,7 @@ def read_phyphox(
     acc_t, acc = data.pop("acc")
     notes = ["phyphox export" + (", on the Unix clock by meta/time.csv" if offset else "")]
     return _assemble(
-        path, acc_t, acc, data, reference, place, notes, mounting, max_gap_periods, magnetometer
+        path, acc_t, acc, data, reference, place, notes, mounting, checks or InputChecks()
     )
 
 
@@ -246,7 +243,7 @@ def _location(frame, origin, time, scale, names, offset=0.0):
 
 
 def _assemble(
-    path, acc_t, acc, streams, reference, place, notes, mounting, max_gap_periods, magnetometer
+    path, acc_t, acc, streams, reference, place, notes, mounting, checks: InputChecks
 ) -> SensorLog:
     from fuzzynav.mounting import apply_mounting, mounting_from_speed, parse_mounting
 
@@ -272,7 +269,7 @@ def _assemble(
         frame[f"acc_{axis}"] = body_acc[:, k]
     for k, axis in enumerate("xyz"):
         frame[f"gyr_{axis}"] = body_gyr[:, k]
-    if "mag" in streams and magnetometer:
+    if "mag" in streams and checks.magnetometer:
         mag_t, mag = streams["mag"]
         if mag_t[0] <= acc_t[0] and mag_t[-1] >= acc_t[-1]:
             joined = np.column_stack([np.interp(acc_t, mag_t, mag[:, k]) for k in range(3)])
@@ -295,7 +292,7 @@ def _assemble(
         reference=reference,
         metadata=metadata,
         origin=Origin(f"{path} (accelerometer samples)"),
-        max_gap_periods=max_gap_periods,
+        checks=checks,
     )
     if mounting is not None:  # the phone's axes as the user gives them
         return apply_mounting(log, parse_mounting(mounting) @ FLAT_PHONE.T)

@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 
 from fuzzynav.errors import LogFormatError
-from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
-from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
+from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
+from fuzzynav.validation import Origin
 
 #: Largest difference (rad) between the field's measured and modelled angle to gravity.
 MAX_DIP_ERROR = math.radians(20.0)
@@ -54,11 +54,10 @@ def _array(root: Path, *parts: str) -> np.ndarray:
 def read_comma2k19(
     path: str | os.PathLike[str],
     *,
-    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
-    magnetometer: bool = True,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
-    """Read a comma2k19 segment into a :class:`SensorLog` (module docstring); ``max_gap_periods``
-    and ``magnetometer`` are :meth:`SensorLog.from_frames`'s."""
+    """Read a comma2k19 segment into a :class:`SensorLog` (module docstring); ``checks`` are the
+    input checks (:class:`fuzzynav.sensorlog.InputChecks`)."""
     from fuzzynav.geomagnetism import earth_field
 
     path = Path(path)
@@ -132,6 +131,5 @@ def read_comma2k19(
         metadata=metadata,
         speed_reference=speed,
         origin=Origin(str(root / _IMU)),
-        max_gap_periods=max_gap_periods,
-        magnetometer=magnetometer,
+        checks=checks,
     )

@@ -37,10 +37,10 @@ import pandas as pd
 
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, IMU_COLUMNS, MAG_COLUMNS
 from fuzzynav.errors import LogFormatError
-from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
+from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
 from fuzzynav.tables import SI_UNITS, UNIT_FACTORS, convert_units, read_table
 from fuzzynav.tomlfile import read_toml
-from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin, require_columns
+from fuzzynav.validation import Origin, require_columns
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9, "datetime": None}
 _SENSORS = {"acc": ACC_COLUMNS, "gyr": GYR_COLUMNS, "mag": MAG_COLUMNS}
@@ -52,14 +52,13 @@ def read_generic(
     *,
     reference: str | os.PathLike[str] | None = None,
     units: dict[str, str | None] | None = None,
-    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
-    magnetometer: bool = True,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
     """Read ``path`` as the TOML ``mapping`` describes (see the module docstring).
 
     ``units`` (keys ``t``, ``acc``, ``gyr``, ``mag``; None to keep the mapping's) override the
     mapping's ``[units]``, as the command line's ``--time-unit``, ``--acc-unit``... do.
-    ``max_gap_periods`` and ``magnetometer`` are :meth:`SensorLog.from_frames`'s.
+    ``checks`` are the input checks (:class:`fuzzynav.sensorlog.InputChecks`).
     """
     from fuzzynav.mounting import apply_mounting, parse_mounting
 
@@ -87,7 +86,7 @@ def read_generic(
     frame, origin = read_table(path)
     require_columns(frame, list(columns.values()), origin, what="mapped")
     frame = frame.rename(columns={source: name for name, source in columns.items()})
-    if not magnetometer:
+    if not checks.magnetometer:
         frame = frame.drop(columns=[c for c in MAG_COLUMNS if c in frame.columns])
     frame = convert_units(
         frame, origin, acc_unit=chosen["acc"], gyr_unit=chosen["gyr"], mag_unit=chosen["mag"]
@@ -112,7 +111,7 @@ def read_generic(
         metadata=metadata,
         origin=origin,
         reference_origin=ref_origin,
-        max_gap_periods=max_gap_periods,
+        checks=checks,
     )
     mount = spec.get("mounting", {})
     if "axes" in mount or "angles" in mount:

@@ -28,10 +28,9 @@ import pandas as pd
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.errors import LogFormatError
 from fuzzynav.readers.can import read_can_speed, wall_seconds
-from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
+from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
 from fuzzynav.tables import read_table
 from fuzzynav.validation import (
-    DEFAULT_MAX_GAP_PERIODS,
     require_columns,
     require_numeric_finite,
 )
@@ -58,13 +57,12 @@ def read_sensorlog(
     can: str | os.PathLike[str] | None = None,
     mounting: str = DEFAULT_MOUNTING,
     can_lag: float | str = "auto",
-    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
-    magnetometer: bool = True,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
     """Read a SensorLog CSV (and optionally the vehicle's CAN CSV) into a :class:`SensorLog`.
 
     ``can_lag`` (s) is subtracted from the CAN times; ``"auto"`` estimates it (module docstring).
-    ``max_gap_periods`` and ``magnetometer`` are :meth:`SensorLog.from_frames`'s.
+    ``checks`` are the input checks (:class:`fuzzynav.sensorlog.InputChecks`).
     """
     from fuzzynav.mounting import parse_mounting
 
@@ -120,8 +118,7 @@ def read_sensorlog(
         origin=origin,
         reference_origin=origin,
         speed_reference=speed_reference,
-        max_gap_periods=max_gap_periods,
-        magnetometer=magnetometer,
+        checks=checks,
     )
 
 

@@ -21,8 +21,8 @@ import numpy as np
 import pandas as pd
 
 from fuzzynav.errors import LogFormatError
-from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
-from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
+from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
+from fuzzynav.validation import Origin
 
 FIELDS = (
     "lat",
@@ -70,11 +70,12 @@ def oxts_folder(path: Path) -> Path | None:
 def read_kitti(
     path: str | os.PathLike[str],
     *,
-    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
     """Read a KITTI raw drive's OXTS folder into a :class:`SensorLog` (module docstring).
 
-    ``max_gap_periods`` is :meth:`SensorLog.from_frames`'s; the OXTS unit has no magnetometer.
+    ``checks`` are the input checks (:class:`fuzzynav.sensorlog.InputChecks`); the OXTS unit has
+    no magnetometer.
     """
     path = Path(path)
     folder = oxts_folder(path)
@@ -137,5 +138,5 @@ def read_kitti(
         metadata=metadata,
         origin=Origin(str(folder / "data")),
         reference_origin=Origin(str(folder / "data")),
-        max_gap_periods=max_gap_periods,
+        checks=checks,
     )

@@ -25,8 +25,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from fuzzynav.errors import LogFormatError
-from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
-from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
+from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
 
 IMU_STAMP = ("timestamp_sec_imu", "timestamp_nanosec_imu")
 GPS_STAMP = ("timestamp_sec_gps", "timestamp_nanosec_gps")
@@ -49,11 +48,10 @@ def looks_like_nuance(header: str) -> bool:
 def read_nuance(
     path: str | os.PathLike[str],
     *,
-    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
-    magnetometer: bool = True,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
-    """Read the NUANCE CSV into a :class:`SensorLog` (module docstring); ``max_gap_periods`` and
-    ``magnetometer`` are :meth:`SensorLog.from_frames`'s."""
+    """Read the NUANCE CSV into a :class:`SensorLog` (module docstring); ``checks`` are the input
+    checks (:class:`fuzzynav.sensorlog.InputChecks`)."""
     from fuzzynav.evaluation import reference_positions
     from fuzzynav.tables import read_table
     from fuzzynav.validation import require_columns, require_numeric_finite
@@ -128,8 +126,7 @@ def read_nuance(
         reference=reference,
         metadata=metadata,
         origin=origin,
-        max_gap_periods=max_gap_periods,
-        magnetometer=magnetometer,
+        checks=checks,
     )
 
 

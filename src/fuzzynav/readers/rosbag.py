@@ -31,8 +31,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError, LogFormatError
-from fuzzynav.sensorlog import LogMetadata, Place, SensorLog
-from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
+from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
+from fuzzynav.validation import Origin
 
 SUFFIXES = (".bag", ".db3", ".mcap")
 IMU = "sensor_msgs/msg/Imu"
@@ -136,8 +136,7 @@ def read_rosbag(
     *,
     topics: Topics | None = None,
     mounting: str | None = None,
-    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS,
-    magnetometer: bool = True,
+    checks: InputChecks | None = None,
 ) -> SensorLog:
     """Read a ROS bag into a :class:`SensorLog` (module docstring).
 
@@ -150,8 +149,8 @@ def read_rosbag(
     mounting : str, optional
         The IMU's axes (after REP-103 → FRD) to the body's, as for ``--mounting``; replaces the
         bag's transform and the estimate from the vehicle's speed.
-    max_gap_periods, magnetometer
-        :meth:`SensorLog.from_frames`'s.
+    checks : InputChecks, optional
+        The input checks (:class:`fuzzynav.sensorlog.InputChecks`).
     """
     from fuzzynav.mounting import apply_mounting, mounting_from_speed, parse_mounting
 
@@ -201,7 +200,7 @@ def read_rosbag(
     for k, axis in enumerate("xyz"):
         frame[f"gyr_{axis}"] = gyr[:, k]
     notes = [f"IMU {chosen['imu'][0].topic} ({'header stamps' if stamped else 'bag times'})"]
-    if streams["mag"].rows and magnetometer:
+    if streams["mag"].rows and checks.magnetometer:
         mag_t, _ = streams["mag"].times()
         field = np.asarray(streams["mag"].rows, dtype=float) * 1e6 @ FLU_TO_FRD.T
         joined = _join(mag_t - t0, field, frame["t"].to_numpy())
@@ -239,7 +238,7 @@ def read_rosbag(
         metadata=metadata,
         speed_reference=speed_reference,
         origin=Origin(f"{path} {chosen['imu'][0].topic}"),
-        max_gap_periods=max_gap_periods,
+        checks=checks,
     )
     if streams["odom"].rows:
         odom_t, _ = streams["odom"].times()
