@@ -166,3 +166,24 @@ def test_a_nuance_drive_too_straight_for_the_lag_is_refused(tmp_path) -> None:
     path = _nuance_csv(tmp_path / "straight.csv", turning=False)
     with pytest.raises(LogFormatError, match="turns too little, or too steadily, to find the GPS"):
         read(path)
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("fmt", ["comma2k19", "nuance"])
+def test_the_shared_drives_round_trip_through_run_and_evaluate(tmp_path, fmt) -> None:
+    import json
+
+    realdrives = pytest.importorskip("realdrives")
+    path = realdrives.COMMA if fmt == "comma2k19" else realdrives.NUANCE
+    if not path.exists():
+        pytest.skip(f"real data not present at {path} (it sits beside the checkout in CI)")
+    from fuzzynav.cli import main
+
+    out = tmp_path / "run"
+    assert main(["-q", "run", str(path), "--format", fmt, "--out", str(out)]) == 0
+    scored = tmp_path / "scored"
+    args = ["-q", "evaluate", str(out / "estimates.csv"), str(path), "--format", fmt]
+    assert main([*args, "--out", str(scored)]) == 0
+    first = json.loads((out / "metrics.json").read_text())
+    again = json.loads((scored / "metrics.json").read_text())
+    assert again["fused"]["speed_rms"] == pytest.approx(first["fused"]["speed_rms"])

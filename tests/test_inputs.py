@@ -287,3 +287,60 @@ def test_one_absurd_sample_is_refused_or_bridged(canonical, tmp_path, capsys) ->
     message = _fails(capsys, None, "check", str(canonical), "--bridge-spikes")
     assert "11 samples in a row" in message
     assert main(["-q", "check", str(canonical), "--acc-range", "600"]) == 0
+
+
+def test_gap_advice_names_max_gap_and_it_works(canonical, tmp_path, capsys) -> None:
+    imu = pd.read_csv(canonical / "imu.csv")
+    imu = imu.drop(index=range(2000, 2100))  # a 5-s hole
+    imu.to_csv(canonical / "imu.csv", index=False)
+    out = tmp_path / "out"
+    message = _fails(capsys, out, "run", str(canonical), "--out", str(out))
+    assert "gap(s) longer than 5 sample periods" in message and "(CLI: --max-gap)" in message
+    assert main(["-q", "run", str(canonical), "--out", str(out), "--max-gap", "0"]) == 0
+
+
+def test_debug_after_the_command_shows_the_traceback(tmp_path) -> None:
+    with pytest.raises(Exception, match="no such file"):
+        main(["check", str(tmp_path / "missing"), "--debug"])
+
+
+def test_a_generic_log_round_trips_through_run_and_evaluate(tmp_path, drive) -> None:
+    imu = drive.log.imu.rename(columns={"t": "time_ms"}).assign(
+        time_ms=lambda f: f["time_ms"] * 1000.0
+    )
+    imu.to_csv(tmp_path / "imu.csv", index=False, sep=";")
+    drive.log.reference.to_csv(tmp_path / "reference.csv", index=False)
+    names = "\n".join(f'{c} = "{c}"' for c in imu.columns if c != "time_ms")
+    mapping = _mapping(
+        tmp_path / "m.toml", f'[columns]\nt = "time_ms"\n{names}\n[units]\nt = "ms"\n'
+    )
+    out = tmp_path / "out"
+    common = ["--mapping", str(mapping)]
+    assert (
+        main(
+            [
+                "-q",
+                "run",
+                str(tmp_path / "imu.csv"),
+                *common,
+                "--reference",
+                str(tmp_path / "reference.csv"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "-q",
+                "evaluate",
+                str(out / "estimates.csv"),
+                str(tmp_path / "reference.csv"),
+                "--out",
+                str(tmp_path / "scored"),
+            ]
+        )
+        == 0
+    )

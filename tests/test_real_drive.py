@@ -169,3 +169,41 @@ def test_bad_sensorlog_and_can_files_give_one_line_errors(
     other_day.to_csv(can, index=False)
     with pytest.raises(LogFormatError, match=r"do not overlap the log .* is it the same drive"):
         read(tmp_path / "ok.csv", can=can)
+
+
+def test_check_reads_the_sensorlog_format_as_run_does(cloudpose_dir: Path, capsys) -> None:
+    from fuzzynav.cli import main
+
+    phone = str(cloudpose_dir / "dataset1_phone.csv")
+    assert main(["-q", "check", phone, "--can", str(cloudpose_dir / "dataset1_car.csv")]) == 0
+    printed = capsys.readouterr().out
+    assert "OK" in printed and "iOS SensorLog export" in printed
+
+
+def test_run_then_evaluate_against_the_log_itself(cloudpose_dir: Path, tmp_path: Path) -> None:
+    import json
+
+    from fuzzynav.cli import main
+
+    phone, car = str(cloudpose_dir / "dataset1_phone.csv"), str(cloudpose_dir / "dataset1_car.csv")
+    out = tmp_path / "run"
+    assert main(["-q", "run", phone, "--can", car, "--out", str(out)]) == 0
+    scored = tmp_path / "scored"
+    assert (
+        main(
+            [
+                "-q",
+                "evaluate",
+                str(out / "estimates.csv"),
+                phone,
+                "--can",
+                car,
+                "--out",
+                str(scored),
+            ]
+        )
+        == 0
+    )
+    again = json.loads((scored / "metrics.json").read_text())
+    first = json.loads((out / "metrics.json").read_text())
+    assert again["fused"]["heading_rms_deg"] == pytest.approx(first["fused"]["heading_rms_deg"])
