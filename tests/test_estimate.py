@@ -51,8 +51,9 @@ def test_result_tables_have_canonical_columns_and_write(paper_run, tmp_path) -> 
     _, result = paper_run
     columns = ["t", "roll", "pitch", "yaw", "speed", "north", "east", "rating", "moving"]
     placement = ["qw", "qx", "qy", "qz", "lat", "lon"]  # the simulated reference is geodetic
-    assert list(result.estimates.columns) == [*columns, "quality"]
-    assert list(result.placed.columns) == [*columns, "quality", *placement]  # estimates.csv
+    assert list(result.estimates.columns) == [*columns, "quality", "heading_sigma"]
+    placed = [*columns, "quality", "heading_sigma", *placement]
+    assert list(result.placed.columns) == placed  # estimates.csv
     assert list(result.baseline.columns) == columns
     # the quaternion is the Euler angles' rotation
     from fuzzynav.rotations import dcm_from_euler
@@ -255,3 +256,26 @@ def test_clamped_running_sum() -> None:
         v = max(0.0, v + d)
         expected.append(v)
     np.testing.assert_allclose(_clamped_cumsum(increments, 0.5), expected)
+
+
+def test_the_heading_sigma_holds_against_truth() -> None:
+    """heading_sigma is the drift since the heading was last set: on the paper drive (mt9,
+    seeds 1-2) the fused heading's error since then lies within 3σ at 95 % of moving samples or
+    more (measured 98.8 % over seeds 1-3, docs/estimator.md)."""
+    from fuzzynav.rotations import wrap_angle
+
+    shares = []
+    for seed in (1, 2):
+        drive = simulate("paper", SimulationSettings(seed=seed))
+        result = estimate(drive.log)
+        est, t = result.estimates, result.estimates["t"].to_numpy()
+        error = np.unwrap(wrap_angle(est["yaw"].to_numpy() - drive.truth["yaw"].to_numpy()))
+        stops = result.stops[result.stops["rejected_because"] == ""]
+        anchors = np.r_[t[0], stops["t_end"][np.isfinite(stops["heading"])].to_numpy()]
+        last = np.clip(np.searchsorted(anchors, t, side="right") - 1, 0, None)
+        since = error - error[np.searchsorted(t, anchors)[last]]
+        sigma = est["heading_sigma"].to_numpy()
+        moving = np.isfinite(sigma) & (sigma > 0) & (est["moving"].to_numpy() == 1)
+        assert moving.mean() > 0.5
+        shares.append(np.mean(np.abs(since[moving]) <= 3 * sigma[moving]))
+    assert min(shares) >= 0.95

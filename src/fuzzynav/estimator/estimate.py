@@ -47,6 +47,7 @@ from fuzzynav.estimator.integrity import (
     TURN_SPEED,
     combine_drift_rates,
     heading_disagreement,
+    heading_drift_sigma,
     hold_tilt,
     level_gyros,
     level_in_circles,
@@ -463,6 +464,9 @@ def estimate(
         reported[:, 1] -= calibration.level_pitch
     estimates = estimates_frame(t, *reported.T, speed, north, east, fuzzy.rating, moving)
     estimates["quality"] = quality
+    sigma = heading_drift_sigma(t, solutions, settings.integrity)
+    sigma[(quality & (NO_DRIFT_RATE | MAGNETIC_DRIFT)) > 0] = np.nan  # not modelled there
+    estimates["heading_sigma"] = sigma
 
     return Result(
         estimates=estimates,

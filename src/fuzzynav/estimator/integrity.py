@@ -220,6 +220,46 @@ def screen_drift_rates(
     return out, notes
 
 
+def heading_drift_sigma(
+    t: NDArray[np.float64], solutions: list[StopSolution], settings: IntegritySettings
+) -> NDArray[np.float64]:
+    """1σ (rad) of the heading error the gyros' drift has added since the heading was last set
+    (the log's start, or a stop whose magnetometer heading was used): ``estimates.csv``'s
+    ``heading_sigma``. It leaves out the error of that setting itself (the reference course or
+    the magnetometer at the stop), which the log cannot show.
+
+    With Δt since that anchor, σ = √((σ_r Δt)² + N² Δt): N the yaw gyro's angle random walk from
+    the stops' 1-s means (their rate σ times √duration, median), σ_r the uncertainty of the rate
+    in force: the pooled rate's σ (plus the rate itself where it was left out as below its noise),
+    or, between stops rated one by one, the larger of the two bracketing stops' σ; past the last
+    stop it grows by the bias walk ``drift_walk``·√(time since). NaN where no stop rated a drift.
+    """
+    rated = [s for s in solutions if s.rate_used and math.isfinite(s.rate_sigma[2])]
+    out = np.full(t.size, np.nan)
+    if not rated:
+        return out
+    sigma = np.array([s.rate_sigma[2] for s in rated])
+    duration = np.array([max(s.t_end - s.t_start, 1e-3) for s in rated])
+    walk = float(np.median(sigma * np.sqrt(duration)))
+    ends = np.array([s.t_end for s in rated])
+    if rated[0].rate_model in ("pooled", "none"):
+        floor = np.maximum(sigma, walk / np.sqrt(duration))
+        weight = 1.0 / floor**2
+        spread = 1.0 / math.sqrt(weight.sum())
+        mean = float(weight @ np.array([s.error_rate[2] for s in rated]) / weight.sum())
+        left = abs(mean) if rated[0].rate_model == "none" else 0.0
+        rate = np.full(t.size, math.hypot(spread, left))
+    else:  # bracketing rates: the worse of the two stops around each sample
+        after = np.clip(np.searchsorted(ends, t), 0, len(rated) - 1)
+        before = np.clip(after - 1, 0, len(rated) - 1)
+        rate = np.maximum(sigma[before], sigma[after])
+    past = np.clip(t - ends[-1], 0.0, None)
+    rate = np.hypot(rate, settings.drift_walk * np.sqrt(past))
+    anchors = np.array([t[0]] + [s.t_end for s in solutions if math.isfinite(s.heading)])
+    since = t - anchors[np.clip(np.searchsorted(anchors, t, side="right") - 1, 0, None)]
+    return np.sqrt((rate * since) ** 2 + walk**2 * since)
+
+
 def combine_drift_rates(
     solutions: list[StopSolution], settings: IntegritySettings
 ) -> tuple[list[StopSolution], list[str]]:
