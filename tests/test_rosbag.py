@@ -158,3 +158,15 @@ def test_the_husky_bag_runs_with_no_option(husky_bag, tmp_path, capsys) -> None:
     assert set(metrics["final_position_vs_odometry_m"]) == {"fused", "baseline"}
     assert (out / "track.png").is_file()
     assert "odometry" in printed
+
+
+def test_a_bag_without_gnss_takes_its_odometry_as_a_local_reference(tmp_path) -> None:
+    """A robot with no GNSS (like the kept-aside skid-steer run): the odometry's track in its own
+    frame is the reference, and the run says headings are not from north."""
+    log = read(write_bag(tmp_path / "robot.bag", with_fix=False))
+    ref = log.reference
+    assert {"north", "east", "speed", "course"} <= set(ref.columns) and "lat" not in ref
+    np.testing.assert_allclose(ref["north"], 2.0 * ref["t"], atol=1e-6)  # x forwards at 2 m/s
+    np.testing.assert_allclose(ref["course"], 0.0, atol=1e-12)
+    assert "not from north" in log.metadata.description
+    assert not log.has_magnetometer

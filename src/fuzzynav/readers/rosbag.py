@@ -216,6 +216,15 @@ def read_rosbag(
     reference, place = _reference(streams["fix"], t0)
     if reference is not None:
         notes.append(f"reference {chosen['fix'][0].topic}")
+    elif streams["odom"].rows:
+        reference = _odometry_reference(streams["odom"], t0)
+        notes.append(
+            f"reference {chosen['odom'][0].topic} in its own frame (no GNSS): headings are "
+            "from the odometry's x axis, not from north"
+        )
+        if "mag_x" in frame:
+            frame = frame.drop(columns=["mag_x", "mag_y", "mag_z"])
+            notes.append("magnetometer left out: its north is not the odometry frame's")
     speed_reference = None
     for name in ("odom", "twist"):
         if streams[name].rows and speed_reference is None:
@@ -303,8 +312,9 @@ def _collect(stream: _Stream, message, kind: str, received: int) -> None:
             )
         )
     elif kind == "odom":
-        p = message.pose.pose.position
-        stream.rows.append((message.twist.twist.linear.x, p.x, p.y))
+        p, q = message.pose.pose.position, message.pose.pose.orientation
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        stream.rows.append((message.twist.twist.linear.x, p.x, p.y, yaw))
     else:
         stream.rows.append((message.twist.linear.x,))
 
@@ -318,6 +328,25 @@ def _join(t_from: NDArray, values: NDArray, t_to: NDArray) -> NDArray[np.float64
     after = np.abs(t_from[np.clip(index, 0, len(t_from) - 1)] - t_to)
     out[(np.minimum(before, after) > 2 * period)] = np.nan
     return out
+
+
+def _odometry_reference(stream: _Stream, t0: float) -> pd.DataFrame:
+    """The odometry as a reference in its own frame: x as "north", y left so east = -y, its yaw
+    (counter-clockwise from x) as a course clockwise from x."""
+    t, _ = stream.times()
+    rows = np.asarray(stream.rows, dtype=float)
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    t, rows = t[keep] - t0, rows[keep]
+    course = np.remainder(-rows[:, 3] + np.pi, 2 * np.pi) - np.pi
+    return pd.DataFrame(
+        {
+            "t": t,
+            "north": rows[:, 1],
+            "east": -rows[:, 2],
+            "speed": np.abs(rows[:, 0]),
+            "course": course,
+        }
+    )
 
 
 def _reference(stream: _Stream, t0: float) -> tuple[pd.DataFrame | None, Place | None]:
