@@ -24,6 +24,7 @@ def write_bag(
     with_fix: bool = True,
     with_odom: bool = True,
     tf_static: tuple[float, float, float, float] | None = None,
+    mcap: bool = False,
     acc: tuple[float, float, float] = (0.1, 0.2, 9.8),
     gyr: tuple[float, float, float] = (0.01, -0.02, 0.03),
     mag: tuple[float, float, float] = (20e-6, -5e-6, -40e-6),
@@ -122,7 +123,10 @@ def write_bag(
     else:
         from rosbags.rosbag2 import Writer
 
-        writer = Writer(path, version=8)
+        from rosbags.rosbag2 import StoragePlugin
+
+        plugin = StoragePlugin.MCAP if mcap else StoragePlugin.SQLITE3
+        writer = Writer(path, version=8, storage_plugin=plugin)
         serialize = store.serialize_cdr
     with writer:
         connections = {}

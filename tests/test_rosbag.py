@@ -50,6 +50,13 @@ def test_a_ros2_bag_is_read_from_its_directory_or_its_file(tmp_path) -> None:
     np.testing.assert_allclose(by_dir.acc[0], [0.1, -0.2, -9.8], atol=1e-12)
 
 
+def test_a_ros2_mcap_bag_is_read(tmp_path) -> None:
+    bag = write_bag(tmp_path / "drive3", version=2, mcap=True)
+    mcap = next(bag.glob("*.mcap"))
+    assert detect_format(mcap) == "rosbag"
+    np.testing.assert_allclose(read(mcap).acc[0], [0.1, -0.2, -9.8], atol=1e-12)
+
+
 def test_zero_header_stamps_fall_back_to_the_bag_times(tmp_path) -> None:
     log = read(write_bag(tmp_path / "zero.bag", zero_stamps=True))
     np.testing.assert_allclose(np.diff(log.t), 1.0 / RATE, atol=1e-6)
