@@ -121,9 +121,7 @@ def write_bag(
         writer = Writer(path)
         serialize = store.serialize_ros1
     else:
-        from rosbags.rosbag2 import Writer
-
-        from rosbags.rosbag2 import StoragePlugin
+        from rosbags.rosbag2 import StoragePlugin, Writer
 
         plugin = StoragePlugin.MCAP if mcap else StoragePlugin.SQLITE3
         writer = Writer(path, version=8, storage_plugin=plugin)
