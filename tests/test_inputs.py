@@ -344,3 +344,12 @@ def test_a_generic_log_round_trips_through_run_and_evaluate(tmp_path, drive) -> 
         )
         == 0
     )
+
+
+def test_an_option_the_format_does_not_use_is_refused(canonical, tmp_path, capsys) -> None:
+    car = tmp_path / "car.csv"
+    car.write_text("Time,Speed (MPH)\n")
+    message = _fails(capsys, None, "check", str(canonical), "--can", str(car))
+    assert "--can applies to sensorlog logs, not to this canonical log" in message
+    message = _fails(capsys, None, "check", str(canonical), "--imu-topic", "/imu")
+    assert "topics applies to rosbag logs" in message

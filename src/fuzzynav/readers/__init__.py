@@ -174,42 +174,56 @@ def read(
         raise FuzzynavError(
             f"{path}: --time-unit applies to generic logs (a canonical log's t is in seconds)"
         )
-    checks = {
-        "checks": InputChecks(
-            max_gap_periods=max_gap_periods,
-            magnetometer=magnetometer,
-            ranges=ranges or SensorRanges(),
-            bridge_spikes=bridge_spikes,
-        )
+    given = {
+        "--can": (can is not None, ("sensorlog",)),
+        "--reference": (reference is not None, ("canonical", "generic", "sensorlog")),
+        "--imu-topic and the other topics": (
+            topics is not None and any(vars(topics).values()),
+            ("rosbag",),
+        ),
     }
+    for option, (present, formats) in given.items():
+        if present and fmt not in formats:
+            raise FuzzynavError(
+                f"{path}: {option} applies to {' and '.join(formats)} logs, not to this {fmt} log"
+            )
+    checks = InputChecks(
+        max_gap_periods=max_gap_periods,
+        magnetometer=magnetometer,
+        ranges=ranges or SensorRanges(),
+        bridge_spikes=bridge_spikes,
+    )
     if fmt == "rosbag":
         from fuzzynav.readers.rosbag import read_rosbag
 
-        log = read_rosbag(path, topics=topics, mounting=mounting, **checks)
+        log = read_rosbag(path, topics=topics, mounting=mounting, checks=checks)
         mounting = None  # replaces the bag's transform or estimate rather than adding to it
     elif fmt == "comma2k19":
         from fuzzynav.readers.comma2k19 import read_comma2k19
 
-        log = read_comma2k19(path, **checks)
+        log = read_comma2k19(path, checks=checks)
     elif fmt == "kitti":
         from fuzzynav.readers.kitti import read_kitti
 
-        log = read_kitti(path, **checks)
+        log = read_kitti(path, checks=checks)
     elif fmt in ("sensorlogger", "phyphox"):
         from fuzzynav.readers.android import read_phyphox, read_sensorlogger
 
         reader = read_sensorlogger if fmt == "sensorlogger" else read_phyphox
-        log = reader(path, mounting=mounting, **checks)
+        log = reader(path, mounting=mounting, checks=checks)
         mounting = None  # the phone's axes as the user gives them, not added to the default
     elif fmt == "nuance":
         from fuzzynav.readers.nuance import read_nuance
 
-        log = read_nuance(path, **checks)
+        log = read_nuance(path, checks=checks)
     elif fmt == "sensorlog":
         from fuzzynav.readers.ios_sensorlog import read_sensorlog
 
         log = read_sensorlog(
-            path, can=can or reference, **({"mounting": mounting} if mounting else {}), **checks
+            path,
+            can=can or reference,
+            **({"mounting": mounting} if mounting else {}),
+            checks=checks,
         )
         mounting = None  # replaces the phone's default mounting rather than adding to it
     elif fmt == "generic":
@@ -217,7 +231,7 @@ def read(
 
         if mapping is None:
             raise FuzzynavError(f"{path}: the generic format needs a mapping file (--mapping)")
-        log = read_generic(path, mapping, reference=reference, units=units, **checks)
+        log = read_generic(path, mapping, reference=reference, units=units, checks=checks)
     else:
         from fuzzynav.tables import read_log
 
@@ -227,7 +241,7 @@ def read(
             acc_unit=units.get("acc"),
             gyr_unit=units.get("gyr"),
             mag_unit=units.get("mag"),
-            **checks,
+            checks=checks,
         )
     if mounting is not None:
         log = apply_mounting(log, parse_mounting(mounting))
