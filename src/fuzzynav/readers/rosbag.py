@@ -42,7 +42,7 @@ ODOM = "nav_msgs/msg/Odometry"
 TWIST = "geometry_msgs/msg/TwistStamped"
 TF_STATIC = "/tf_static"
 #: Frames that are the vehicle's own (REP-105).
-BASE_FRAMES = ("base_link", "base_footprint", "")
+BASE_FRAMES = ("base_link", "base_footprint")
 #: REP-103 FLU → FRD.
 FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])
 #: Gravity farther than this from the z axis means the IMU is not in the vehicle's axes (rad).
@@ -272,11 +272,12 @@ def read_rosbag(
             f"{_gravity_axis(log)}), the bag has no /tf_static for it and no odometry to "
             "estimate it from; give --mounting (an axis mapping or three angles)"
         )
-    estimate = mounting_from_speed(log, *signed, what=chosen_name(chosen))
+    estimate = mounting_from_speed(log, *signed, what=_speed_name(chosen))
     return _described(apply_mounting(log, estimate.c_bs), log, estimate.describe())
 
 
-def chosen_name(chosen: dict) -> str:
+def _speed_name(chosen: dict) -> str:
+    """What the vehicle's own speed came from, for messages."""
     for name in ("odom", "twist"):
         if chosen[name]:
             return f"the speed of {chosen[name][0].topic}"
