@@ -9,7 +9,11 @@ largest down and forward errors, the largest error in units of the stated 1σ, a
 answers whose true mounting lies within 3σ on both axes; the acceptance is at least 95 % of the
 answers, and a reversed forward axis never.
 
-    python benchmarks/mounting.py [--seeds 20] [--jobs 2] [--tilt 15]
+With ``--method speed`` the mounting comes instead from the vehicle's own speed (wheel odometry or
+CAN, here the simulated truth speed) by :func:`fuzzynav.mounting.mounting_from_speed`, as the ROS
+bag and phone readers do for an IMU in its own frame.
+
+    python benchmarks/mounting.py [--seeds 20] [--jobs 2] [--tilt 15] [--method auto|speed]
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.mounting import auto_mounting
+from fuzzynav.mounting import auto_mounting, mounting_from_speed
 from fuzzynav.rotations import dcm_from_euler
 from fuzzynav.sim import SimulationSettings, simulate
 
@@ -52,8 +56,8 @@ def _angle(u: np.ndarray, v: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(u @ v, -1.0, 1.0))))
 
 
-def run_case(case: tuple[str, str, str, float, int, float]) -> Outcome:
-    scenario, vehicle, grade, rate, seed, tilt = case
+def run_case(case: tuple[str, str, str, float, int, float, str]) -> Outcome:
+    scenario, vehicle, grade, rate, seed, tilt, method = case
     rng = np.random.default_rng(seed)
     angles = (rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt), rng.uniform(-180.0, 180.0))
     settings = SimulationSettings(
@@ -61,7 +65,11 @@ def run_case(case: tuple[str, str, str, float, int, float]) -> Outcome:
     )
     drive = simulate(scenario, settings)
     try:
-        m = auto_mounting(drive.log)
+        if method == "speed":
+            speed = drive.truth["speed"].to_numpy()
+            m = mounting_from_speed(drive.log, drive.truth["t"].to_numpy(), speed)
+        else:
+            m = auto_mounting(drive.log)
     except FuzzynavError as error:
         return Outcome(refused=str(error).split(": ", 1)[-1])
     truth = dcm_from_euler(*np.radians(angles))
@@ -79,13 +87,15 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--tilt", type=float, default=15.0)
+    parser.add_argument("--method", choices=("auto", "speed"), default="auto")
     args = parser.parse_args()
-    cases = [(*c, seed, args.tilt) for c in CASES for seed in range(1, args.seeds + 1)]
+    cases = [(*c, seed, args.tilt, args.method) for c in CASES for seed in range(1, args.seeds + 1)]
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         outcomes = list(pool.map(run_case, cases, chunksize=1))
     print(
-        f"== --mounting auto on random installations, seeds 1-{args.seeds}, roll/pitch ±"
+        f"== {'--mounting auto' if args.method == 'auto' else 'mounting from the speed'} on "
+        f"random installations, seeds 1-{args.seeds}, roll/pitch ±"
         f"{args.tilt:g}°, yaw ±180° ({time.perf_counter() - start:.0f} s)"
     )
     print(
