@@ -80,7 +80,7 @@ def detect_format(path: Path) -> str:
         raise FuzzynavError(f"{path}: cannot be read ({exc.strerror})") from None
     if start.startswith((b"#ROSBAG", b"\x89MCAP")):
         return "rosbag"
-    if start.startswith(b"PK\x03\x04"):
+    if start.startswith((b"PK\x03\x04", b"PK\x05\x06")):  # a zip, or an empty one
         found = looks_like(path)
         if found is None:
             raise FuzzynavError(
