@@ -161,3 +161,13 @@ def test_run_then_evaluate_reads_back_every_format(tmp_path, log, fmt) -> None:
     metrics = _run_then_evaluate(tmp_path, path)
     assert metrics["fused"]["epochs"] >= 2
     assert np.isfinite(metrics["fused"]["speed_rms"])
+
+
+def test_an_export_whose_sensor_file_is_only_a_header_is_one_line(tmp_path) -> None:
+    folder = tmp_path / "recording"
+    folder.mkdir()
+    (folder / "TotalAcceleration.csv").write_text("time,x,y,z\n")
+    (folder / "Gyroscope.csv").write_text("time,x,y,z\n1,0,0,0\n")
+    (folder / "Metadata.csv").write_text("platform\nandroid\n")
+    with pytest.raises(LogFormatError, match=r"TotalAcceleration.csv: no data rows, only a header"):
+        read(folder)

@@ -79,6 +79,8 @@ class _Files:
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
             raise LogFormatError(f"{where}: not a readable CSV ({exc})") from None
         frame.columns = [str(c).strip().strip('"') for c in frame.columns]
+        if len(frame) == 0:
+            raise LogFormatError(f"{where}: no data rows, only a header")
         return frame, Origin(where, first_line=2)
 
 
