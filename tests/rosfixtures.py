@@ -25,6 +25,7 @@ def write_bag(
     with_odom: bool = True,
     tf_static: tuple[float, float, float, float] | None = None,
     mcap: bool = False,
+    with_twist: bool = False,
     acc: tuple[float, float, float] = (0.1, 0.2, 9.8),
     gyr: tuple[float, float, float] = (0.01, -0.02, 0.03),
     mag: tuple[float, float, float] = (20e-6, -5e-6, -40e-6),
@@ -102,6 +103,14 @@ def write_bag(
                 ),
             )
             messages.append(("/odom", odom, t))
+        if with_twist and k % 5 == 0:
+            twist = types["geometry_msgs/msg/TwistStamped"](
+                header=header(t, "base_link"),
+                twist=types["geometry_msgs/msg/Twist"](
+                    linear=vector(x=-1.5, y=0.0, z=0.0), angular=vector(x=0.0, y=0.0, z=0.0)
+                ),
+            )
+            messages.append(("/cmd_vel_stamped", twist, t))
     if tf_static is not None:
         w, x, y, z = tf_static
         transform = types["geometry_msgs/msg/TransformStamped"](

@@ -177,3 +177,9 @@ def test_a_bag_without_gnss_takes_its_odometry_as_a_local_reference(tmp_path) ->
     np.testing.assert_allclose(ref["course"], 0.0, atol=1e-12)
     assert "not from north" in log.metadata.description
     assert not log.has_magnetometer
+
+
+def test_a_twist_gives_the_speed_when_there_is_no_odometry(tmp_path) -> None:
+    log = read(write_bag(tmp_path / "twist.bag", with_odom=False, with_twist=True))
+    np.testing.assert_allclose(log.speed_reference["speed"], 1.5)  # reversing counts as speed
+    assert log.odometry is None and "speed /cmd_vel_stamped" in log.metadata.description
