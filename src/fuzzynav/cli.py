@@ -86,7 +86,8 @@ def add_log_options(command: argparse.ArgumentParser) -> None:
     command.add_argument(
         "log",
         type=Path,
-        help="the log: canonical directory or imu.csv, a SensorLog CSV, or a CSV with --mapping",
+        help="the log, a file or a folder in any format of docs/formats.md (canonical, a ROS bag, "
+        "a phone export, KITTI OXTS, a CSV with --mapping, ...)",
     )
     command.add_argument(
         "--format",
@@ -96,7 +97,7 @@ def add_log_options(command: argparse.ArgumentParser) -> None:
         "sensorlogger, phyphox",
     )
     command.add_argument(
-        "--reference", type=Path, help="reference table (canonical) or CAN CSV (sensorlog)"
+        "--reference", type=Path, help="reference table (canonical, generic) or CAN CSV (sensorlog)"
     )
     command.add_argument(
         "--can", type=Path, help="the vehicle's CAN CSV (sensorlog): speed reference"
@@ -289,7 +290,8 @@ def _build_parser() -> argparse.ArgumentParser:
         help="estimate attitude, speed and track of a log (fused and gyro-only)",
         description="Run the fuzzy expert-rule estimator and the gyro-only baseline on a log; "
         "write estimates.csv, baseline.csv, stops.csv, diagnostics.csv and, with a reference, "
-        "metrics.json; print the key metrics.",
+        "metrics.json, errors.csv, track.geojson and track.gpx, and the report; print the key "
+        "metrics.",
     )
     add_log_options(run)
     run.add_argument("--calibration", type=Path, help="calibration TOML from 'fuzzynav calibrate'")
