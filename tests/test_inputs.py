@@ -353,3 +353,13 @@ def test_an_option_the_format_does_not_use_is_refused(canonical, tmp_path, capsy
     assert "--can applies to sensorlog logs, not to this canonical log" in message
     message = _fails(capsys, None, "check", str(canonical), "--imu-topic", "/imu")
     assert "topics applies to rosbag logs" in message
+
+
+def test_a_sensor_facing_backwards_is_refused_until_mounted(tmp_path, capsys) -> None:
+    """Any format: the gyro and the accelerometer must agree, which a sensor facing backwards
+    (yaw 180°) does not until --mounting turns it round."""
+    drive = simulate("paper", SimulationSettings(seed=1, mounting_deg=(0.0, 0.0, 180.0)))
+    write_log(drive.log, tmp_path / "log")
+    message = _fails(capsys, None, "check", str(tmp_path / "log"))
+    assert "faces backwards" in message and "--mounting" in message
+    assert main(["-q", "check", str(tmp_path / "log"), "--mounting", "0,0,180"]) == 0

@@ -562,14 +562,19 @@ def _read(args: argparse.Namespace, console: Console):
         trim=args.trim,
         ranges=_ranges(args),
         bridge_spikes=args.bridge_spikes,
+        check_axes=not auto,
     )
     if auto:
         from fuzzynav.mounting import apply_mounting, auto_mounting
 
         console.progress("estimating the mounting")
+        from fuzzynav.readers.generic import check_axes_agree
+
         m = auto_mounting(log, _settings(getattr(args, "config", None)))
         console.result(m.describe())
-        return apply_mounting(log, m.c_bs), m.c_bs
+        mounted = apply_mounting(log, m.c_bs)
+        check_axes_agree(mounted, str(args.log))
+        return mounted, m.c_bs
     return log, None
 
 

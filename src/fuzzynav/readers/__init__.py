@@ -119,6 +119,7 @@ def read(
     trim: tuple[float, float] | None = None,
     ranges: SensorRanges | None = None,
     bridge_spikes: bool = False,
+    check_axes: bool = True,
 ) -> SensorLog:
     """Read a log in any supported format, with the mounting applied.
 
@@ -155,6 +156,10 @@ def read(
         5000 µT).
     bridge_spikes : bool
         Bridge isolated spikes by interpolation (and say so) instead of refusing the log.
+    check_axes : bool
+        Refuse a log whose gyro and accelerometer disagree on which way is down
+        (:func:`fuzzynav.readers.generic.check_axes_agree`); off only for a log whose mounting is
+        still to be estimated (``--mounting auto``), which is checked after.
     """
     from fuzzynav.mounting import apply_mounting, parse_mounting
 
@@ -247,4 +252,8 @@ def read(
         log = apply_mounting(log, parse_mounting(mounting))
     if trim is not None:
         log = log.between(*trim)
+    if check_axes:
+        from fuzzynav.readers.generic import check_axes_agree
+
+        check_axes_agree(log, str(path))
     return log

@@ -21,8 +21,9 @@ alt = 10.0
 date = 2024-10-21
 ```
 
-A time column of date-time text is read as such whatever ``[units] t`` says. After mapping, the
-gyro and the accelerometer must agree on which way is down (:func:`check_axes_agree`).
+A time column of date-time text is read as such whatever ``[units] t`` says. After mapping (and
+for every format, in :func:`fuzzynav.readers.read`), the gyro and the accelerometer must agree on
+which way is down (:func:`check_axes_agree`).
 """
 
 from __future__ import annotations
@@ -117,7 +118,6 @@ def read_generic(
     if "axes" in mount or "angles" in mount:
         text = mount["axes"] if "axes" in mount else ",".join(str(v) for v in mount["angles"])
         log = apply_mounting(log, parse_mounting(text))
-    check_axes_agree(log, f"{path} (mapped by {mapping})")
     return log
 
 
@@ -212,7 +212,7 @@ def check_axes_agree(log: SensorLog, name: str, *, turn_rate: float = math.radia
         raise LogFormatError(
             f"{name}: the gyro turns about its {'xyz'[k_gyro]} axis but gravity is on the "
             f"accelerometer's {'xyz'[k_acc]} ({angle:.0f}° apart): the two sensors' axes "
-            "disagree; fix them with [axes] in the mapping"
+            "disagree; fix them with [axes] in a generic mapping, or give --mounting"
         )
     yaw = rates[turning] @ down
     lateral = force[turning, 1]
@@ -222,6 +222,7 @@ def check_axes_agree(log: SensorLog, name: str, *, turn_rate: float = math.radia
     if z < -5.0:
         raise LogFormatError(
             f"{name}: in turns the accelerometer's y and the gyro's rate about down have opposite "
-            "signs (a right turn must push the sensor right): one of them is mirrored; fix it "
-            "with [axes] in the mapping"
+            "signs (a right turn must push the sensor right): the sensor faces backwards (give "
+            "--mounting, e.g. '0,0,180') or one of its axes is mirrored (fix [axes] in a generic "
+            "mapping)"
         )
