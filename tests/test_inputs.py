@@ -305,11 +305,10 @@ def test_debug_after_the_command_shows_the_traceback(tmp_path) -> None:
 
 
 def test_a_generic_log_round_trips_through_run_and_evaluate(tmp_path, drive) -> None:
-    imu = drive.log.imu.rename(columns={"t": "time_ms"}).assign(
-        time_ms=lambda f: f["time_ms"] * 1000.0
-    )
+    log = drive.log.between(0.0, 120.0)
+    imu = log.imu.rename(columns={"t": "time_ms"}).assign(time_ms=lambda f: f["time_ms"] * 1000.0)
     imu.to_csv(tmp_path / "imu.csv", index=False, sep=";")
-    drive.log.reference.to_csv(tmp_path / "reference.csv", index=False)
+    log.reference.to_csv(tmp_path / "reference.csv", index=False)
     names = "\n".join(f'{c} = "{c}"' for c in imu.columns if c != "time_ms")
     mapping = _mapping(
         tmp_path / "m.toml", f'[columns]\nt = "time_ms"\n{names}\n[units]\nt = "ms"\n'

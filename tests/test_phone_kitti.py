@@ -141,7 +141,7 @@ def _run_then_evaluate(tmp_path, log_path, *extra) -> dict:
 @pytest.mark.parametrize("fmt", ["kitti", "sensorlogger", "phyphox", "rosbag", "canonical"])
 def test_run_then_evaluate_reads_back_every_format(tmp_path, log, fmt) -> None:
     if fmt == "kitti":
-        path = write_kitti(tmp_path / "kitti", log)
+        path = write_kitti(tmp_path / "kitti", log.between(0.0, 40.0))  # a file per sample
     elif fmt == "sensorlogger":
         path = write_sensorlogger(tmp_path / "drive.zip", log)
     elif fmt == "phyphox":
