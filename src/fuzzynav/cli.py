@@ -813,7 +813,6 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
 
     from fuzzynav.conventions import ESTIMATE_COLUMNS
     from fuzzynav.evaluation import evaluate
-    from fuzzynav.sensorlog import SensorLog
     from fuzzynav.tables import read_table
     from fuzzynav.validation import require_columns, require_numeric_finite
 
@@ -830,17 +829,45 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
 
     estimates = table(args.estimates)
     baseline = table(args.baseline) if args.baseline else None
-    source = _reference_log(args)
-    if source is not None:
-        evaluation = evaluate(estimates, source, baseline=baseline)
-        return _print_evaluation(args, console, evaluation)
-    reference, origin = read_table(args.reference)
-    n = len(estimates)
-    # a stand-in IMU table carries the reference into the evaluation (only its clock is used)
-    log = SensorLog.from_frames(
+    source = _reference_source(args, estimates["t"])
+    return _print_evaluation(args, console, evaluate(estimates, source, baseline=baseline))
+
+
+def _reference_source(args: argparse.Namespace, t):
+    """What to evaluate against: the log REFERENCE names, or, when REFERENCE is a reference
+    table, a stand-in IMU table on the estimates' clock ``t`` that carries it (only its clock is
+    used); each file is read once."""
+    import pandas as pd
+
+    from fuzzynav.readers import detect_format, read
+    from fuzzynav.sensorlog import SensorLog
+    from fuzzynav.tables import read_table
+
+    path = args.reference
+    table = None
+    if not path.exists():
+        table = read_table(path)  # says what is missing
+    elif args.fmt == "auto" and args.mapping is None and path.is_file():
+        if path.suffix.lower() in (".csv", ".parquet", ".txt"):
+            table = read_table(path)
+            columns = set(table[0].columns)
+            if not ("t" in columns and ({"lat", "lon"} <= columns or {"north", "east"} <= columns)):
+                table = table if detect_format(path) == "canonical" else None
+        elif detect_format(path) == "canonical":
+            table = read_table(path)
+    if table is None:
+        log = read(path, fmt=args.fmt, mapping=args.mapping, can=args.can, max_gap_periods=None)
+        if log.reference is None:
+            from fuzzynav.errors import FuzzynavError
+
+            raise FuzzynavError(f"{path}: the log has no reference to evaluate against")
+        return log
+    reference, origin = table
+    n = len(t)
+    return SensorLog.from_frames(
         pd.DataFrame(
             {
-                "t": estimates["t"],
+                "t": t,
                 "acc_x": 0.0,
                 "acc_y": 0.0,
                 "acc_z": [-9.81] * n,
@@ -854,32 +881,6 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
         check_units=False,
         max_gap_periods=None,
     )
-    return _print_evaluation(args, console, evaluate(estimates, log, baseline=baseline))
-
-
-def _reference_log(args: argparse.Namespace):
-    """The log REFERENCE names, when it is one rather than a reference table."""
-    from fuzzynav.readers import detect_format, read
-
-    path = args.reference
-    if not path.exists():
-        return None  # read_table says what is missing
-    if args.fmt == "auto" and args.mapping is None:
-        if path.is_file() and path.suffix.lower() in (".csv", ".parquet", ".txt"):
-            from fuzzynav.tables import read_table
-
-            frame, _ = read_table(path)
-            columns = set(frame.columns)
-            if "t" in columns and ({"lat", "lon"} <= columns or {"north", "east"} <= columns):
-                return None  # a reference table
-        if detect_format(path) == "canonical" and path.is_file():
-            return None
-    log = read(path, fmt=args.fmt, mapping=args.mapping, can=args.can, max_gap_periods=None)
-    if log.reference is None:
-        from fuzzynav.errors import FuzzynavError
-
-        raise FuzzynavError(f"{path}: the log has no reference to evaluate against")
-    return log
 
 
 def _print_evaluation(args: argparse.Namespace, console: Console, evaluation) -> int:

@@ -17,3 +17,9 @@ class LogFormatError(FuzzynavError, ValueError):
 
 class ScenarioError(FuzzynavError, ValueError):
     """A simulator scenario (segment table, named scenario, grade) is invalid."""
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of a foreign exception's message (or its type's name), to quote in ours."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__

@@ -63,6 +63,26 @@ def parse_mounting(text: str) -> NDArray[np.float64]:
     return matrix
 
 
+#: Gravity farther than this from the body's z axis (rad): the samples are not in the vehicle's
+#: axes (the ROS bag and phone readers then look for a mounting).
+MAX_LEVEL_ANGLE = np.radians(30.0)
+
+
+def off_level(log: SensorLog) -> float:
+    """Angle (rad) between the log's mean gravity direction (−f) and its body z (down) axis."""
+    mean = log.acc.mean(axis=0)
+    return float(np.arccos(np.clip(-mean[2] / np.linalg.norm(mean), -1.0, 1.0)))
+
+
+def mount_from_speed(
+    log: SensorLog, speed_t: NDArray[np.float64], speed: NDArray[np.float64], *, what: str
+) -> SensorLog:
+    """``log`` turned into the vehicle's axes by :func:`mounting_from_speed`, the estimate
+    noted in its description (the run prints it)."""
+    estimate = mounting_from_speed(log, speed_t, speed, what=what)
+    return apply_mounting(log, estimate.c_bs).noted(estimate.describe())
+
+
 def apply_mounting(log: SensorLog, c_bs: NDArray[np.float64]) -> SensorLog:
     """A copy of ``log`` with its sensor triads rotated into the body frame by ``C_bs``."""
     imu = log.imu.copy()
@@ -412,9 +432,10 @@ def mounting_from_speed(
     inside = (t >= speed_t[0]) & (t <= speed_t[-1])
     v = moving_average(np.interp(t, speed_t, speed), length)
     accel = np.gradient(v, t)
+    rates = moving_average(log.gyr, length)
     down = -_unit(force[inside].mean(axis=0))
     for _ in range(2):  # ω about the current down, then down from the fit
-        turn = v * (moving_average(log.gyr, length) @ down)
+        turn = v * (rates @ down)
         signal = max(np.std(accel[inside]), np.std(turn[inside]))
         if signal * np.sqrt(inside.sum() / length) < 1.0:
             raise FuzzynavError(

@@ -239,6 +239,11 @@ class SensorLog:
         t = self.t
         return float(t[-1] - t[0])
 
+    def noted(self, text: str) -> SensorLog:
+        """A copy with ``text`` appended to ``metadata.description`` (what a reader did)."""
+        description = "; ".join(filter(None, [self.metadata.description, text]))
+        return replace(self, metadata=replace(self.metadata, description=description))
+
     def between(self, start: float, end: float) -> SensorLog:
         """The samples from ``start`` to ``end`` seconds after the first one (``--trim``), with
         the reference tables cut to the same span."""

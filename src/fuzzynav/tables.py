@@ -21,7 +21,7 @@ import tomli_w
 
 from fuzzynav.atomic import atomic_path, write_text_atomic
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
-from fuzzynav.errors import LogFormatError
+from fuzzynav.errors import LogFormatError, first_line
 from fuzzynav.sensorlog import IDENTITY_MOUNTING, InputChecks, LogMetadata, Place, SensorLog
 from fuzzynav.tomlfile import read_toml
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS, Origin
@@ -87,7 +87,7 @@ def read_table(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, Origin]:
             f"{path}: the file has no CSV content; expected a header line and samples"
         ) from None
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
-        raise LogFormatError(f"{path}: not a readable CSV file ({_first_line(exc)})") from None
+        raise LogFormatError(f"{path}: not a readable CSV file ({first_line(exc)})") from None
     frame.columns = [str(c).strip() for c in frame.columns]
     return frame, Origin(str(path), first_line=layout.first_line)
 
@@ -173,10 +173,6 @@ def _parquet(path: Path, verb: str) -> Any:
             f"{path}: {verb} Parquet needs pyarrow; pip install 'fuzzynav[parquet]'"
         ) from None
     return pq
-
-
-def _first_line(exc: Exception) -> str:
-    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
 
 
 def write_table(frame: pd.DataFrame, path: str | os.PathLike[str]) -> Path:

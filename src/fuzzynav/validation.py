@@ -235,6 +235,9 @@ def screen_spikes(
     ``bridge``, replace isolated ones (up to :data:`MAX_SPIKE_SAMPLES` in a row) by linear
     interpolation in time between their neighbours; return the table and what was bridged.
 
+    ``frame`` is a table :func:`validate_imu_frame` returned: float columns, finite, ``t``
+    increasing (its unit checks come first: a file in nT or deg/s is not a file of spikes).
+
     Raises
     ------
     LogFormatError
@@ -246,9 +249,8 @@ def screen_spikes(
         if not present:
             continue
         limit = float(getattr(ranges, key))
-        values = frame[present].apply(pd.to_numeric, errors="coerce").to_numpy(dtype=float)
-        with np.errstate(invalid="ignore"):  # NaN and inf are validation's to name
-            beyond = np.isfinite(values) & (np.abs(values) > limit)
+        values = frame[present].to_numpy(dtype=float)
+        beyond = np.abs(values) > limit
         rows = np.flatnonzero(beyond.any(axis=1))
         if rows.size == 0:
             continue
@@ -266,12 +268,8 @@ def screen_spikes(
             )
         runs = np.split(rows, np.flatnonzero(np.diff(rows) > 1) + 1)
         longest = max(runs, key=len)
-        t = (
-            pd.to_numeric(frame["t"], errors="coerce").to_numpy(dtype=float)
-            if "t" in frame
-            else None
-        )
-        if len(longest) > MAX_SPIKE_SAMPLES or t is None or not np.isfinite(t).all():
+        t = frame["t"].to_numpy(dtype=float)
+        if len(longest) > MAX_SPIKE_SAMPLES:
             raise LogFormatError(
                 f"{origin.name}: {origin.at(int(longest[0]))}: {len(longest)} samples in a row "
                 f"beyond the {sensor}'s ±{limit:g} {unit}: not a spike to bridge; cut them out "

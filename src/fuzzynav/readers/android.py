@@ -40,8 +40,6 @@ from fuzzynav.validation import Origin
 
 #: Phone axes (x right, y top, z out of the screen) → body FRD for a phone flat, top forwards.
 FLAT_PHONE = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-#: Gravity farther than this from the body's z (rad) after that: not a flat phone.
-MAX_LEVEL_ANGLE = math.radians(30.0)
 
 _PHYPHOX = {
     "acc": ("Accelerometer.csv", "Acceleration {} (m/s^2)"),
@@ -247,7 +245,13 @@ def _location(frame, origin, time, scale, names, offset=0.0):
 def _assemble(
     path, acc_t, acc, streams, reference, place, notes, mounting, checks: InputChecks
 ) -> SensorLog:
-    from fuzzynav.mounting import apply_mounting, mounting_from_speed, parse_mounting
+    from fuzzynav.mounting import (
+        MAX_LEVEL_ANGLE,
+        apply_mounting,
+        mount_from_speed,
+        off_level,
+        parse_mounting,
+    )
 
     order = np.argsort(acc_t, kind="stable")
     acc_t, acc = acc_t[order], acc[order]
@@ -298,21 +302,17 @@ def _assemble(
     )
     if mounting is not None:  # the phone's axes as the user gives them
         return apply_mounting(log, parse_mounting(mounting) @ FLAT_PHONE.T)
-    mean = log.acc.mean(axis=0)
-    if math.acos(max(-1.0, min(1.0, -mean[2] / np.linalg.norm(mean)))) <= MAX_LEVEL_ANGLE:
+    tilt = off_level(log)
+    if tilt <= MAX_LEVEL_ANGLE:
         return log
     if log.reference is None or "speed" not in log.reference:
         raise LogFormatError(
             f"{path}: the phone does not lie flat with its top edge forwards (gravity is "
-            f"{math.degrees(math.acos(-mean[2] / np.linalg.norm(mean))):.0f}° from its screen's "
-            "normal) and the log has no GNSS speed to find its mounting from; give --mounting "
-            "(the phone's axes x right, y top, z out of the screen, as the vehicle's)"
+            f"{math.degrees(tilt):.0f}° from its screen's normal) and the log has no GNSS speed "
+            "to find its mounting from; give --mounting (the phone's axes x right, y top, z out "
+            "of the screen, as the vehicle's)"
         )
-    estimate = mounting_from_speed(
-        log, log.reference["t"].to_numpy(), log.reference["speed"].to_numpy(), what="the GNSS speed"
+    ref = log.reference
+    return mount_from_speed(
+        log, ref["t"].to_numpy(), ref["speed"].to_numpy(), what="the GNSS speed"
     )
-    from dataclasses import replace
-
-    mounted = apply_mounting(log, estimate.c_bs)
-    text = f"{metadata.description}; {estimate.describe()}"
-    return replace(mounted, metadata=replace(mounted.metadata, description=text))

@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from fuzzynav.errors import FuzzynavError, LogFormatError
+from fuzzynav.errors import FuzzynavError, LogFormatError, first_line
 from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
 from fuzzynav.validation import Origin
 
@@ -45,8 +45,6 @@ TF_STATIC = "/tf_static"
 BASE_FRAMES = ("base_link", "base_footprint")
 #: REP-103 FLU → FRD.
 FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])
-#: Gravity farther than this from the z axis means the IMU is not in the vehicle's axes (rad).
-MAX_LEVEL_ANGLE = math.radians(30.0)
 
 
 @dataclass(frozen=True)
@@ -152,7 +150,13 @@ def read_rosbag(
     checks : InputChecks, optional
         The input checks (:class:`fuzzynav.sensorlog.InputChecks`).
     """
-    from fuzzynav.mounting import apply_mounting, mounting_from_speed, parse_mounting
+    from fuzzynav.mounting import (
+        MAX_LEVEL_ANGLE,
+        apply_mounting,
+        mount_from_speed,
+        off_level,
+        parse_mounting,
+    )
 
     path = Path(path)
     topics = topics or Topics()
@@ -181,7 +185,7 @@ def read_rosbag(
     except FuzzynavError:
         raise
     except Exception as exc:  # rosbags raises its own types for damaged or foreign files
-        raise LogFormatError(f"{path}: not a readable ROS bag ({_first_line(exc)})") from None
+        raise LogFormatError(f"{path}: not a readable ROS bag ({first_line(exc)})") from None
     imu = streams["imu"]
     if len(imu.rows) < 2:
         raise LogFormatError(f"{path}: the IMU topic {chosen['imu'][0].topic} has no samples")
@@ -259,12 +263,10 @@ def read_rosbag(
         return apply_mounting(log, parse_mounting(mounting))
     transform = _static_transform(statics, imu.frame)
     if transform is not None:
-        return _described(
-            apply_mounting(log, FLU_TO_FRD @ transform @ FLU_TO_FRD),
-            log,
-            f"mounting from /tf_static (base_link → {imu.frame})",
+        return apply_mounting(log, FLU_TO_FRD @ transform @ FLU_TO_FRD).noted(
+            f"mounting from /tf_static (base_link → {imu.frame})"
         )
-    if _level(log):
+    if off_level(log) <= MAX_LEVEL_ANGLE:
         return log
     if speed_reference is None:
         raise LogFormatError(
@@ -272,8 +274,7 @@ def read_rosbag(
             f"{_gravity_axis(log)}), the bag has no /tf_static for it and no odometry to "
             "estimate it from; give --mounting (an axis mapping or three angles)"
         )
-    estimate = mounting_from_speed(log, *signed, what=_speed_name(chosen))
-    return _described(apply_mounting(log, estimate.c_bs), log, estimate.describe())
+    return mount_from_speed(log, *signed, what=_speed_name(chosen))
 
 
 def _speed_name(chosen: dict) -> str:
@@ -282,11 +283,6 @@ def _speed_name(chosen: dict) -> str:
         if chosen[name]:
             return f"the speed of {chosen[name][0].topic}"
     return "the reference speed"
-
-
-def _described(log: SensorLog, before: SensorLog, text: str) -> SensorLog:
-    description = f"{before.metadata.description}; {text}"
-    return replace(log, metadata=replace(log.metadata, description=description))
 
 
 def _collect(stream: _Stream, message, kind: str, received: int) -> None:
@@ -437,17 +433,7 @@ def _rotation(w: float, x: float, y: float, z: float) -> NDArray[np.float64]:
     )
 
 
-def _level(log: SensorLog) -> bool:
-    mean = log.acc.mean(axis=0)
-    return math.acos(max(-1.0, min(1.0, -mean[2] / np.linalg.norm(mean)))) <= MAX_LEVEL_ANGLE
-
-
 def _gravity_axis(log: SensorLog) -> str:
     mean = -log.acc.mean(axis=0)  # FRD: gravity is where −f points
     k = int(np.argmax(np.abs(mean)))
     return f"on {'+-'[int(mean[k] < 0)]}{'xyz'[k]} after REP-103 → FRD, not +z"
-
-
-def _first_line(exc: Exception) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
