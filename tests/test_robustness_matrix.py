@@ -2,8 +2,7 @@
 
 Each case is a drive the estimator used to get wrong: a van whose idle reads as Medium, a minute
 of circling, a helical ramp, a smooth sedan that never stops, a skid-steer robot, queueing
-traffic. The strict xfail cases are the matrix's known failures: they document the gap and fail
-loudly the day it closes.
+traffic.
 """
 
 from __future__ import annotations
@@ -59,9 +58,18 @@ def test_a_smooth_sedan_that_never_stops_gets_no_stop() -> None:
     assert scores.speed_rms < 70.0  # bounded by integrity.max_speed, not by an aid
 
 
-@pytest.mark.xfail(strict=True, reason="issue 8: a 0.5 m/s crawl still reads as a stop")
 def test_queueing_crawls_are_not_stops() -> None:
+    """A 0.5 m/s crawl shakes 1.6 times or more as much as the log's stops
+    (stop_checks.max_relative_shake)."""
     assert _scores("creep", "compact").false_stops == 0
+    assert _scores("creep", "sedan", "tactical").false_stops == 0
+
+
+def test_a_rough_van_finds_its_stops_at_idle() -> None:
+    """Its idle reads Medium at the scale of its slow motion; the confirmed stops raise the
+    scale (vibration.rest_headroom) and its last stop, 3 s at the log's end, is found."""
+    scores = _scores("creep", "van", "tactical")
+    assert scores.missed_stops == 0 and scores.false_stops == 0 and scores.long_stops >= 7
 
 
 def test_a_robot_moving_off_after_a_spin_is_not_stopped() -> None:

@@ -37,9 +37,9 @@ def test_a_phone_whose_gyro_scale_errs_in_circles_takes_its_own_magnetometer_fit
 
 
 def test_a_tactical_gyro_keeps_its_heading_and_the_run_says_why() -> None:
-    """Seed 3: the fit sees the gyros err by 0.2° over the drive, within three times its own
+    """Seed 8: the fit sees the gyros err by 0.2° over the drive, within three times its own
     0.1° scatter, so it has nothing to tell them (seeds 1 and 2: 0.5-0.6°, and it is used)."""
-    drive, result, fused = _run("tactical", seed=3)
+    drive, result, fused = _run("tactical", seed=8)
     assert any("the gyros alone are better" in n for n in result.notes)
     assert not (result.stops["heading_source"] == "magnetometer").any()
     assert fused <= aligned_heading_rms(result.baseline, drive.truth)

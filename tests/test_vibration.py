@@ -68,7 +68,7 @@ def test_vibration_grows_with_speed_and_roughness() -> None:
 
 
 def test_engine_off_at_rest_is_still() -> None:
-    acc, gyr = vibration(
+    shaking = vibration(
         VibrationModel(),
         np.random.default_rng(0),
         20.0,
@@ -76,7 +76,25 @@ def test_engine_off_at_rest_is_still() -> None:
         np.zeros(100, bool),
         np.ones(100),
     )
-    assert np.all(acc == 0.0) and np.all(gyr == 0.0)
+    assert np.all(shaking.acc == 0.0) and np.all(shaking.gyr == 0.0)
+    assert np.all(shaking.shake == 0.0)
+
+
+def test_shake_returns_to_zero_when_the_vehicle_stops() -> None:
+    """The shake angle is the level times a bounded displacement: after driving and stopping
+    with the engine off, the integrated rates leave no tilt (a running sum of speed-scaled rates
+    would), and the sensed rates sum exactly to the shake angle."""
+    rate = 50.0
+    speed = np.concatenate([np.linspace(0, 20, 1000), np.full(2000, 20.0), np.linspace(20, 0, 500)])
+    speed = np.concatenate([speed, np.zeros(500)])
+    engine = np.concatenate([np.ones(4000, bool)[:-500], np.zeros(500, bool)])
+    shaking = vibration(
+        VibrationModel(), np.random.default_rng(3), rate, speed, engine, np.ones(speed.size)
+    )
+    integral = np.cumsum(shaking.gyr, axis=0) / rate
+    np.testing.assert_allclose(integral - integral[0], shaking.shake - shaking.shake[0], atol=1e-12)
+    assert np.all(shaking.shake[-500:] == 0.0)
+    assert np.abs(shaking.shake).max() < 0.05  # rad: a few tenths of a degree of shaking
 
 
 @pytest.mark.parametrize("rate", [10.0, 20.0, 100.0])

@@ -13,6 +13,15 @@ they are the samples whose gyro rates, averaged over ``rate_smoothing_s`` (which
 vibration), scatter over 1 s by more than ``active_rate_std``. A quiet vehicle's breakpoints come
 down; a rough one's go up (a diesel van idles at a ΣAJ that Table 1 reads as Medium), at most to
 ``max_scale``; a log with too little certain motion keeps Table 1's.
+
+The motion alone does not place the rest: a van crawling in traffic moves at a ΣAJ barely above
+its idle, and with the scale from its motion its engine's shake at rest reads Medium on one axis,
+so that Table 2 sees Uncertainty through most of each stop and finds a stop only where the
+rating happens to dip. Once the physical checks have confirmed stops, their own accumulated jerk
+tells where the rest is (:func:`rest_scale`): the scale is raised until each axis's 90th
+percentile at those stops lies where Low alone holds (below Medium's start), by at most
+``rest_headroom`` times the motion's scale (the moving median then stays in Medium, near the
+start of High).
 """
 
 from __future__ import annotations
@@ -48,6 +57,13 @@ class VibrationAdaptationSettings:
     max_scale : float
         Largest scale factor (default 3: the simulated van's moving median ΣAJ is 19 m/s², twice
         the start of High, and its idle 5.6 m/s²).
+    rest_quantile : float
+        Quantile of each axis's accumulated jerk at the confirmed stops that must lie where Low
+        alone holds, below Medium's start (:func:`rest_scale`).
+    rest_headroom : float
+        Largest factor by which the rest may raise the motion's scale; default 1.3, about
+        √(9.4 / 5.5): the moving median then lies halfway (geometrically) between the end of
+        Low's plateau and the start of High, in Table 1's ΣAJ.
     """
 
     enabled: bool = True
@@ -56,6 +72,8 @@ class VibrationAdaptationSettings:
     min_active_s: float = 10.0
     min_scale: float = 0.25
     max_scale: float = 3.0
+    rest_quantile: float = 0.9
+    rest_headroom: float = 1.3
 
 
 def rate_scatter(
@@ -135,3 +153,28 @@ def adapt_to_vibration(
     level = float(np.median(total[active]))
     scale = float(np.clip(level / high_onset(fuzzy), settings.min_scale, settings.max_scale))
     return Adaptation(scale, active_s, level)
+
+
+def rest_scale(
+    accumulated: NDArray[np.float64],
+    stopped: NDArray[np.bool_],
+    adaptation: Adaptation,
+    fuzzy: FuzzySettings,
+    settings: VibrationAdaptationSettings,
+) -> Adaptation:
+    """``adaptation`` with its scale raised so that the accumulated jerk (n, 3; m/s²) of the
+    ``stopped`` samples (the confirmed stops) reads Low: each axis's ``rest_quantile`` at most
+    the start of its Medium set, by at most ``rest_headroom`` and ``max_scale``. Unchanged when
+    the adaptation is off, when there are no stops, or when the rest already reads Low."""
+    if not settings.enabled or not stopped.any():
+        return adaptation
+    rest = accumulated[stopped]
+    rest = rest[np.isfinite(rest).all(axis=1)]
+    if rest.size == 0:
+        return adaptation
+    low_alone = np.array([variable.term("Medium").a for variable in fuzzy.inputs])
+    needed = float(np.max(np.quantile(rest, settings.rest_quantile, axis=0) / low_alone))
+    if needed <= adaptation.scale:
+        return adaptation
+    ceiling = min(adaptation.scale * settings.rest_headroom, settings.max_scale)
+    return replace(adaptation, scale=min(needed, ceiling))

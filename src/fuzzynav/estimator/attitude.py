@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.estimator.euler import euler_rates
+from fuzzynav.estimator.euler import euler_rates, integrate_gyros
 from fuzzynav.runs import intervals
 
 
@@ -72,7 +72,11 @@ class AttitudeSettings:
         Beyond the paper: yaw integrates eq. 3 as written, ψ̇ = (sin φ ω_y + cos φ ω_z) / cos θ,
         with the segment's roll and pitch; the paper's simplified yaw drops sin φ ω_y, which a
         rolled vehicle pitching over hills and bumps integrates into heading (tactical grade,
-        ``hilly``: the simplified heading was 0.14-0.16° RMS worse than the gyros alone).
+        ``hilly``: the simplified heading was 0.14-0.16° RMS worse than the gyros alone). Where
+        no yaw drift rate is applied, nothing but the gyros carries the heading, and the yaw is
+        theirs: eq. 1-3 in full from the segment's start, with the tilt the gyros carry rather
+        than the accelerometers' (whose errors, through ψ̇'s dependence on the tilt, made
+        ``cruise``/tactical headings 0.02-0.16° RMS worse than the gyros alone).
     max_simplified_turn : float
         Beyond the paper: a moving segment with a continuous turn of more than this (rad) is
         carried by the full eq. 1-3 instead of the simplified form (``integrity`` must be
@@ -229,7 +233,10 @@ def moving_segment(
         _roll_through_turns(roll, turns, t, gyr, pitch, error[0], "gyro")
     rates = euler_rates(roll, pitch, gyr, full=False, turning=turning)
     pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
-    if settings.full_yaw:
-        rates[:, 2] = euler_rates(roll, pitch, gyr, full=True)[:, 2]
-    yaw = _integrate(rates[:, 2] - error[2], t, yaw0)
+    if settings.full_yaw and error[2] == 0.0:
+        yaw = integrate_gyros(t, gyr, start_attitude, tuple(error))[:, 2]
+    else:
+        if settings.full_yaw:
+            rates[:, 2] = euler_rates(roll, pitch, gyr, full=True)[:, 2]
+        yaw = _integrate(rates[:, 2] - error[2], t, yaw0)
     return np.stack([roll, pitch, yaw], axis=1), turning

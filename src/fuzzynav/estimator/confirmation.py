@@ -12,6 +12,13 @@ in the spirit of the zero-velocity detectors of inertial navigation (Skog et al.
 * **stillness**: a moving vehicle pitches and rolls on its suspension; the scatter of its gyro
   rates, averaged over 0.2 s against engine vibration, over 1 s (:func:`.adaptation.rate_scatter`)
   has a median over the candidate of at most ``max_rate_scatter``;
+* **shaking like the log's stops**: a vehicle creeping at walking pace is quiet, but the road
+  still shakes it more than its engine does at rest. The candidate's median scatter of gyro rates
+  and of specific force (both averaged over 0.2 s, over 1 s) is compared with the same scatter
+  of the log's candidates as a whole (their duration-weighted median, a stop in any log that
+  spends more time stopped than creeping); the geometric mean of the two ratios must stay below
+  ``max_relative_shake``. Where the log's vibration adaptation finds a rough vehicle, the
+  absolute ``max_rate_scatter`` grows with it;
 * **centripetal force**: where the candidate's yaw rate varies, the lateral force of a moving
   vehicle follows it, f_y ≈ V ω_z; the least-squares V over the candidate must stay below
   ``max_centripetal_speed``;
@@ -87,6 +94,14 @@ class StopCheckSettings:
         twice the largest median of a real or simulated stop (0.0016-0.0044); the real drives'
         moving medians are 0.017-0.053, and the smooth comma2k19 highway minute's false
         candidates (fixed breakpoints) 0.012-0.013.
+    max_relative_shake : float
+        Largest geometric mean of the candidate's gyro and specific-force scatter over the log's
+        candidates' median (dimensionless; default 1.35). Over the matrix (every scenario,
+        vehicle and grade, seeds 1-2, 783 true and 146 false candidates) true stops reach 1.16
+        and creeping or moving ones start at 1.56; docs/estimator.md gives the distributions.
+        Applied with ``min_relative_candidates`` candidates or more.
+    min_relative_candidates : int
+        Fewest candidates whose median makes a reference for ``max_relative_shake``.
     min_yaw_spread : float
         The centripetal test applies where the yaw rate, averaged over ``yaw_smoothing_s``,
         scatters by at least this much (rad/s, std) during the candidate; default 0.5 °/s, five
@@ -122,6 +137,8 @@ class StopCheckSettings:
     trim_force: float = 0.15
     trim_still_s: float = 1.0
     max_rate_scatter: float = 0.008
+    max_relative_shake: float = 1.35
+    min_relative_candidates: int = 3
     min_yaw_spread: float = math.radians(0.5)
     yaw_smoothing_s: float = 0.5
     max_centripetal_speed: float = 1.0
@@ -137,8 +154,8 @@ class Candidate:
     """One candidate stop ``start..end`` (sample indices, inclusive) and the checks' verdict.
 
     ``reason`` is empty for a confirmed stop; ``residual_rate``, ``rate_scatter`` (rad/s),
-    ``centripetal_speed``, ``arrival_speed`` (m/s) and ``tilt_jump`` (rad) are what the checks
-    measured (NaN where a check did not apply).
+    ``centripetal_speed``, ``arrival_speed`` (m/s), ``tilt_jump`` (rad) and ``relative_shake``
+    (dimensionless) are what the checks measured (NaN where a check did not apply).
     """
 
     start: int
@@ -149,6 +166,7 @@ class Candidate:
     centripetal_speed: float
     arrival_speed: float
     tilt_jump: float = math.nan
+    relative_shake: float = math.nan
 
     @property
     def confirmed(self) -> bool:
@@ -177,14 +195,38 @@ def _trim(
     return a + runs[0][0], a + runs[-1][1], True
 
 
-def _bias_reference(means: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray:
-    """Duration-weighted median of the candidates' mean rates, per axis (rad/s)."""
+def _weighted_median(means: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray:
+    """Weighted median of each column of ``means`` (the candidates' mean rates, rad/s, or any
+    per-candidate levels) with weights ``weights`` (their durations)."""
     out = np.empty(means.shape[1])
     for k in range(means.shape[1]):
         order = np.argsort(means[:, k])
         cumulative = np.cumsum(weights[order])
         out[k] = means[order[np.searchsorted(cumulative, 0.5 * cumulative[-1])], k]
     return out
+
+
+#: Scatter below which a sensor is taken as still for :func:`_relative_shake` (rad/s, m/s²):
+#: under any MEMS gyro's or accelerometer's own noise over 0.2 s, it keeps the ratio finite.
+SCATTER_FLOOR = (1e-4, 1e-3)
+
+
+def _relative_shake(
+    rate_shake: NDArray[np.float64],
+    force_scatter: NDArray[np.float64],
+    candidates: list[tuple[int, int]],
+    durations: NDArray[np.float64],
+    settings: StopCheckSettings,
+) -> NDArray[np.float64]:
+    """Each candidate's geometric mean of its median gyro scatter ``rate_shake`` (rad/s) and
+    specific-force scatter (m/s², per sample in ``force_scatter``) over the candidates'
+    duration-weighted medians; NaN with fewer than ``min_relative_candidates`` candidates."""
+    if len(candidates) < settings.min_relative_candidates:
+        return np.full(len(candidates), math.nan)
+    force = np.array([np.median(force_scatter[a : b + 1]) for a, b in candidates])
+    levels = np.maximum(np.stack([rate_shake, force], axis=1), SCATTER_FLOOR)
+    reference = _weighted_median(levels, durations)
+    return np.sqrt(np.prod(levels / reference, axis=1))
 
 
 def angle_random_walk(t: NDArray[np.float64], rate: NDArray[np.float64]) -> float:
@@ -219,6 +261,7 @@ def confirm_stops(
     initial_speed: float | None,
     initial_tilt: tuple[float, float],
     scatter: NDArray[np.float64] | None = None,
+    vibration_scale: float = 1.0,
 ) -> list[Candidate]:
     """Test each candidate stop against the rotation, centripetal and motion-model checks.
 
@@ -238,6 +281,9 @@ def confirm_stops(
         Roll and pitch (rad) at the first sample of a log that starts moving.
     scatter : ndarray, shape (n,), optional
         :func:`.adaptation.rate_scatter` of ``gyr`` with 0.2-s smoothing, when the caller has it.
+    vibration_scale : float
+        The log's vibration adaptation (:func:`.adaptation.adapt_to_vibration`); above 1 (a
+        rough vehicle) it scales ``max_rate_scatter``.
     """
     if not candidates:
         return []
@@ -259,13 +305,18 @@ def confirm_stops(
     else:
         keep = steady.copy() if steady.any() else np.ones(len(candidates), bool)
         for _ in range(3):  # the median of the candidates that agree with it
-            bias = _bias_reference(means[keep], durations[keep])
+            bias = _weighted_median(means[keep], durations[keep])
             keep = steady & (np.abs(means - bias).max(axis=1) <= settings.max_residual_rate)
             if not keep.any():
                 keep[np.argmax(durations)] = True
         band = settings.max_residual_rate
     if scatter is None:
         scatter = rate_scatter(gyr, rate_hz, 0.2)
+    shaking = np.array([np.median(scatter[a : b + 1]) for a, b in candidates])
+    relative = _relative_shake(
+        shaking, rate_scatter(acc, rate_hz, 0.2), candidates, durations, settings
+    )
+    max_scatter = settings.max_rate_scatter * max(1.0, vibration_scale)
     walk = angle_random_walk(t, gyr[:, 1])
     yaw_rate = smooth_rates[:, 2]
     lateral = moving_average(acc[:, 1], smoothing)
@@ -273,9 +324,10 @@ def confirm_stops(
     out: list[Candidate] = []
     rest_end = None  # last sample of the last confirmed stop
     speed0 = initial_speed
-    for (a, b), mean, still in zip(candidates, means, steady, strict=True):
+    for (a, b), mean, still, shake, loud in zip(
+        candidates, means, steady, shaking, relative, strict=True
+    ):
         residual = float(np.abs(mean - bias).max())
-        shaking = float(np.median(scatter[a : b + 1]))
         centripetal = _centripetal_speed(
             lateral[a : b + 1], yaw_rate[a : b + 1], settings.min_yaw_spread
         )
@@ -295,10 +347,20 @@ def confirm_stops(
                 f"(stop_checks.{'max_gyro_bias' if len(candidates) == 1 else 'max_residual_rate'}"
                 f" = {math.degrees(band):.2f} °/s)"
             )
-        if shaking > settings.max_rate_scatter:
+        if shake > max_scatter:
+            scaled_by = (
+                f" × {vibration_scale:.2f} for a rough vehicle"
+                if max_scatter > settings.max_rate_scatter
+                else ""
+            )
             reasons.append(
-                f"rotation scatters by {shaking:.3f} rad/s as a moving vehicle's does "
-                f"(stop_checks.max_rate_scatter = {settings.max_rate_scatter:g} rad/s)"
+                f"rotation scatters by {shake:.3f} rad/s as a moving vehicle's does "
+                f"(stop_checks.max_rate_scatter = {settings.max_rate_scatter:g} rad/s{scaled_by})"
+            )
+        if loud > settings.max_relative_shake:
+            reasons.append(
+                f"it shakes {loud:.2f} times as much as the log's stops do, as a creeping vehicle "
+                f"does (stop_checks.max_relative_shake = {settings.max_relative_shake:g})"
             )
         if math.isfinite(centripetal) and centripetal > settings.max_centripetal_speed:
             reasons.append(
@@ -317,7 +379,7 @@ def confirm_stops(
                 "stop_checks.max_tilt_jump and its uncertainty): a steady acceleration, not gravity"
             )
         candidate = Candidate(
-            a, b, "; ".join(reasons), residual, shaking, centripetal, arrival, jump
+            a, b, "; ".join(reasons), residual, float(shake), centripetal, arrival, jump, loud
         )
         out.append(candidate)
         if candidate.confirmed:

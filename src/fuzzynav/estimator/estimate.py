@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.estimator.adaptation import adapt_to_vibration, rate_scatter
+from fuzzynav.estimator.adaptation import Adaptation, adapt_to_vibration, rate_scatter, rest_scale
 from fuzzynav.estimator.attitude import moving_average, moving_segment
 from fuzzynav.estimator.baseline import gyro_only
 from fuzzynav.estimator.calibration import (
@@ -256,19 +256,36 @@ def estimate(
             f"certain motion) is {'below' if quiet else 'above'} the start of Table 1's High, "
             f"so the membership breakpoints are scaled by {adaptation.scale:.2f}"
         )
-    fuzzy = FuzzyEngine(adaptation.apply(settings.fuzzy)).evaluate(features.accumulated)
     forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))
     forward_jerk = jerk(t, acc[:, :1], forward_lag)[:, 0]
-    decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
+    shared = scatter if settings.vibration.rate_smoothing_s == 0.2 else None
+
+    def find_stops(adaptation: Adaptation) -> tuple:
+        """Table 2 on the adapted rating, and its candidates tested against physics."""
+        fuzzy = FuzzyEngine(adaptation.apply(settings.fuzzy)).evaluate(features.accumulated)
+        decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
+        candidates = _check_stops(log, decision.moving, settings, shared, adaptation.scale)
+        moving = np.ones(len(t), bool) if candidates else decision.moving.copy()
+        for c in candidates:
+            if c.confirmed:
+                moving[c.start : c.end + 1] = False
+        return fuzzy, decision, candidates, moving
+
+    fuzzy, decision, candidates, moving = find_stops(adaptation)
+    at_rest = rest_scale(
+        features.accumulated, ~moving, adaptation, settings.fuzzy, settings.vibration
+    )
+    if at_rest.scale != adaptation.scale:
+        notes.append(
+            f"the confirmed stops' accumulated jerk reads above Low at the scale of the motion "
+            f"({adaptation.scale:.2f}): the breakpoints are scaled by {at_rest.scale:.2f} so that "
+            "the engine's shake at rest reads Low"
+        )
+        adaptation = at_rest
+        fuzzy, decision, candidates, moving = find_stops(adaptation)
     if not decision.decided:
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
-    shared = scatter if settings.vibration.rate_smoothing_s == 0.2 else None
-    candidates = _check_stops(log, decision.moving, settings, shared)
     rejected = [c for c in candidates if not c.confirmed]
-    moving = np.ones(len(t), bool) if candidates else decision.moving.copy()
-    for c in candidates:
-        if c.confirmed:
-            moving[c.start : c.end + 1] = False
     stopped = ~moving
     if rejected:
         notes.append(
@@ -310,7 +327,9 @@ def estimate(
             for a, b in intervals(stopped)
         ]
         solutions, screened = screen_drift_rates(solutions, settings.integrity)
-        solutions, combined = combine_drift_rates(solutions, settings.integrity)
+        solutions, combined = combine_drift_rates(
+            solutions, settings.integrity, (float(t[0]), float(t[-1]))
+        )
         return solutions, screened + combined
 
     solutions, rate_notes = solve_stops(calibration, declination)
@@ -769,6 +788,7 @@ def _check_stops(
     moving: NDArray[np.bool_],
     settings: EstimatorSettings,
     scatter: NDArray[np.float64] | None = None,
+    vibration_scale: float = 1.0,
 ) -> list[Candidate]:
     """Table 2's stops tested against physics (:mod:`.confirmation`)."""
     candidates = intervals(~moving)
@@ -788,6 +808,7 @@ def _check_stops(
         initial_speed=speed0,
         initial_tilt=tilt0,
         scatter=scatter,
+        vibration_scale=vibration_scale,
     )
 
 

@@ -10,6 +10,8 @@
   mean within ``drift_significance`` of its own σ is not applied at all: a tactical gyro's bias is
   below what its stops can measure, and compensating noise would make the heading worse than the
   gyros alone. Rates that vary beyond their noise (a MEMS bias that wanders) are kept stop by stop.
+  A lone stop cannot show how its bias wanders, and its rate is applied for as long as the drive
+  lasts after it: its σ is widened by a walk of ``lone_stop_walk`` over that span.
 * **Tilt.** A land vehicle's roll and pitch stay within ``max_tilt``. A moving segment whose
   attitude leaves that band is carried by the drift-compensated gyros alone (the full eq. 1-3);
   where even that leaves it, the last good roll and pitch are held.
@@ -89,6 +91,15 @@ class IntegritySettings:
     drift_constancy : float
         The stops' yaw rates are pooled when χ² about their weighted mean is within this many σ of
         its degrees of freedom, ν + k √(2ν) (default 3).
+    lone_stop_walk : float
+        Bias random walk q (rad/s/√s) assumed after a log's only rated stop: its yaw rate is
+        applied only beyond ``drift_significance`` × √(σ² + q² T / 3), T the longest stretch of
+        the log before or after it (s), the mean-square wander of the bias over T. Default
+        0.0016 °/s/√s: the mt9 grade's in-run bias, 0.02 °/s with τ = 300 s, as σ √(2/τ), the
+        largest of the grades. A tactical gyro's 0.002 °/s seen at one stop is then not applied
+        over a 10-minute drive (on ``highway``/sedan/tactical, seed 5, the stop's +0.0020 °/s
+        against a drive mean of +0.0007 °/s made the heading 0.12° RMS worse than the gyros'),
+        while a MEMS bias (mt9 0.5 °/s 1σ) still is.
     max_unaided_s : float
         A moving segment that no stop ends (the log's last, or a log that never stops) has
         nothing to close eq. 7's speed on: its samples more than this long (s) after the segment
@@ -112,6 +123,7 @@ class IntegritySettings:
     heading_tolerance: float = math.radians(5.0)
     drift_significance: float = 2.0
     drift_constancy: float = 3.0
+    lone_stop_walk: float = math.radians(0.0016)
     max_unaided_s: float = 30.0
     level_min_s: float = 60.0
     level_tilt: float = math.radians(5.0)
@@ -261,11 +273,14 @@ def heading_drift_sigma(
 
 
 def combine_drift_rates(
-    solutions: list[StopSolution], settings: IntegritySettings
+    solutions: list[StopSolution],
+    settings: IntegritySettings,
+    span: tuple[float, float] | None = None,
 ) -> tuple[list[StopSolution], list[str]]:
     """The stops' yaw drift rates pooled where they agree on one bias, and left out where that
     bias is below its noise (module docstring); ``applied_rate`` and ``rate_model`` ("stop",
-    "pooled" or "none") say what each stop compensates, with a note.
+    "pooled" or "none") say what each stop compensates, with a note. ``span`` is the log's first
+    and last time (s), over which a lone stop's rate would be applied.
 
     Only yaw: roll and pitch are reset at every stop and closed on the next one's static pitch
     and rest, so their rates act within one segment, where a wandering bias shows (pooling them
@@ -289,6 +304,10 @@ def combine_drift_rates(
         2.0 * dof
     ):
         return solutions, []  # a bias that wanders beyond the noise: stop by stop
+    if not dof and span is not None:
+        lone = solutions[rated[0]]
+        longest = max(lone.t_start - span[0], span[1] - lone.t_end, 0.0)
+        spread = math.hypot(spread, settings.lone_stop_walk * math.sqrt(longest / 3.0))
     significant = abs(mean) > settings.drift_significance * spread
     model = "pooled" if significant else "none"
     out = list(solutions)

@@ -166,6 +166,7 @@ POSITIVE = frozenset(
         "stop_checks.yaw_smoothing_s",
         "stop_checks.trim_still_s",
         "stop_checks.max_rate_scatter",
+        "stop_checks.max_relative_shake",
         "stop_checks.arrival_sigmas",
         "static.min_stop_s",
         "attitude.turn_smoothing_s",
@@ -190,10 +191,17 @@ FRACTIONS = frozenset(
         "motion.move_confirm_rating",
         "motion.rating_tolerance",
         "static.field_tolerance",
+        "vibration.rest_quantile",
     }
 )
 #: Counts of at least one.
-COUNTS = frozenset({"self_calibration.min_stops", "magnetic_drift.min_windows"})
+COUNTS = frozenset(
+    {
+        "self_calibration.min_stops",
+        "magnetic_drift.min_windows",
+        "stop_checks.min_relative_candidates",
+    }
+)
 
 
 def _number_error(key: str, value: Any, rule: str) -> FuzzynavError:
@@ -256,6 +264,18 @@ def check_settings(settings: EstimatorSettings) -> None:
         raise FuzzynavError(
             f"[vibration] min_scale = {vibration.min_scale:g}, max_scale = "
             f"{vibration.max_scale:g}: must bracket 1 (Table 1 as the paper gives it)"
+        )
+    if vibration.rest_headroom < 1.0:
+        raise _number_error(
+            "[vibration] rest_headroom",
+            vibration.rest_headroom,
+            "1 or more (1: the motion's scale)",
+        )
+    if settings.stop_checks.max_relative_shake <= 1.0:
+        raise _number_error(
+            "[stop_checks] max_relative_shake",
+            settings.stop_checks.max_relative_shake,
+            "above 1 (a stop shakes as much as the log's stops do)",
         )
     if settings.integrity.max_tilt > np.pi / 2:
         raise _number_error("[integrity] max_tilt", settings.integrity.max_tilt, "at most π/2 rad")

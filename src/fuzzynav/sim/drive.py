@@ -214,6 +214,14 @@ class SimulatedDrive:
         return written
 
 
+def _skew(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cross-product matrices [v×] (n, 3, 3) of vectors v (n, 3)."""
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return out
+
+
 def _check_drivable(plan: Plan, scenario: Scenario, profile: Vehicle) -> None:
     """Refuse a scenario the vehicle cannot drive: too fast, or spinning in place."""
     top = float(np.max(plan.base[:, 0] + np.maximum(plan.delta[:, 0], 0.0)))
@@ -292,9 +300,10 @@ def simulate(
         np.random.default_rng(s) for s in np.random.SeedSequence(settings.seed).spawn(6)
     )
     force_b, rate_b = kin.specific_force_b, kin.rate_b
+    c_nb = dcm_from_euler(kin.roll, kin.pitch, kin.yaw)
     if settings.vibration:
         excitation = kin.speed + profile.turn_scrub * np.abs(kin.rate_b[:, 2])
-        vib_acc, vib_gyr = vibration(
+        shaking = vibration(
             settings.vibration_levels(scenario),
             vib_rng,
             settings.rate_hz,
@@ -302,7 +311,12 @@ def simulate(
             kin.engine_on,
             kin.roughness,
         )
-        force_b, rate_b = force_b + vib_acc, rate_b + vib_gyr
+        # The shaken body is rotated by δ from the mean attitude: it sees the mean body's force
+        # and rates (and field) as u − δ × u, and turns at δ̇ besides (to first order in δ).
+        delta = shaking.shake
+        force_b = force_b - np.cross(delta, force_b) + shaking.acc
+        rate_b = rate_b - np.cross(delta, rate_b) + shaking.gyr
+        c_nb = c_nb + c_nb @ _skew(delta)
     rate_hz = settings.rate_hz
     gyr, gyro_errors = measure_triad(
         rate_b, installation.gyro_matrix, installation.c_bs, sensor_grade.gyro, rate_hz, gyro_rng
@@ -323,7 +337,6 @@ def simulate(
         else ()
     )
     field_n = earth.vector_n + disturbance_field(t, events)
-    c_nb = dcm_from_euler(kin.roll, kin.pitch, kin.yaw)
     mag = measure_magnetometer(field_n, c_nb, installation, sensor_grade.mag, mag_rng)
 
     report("reference")

@@ -91,7 +91,7 @@ class VibrationModel:
         )
 
 
-def unit_oscillator_rate(
+def unit_oscillator(
     rng: np.random.Generator,
     count: int,
     rate_hz: float,
@@ -99,19 +99,15 @@ def unit_oscillator_rate(
     damping: float,
     axes: int = 3,
 ) -> NDArray[np.float64]:
-    """Band-pass vibration (count, axes) as an IMU samples it: the mean of ẋ over each period.
-
-    ẋ is the rate of a white-noise-driven damped oscillator, scaled to unit variance in continuous
-    time. An IMU reports the average over its sample period (integrated increments), so each
-    sample is (x(t_k) - x(t_k-1)) / Δt: the sum of the samples times Δt is exactly x(t_n) - x(t_0),
-    bounded, at any rate; the averaging is the IMU's own anti-alias filter, so the sampled
-    variance is below 1 and lower at low rates.
+    """Displacement x (count + 1, axes) of a white-noise-driven damped oscillator at the
+    boundaries of ``count`` sample periods, scaled so that its rate ẋ has unit variance in
+    continuous time (x then has σ = 1/ω₀).
 
     Parameters
     ----------
     rng : numpy.random.Generator
     count : int
-        Number of samples.
+        Number of sample periods.
     rate_hz : float
         Sample rate (Hz).
     frequency : float
@@ -140,7 +136,47 @@ def unit_oscillator_rate(
     for j in range(2):
         numerator = [0.0, chol[0, j], phi[0, 1] * chol[1, j] - phi[1, 1] * chol[0, j]]
         displacement += lfilter(numerator, denominator, noise[:, j, :], axis=0)
-    return np.diff(displacement, axis=0)[warm_up:] * (scale / dt)
+    return displacement[warm_up:] * scale
+
+
+def unit_oscillator_rate(
+    rng: np.random.Generator,
+    count: int,
+    rate_hz: float,
+    frequency: float,
+    damping: float,
+    axes: int = 3,
+) -> NDArray[np.float64]:
+    """Band-pass vibration (count, axes) as an IMU samples it: the mean of ẋ over each period.
+
+    ẋ is the rate of :func:`unit_oscillator`. An IMU reports the average over its sample period
+    (integrated increments), so each sample is (x(t_k) - x(t_k-1)) / Δt: the sum of the samples
+    times Δt is exactly x(t_n) - x(t_0), bounded, at any rate; the averaging is the IMU's own
+    anti-alias filter, so the sampled variance is below 1 and lower at low rates.
+    """
+    x = unit_oscillator(rng, count, rate_hz, frequency, damping, axes)
+    return np.diff(x, axis=0) * rate_hz
+
+
+@dataclass(frozen=True)
+class Vibration:
+    """What the vibration adds, in body axes, each (n, 3) at the n samples.
+
+    Attributes
+    ----------
+    acc : ndarray
+        Specific force of the shaking (m/s²): the mean over each sample period of the rate of
+        the vibration velocity.
+    shake : ndarray
+        Shake angle δ (rad): the small rotation of the body about its mean attitude at each
+        sample, so that the shaken body sees a vector u of the unshaken one as u − δ × u.
+    gyr : ndarray
+        Rate of the shaking (rad/s): the mean of δ̇ over each sample period, (δ_k − δ_k−1)/Δt.
+    """
+
+    acc: NDArray[np.float64]
+    shake: NDArray[np.float64]
+    gyr: NDArray[np.float64]
 
 
 def vibration(
@@ -150,29 +186,36 @@ def vibration(
     speed: NDArray[np.float64],
     engine_on: NDArray[np.bool_],
     roughness: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Specific-force (m/s²) and rate (rad/s) vibration in body axes, each (n, 3).
+) -> Vibration:
+    """The vibration (:class:`Vibration`) a vehicle at ``speed`` with its engine ``engine_on`` on
+    a road of ``roughness`` shakes with.
 
+    Each component is a level times a unit oscillator's displacement, the level changing with
+    the speed and the engine: the vibration velocity and the shake angle are that product, so
+    they return to zero with the level (a car at rest is not left tilted by the road it drove),
+    and the sensed force and rates are its mean derivative over each sample period.
     ``speed`` is the speed that excites the road components (m/s): the forward speed, plus the
     wheels' scrub of a skid-steer vehicle turning (see :class:`fuzzynav.sim.vehicles.Vehicle`).
     """
     count = speed.size
-    engine = engine_on.astype(float)[:, None]
-    road = model.drive_scale(speed, roughness)[:, None]
+    engine = np.append(engine_on[:1], engine_on).astype(float)[:, None]  # at period boundaries
+    road = model.drive_scale(np.append(speed[:1], speed), np.append(roughness[:1], roughness))
+    road = road[:, None]
     out = []
     for idle_level, drive_level in (
         (model.idle_acc, model.drive_acc),
         (model.idle_gyr, model.drive_gyr),
     ):
-        idle = unit_oscillator_rate(rng, count, rate_hz, model.idle_frequency, model.idle_damping)
-        drive = unit_oscillator_rate(
-            rng, count, rate_hz, model.drive_frequency, model.drive_damping
-        )
+        idle = unit_oscillator(rng, count, rate_hz, model.idle_frequency, model.idle_damping)
+        drive = unit_oscillator(rng, count, rate_hz, model.drive_frequency, model.drive_damping)
         out.append(idle * engine * np.asarray(idle_level) + drive * road * np.asarray(drive_level))
     if any(model.harsh_acc) or any(model.harsh_gyr):  # drawn after, so older profiles keep theirs
         for k, harsh_level in enumerate((model.harsh_acc, model.harsh_gyr)):
-            harsh = unit_oscillator_rate(
-                rng, count, rate_hz, model.harsh_frequency, model.harsh_damping
-            )
+            harsh = unit_oscillator(rng, count, rate_hz, model.harsh_frequency, model.harsh_damping)
             out[k] = out[k] + harsh * road * np.asarray(harsh_level)
-    return out[0], out[1]
+    velocity, shake = out
+    return Vibration(
+        acc=np.diff(velocity, axis=0) * rate_hz,
+        shake=shake[1:],
+        gyr=np.diff(shake, axis=0) * rate_hz,
+    )
