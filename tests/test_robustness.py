@@ -11,13 +11,20 @@ import pytest
 
 from fuzzynav.estimator import EstimatorSettings, estimate
 from fuzzynav.estimator.adaptation import (
+    Adaptation,
     VibrationAdaptationSettings,
     adapt_to_vibration,
     high_onset,
     rate_scatter,
+    rest_scale,
     scaled,
 )
-from fuzzynav.estimator.confirmation import StopCheckSettings, angle_random_walk, confirm_stops
+from fuzzynav.estimator.confirmation import (
+    StopCheckSettings,
+    _relative_shake,
+    angle_random_walk,
+    confirm_stops,
+)
 from fuzzynav.estimator.fuzzy import FuzzySettings
 from fuzzynav.estimator.integrity import (
     IntegritySettings,
@@ -171,6 +178,64 @@ def test_breakpoints_follow_the_vehicle_down_and_up_within_bounds() -> None:
     assert adapt_to_vibration(still, quiet, RATE, fuzzy, settings).scale == 1.0
 
 
+def test_the_rest_raises_the_scale_until_the_stops_read_low() -> None:
+    """Idle AJ of (3.0, 1.0, 2.0) m/s²: x needs 3.0 / 1.8 (Medium's start) = 1.667; the motion's
+    1.45 may be raised by at most 1.3, to 1.885; a quiet rest or the paper leaves it alone."""
+    fuzzy, settings = FuzzySettings(), VibrationAdaptationSettings()
+    n = 1000
+    accumulated = np.tile([3.0, 1.0, 2.0], (n, 1)) * np.linspace(0.9, 1.0, n)[:, None]
+    stopped = np.zeros(n, bool)
+    stopped[: n // 2] = True
+    motion = Adaptation(1.45, 100.0, 13.6)
+    raised = rest_scale(accumulated, stopped, motion, fuzzy, settings)
+    q90 = np.quantile(accumulated[stopped, 0], 0.9)
+    assert raised.scale == pytest.approx(q90 / 1.8)
+    assert raised.active_level == motion.active_level
+    louder = rest_scale(accumulated * 1.5, stopped, motion, fuzzy, settings)
+    assert louder.scale == pytest.approx(1.45 * 1.3)
+    assert rest_scale(accumulated / 3, stopped, motion, fuzzy, settings) == motion
+    assert rest_scale(accumulated, ~np.ones(n, bool), motion, fuzzy, settings) == motion
+    off = VibrationAdaptationSettings(enabled=False)
+    assert rest_scale(accumulated, stopped, motion, fuzzy, off) == motion
+
+
+def test_a_crawl_shakes_more_than_the_logs_stops() -> None:
+    """Hand-computed: stops of 10, 20 and 5 s at gyro 0.002 rad/s and force 0.02 m/s², a 4-s
+    crawl at 0.006 and 0.05: its ratios to the weighted medians are 3 and 2.5, √7.5 = 2.74."""
+    n = 400
+    force = np.full(n, 0.02)
+    force[300:] = 0.05
+    candidates = [(0, 99), (100, 199), (200, 249), (300, 339)]
+    durations = np.array([10.0, 20.0, 5.0, 4.0])
+    rates = np.array([0.002, 0.002, 0.002, 0.006])
+    settings = StopCheckSettings()
+    shake = _relative_shake(rates, force, candidates, durations, settings)
+    np.testing.assert_allclose(shake, [1.0, 1.0, 1.0, math.sqrt(3.0 * 2.5)])
+    few = _relative_shake(rates[:2], force, candidates[:2], durations[:2], settings)
+    assert np.isnan(few).all()  # two candidates make no reference
+    still = _relative_shake(np.zeros(4), np.zeros(n), candidates, durations, settings)
+    np.testing.assert_allclose(still, 1.0)  # below the sensors' floor: finite, equal
+
+
+def test_a_crawl_is_rejected_with_its_reason() -> None:
+    """Three still stops and a steady crawl whose rates and force scatter three times as much:
+    every other check passes it (still, no rotation beyond the bias, no arrival speed known)."""
+    rng = np.random.default_rng(4)
+    n = int(80 * RATE)
+    t = np.arange(n) / RATE
+    acc, gyr = _still(n, rng)
+    crawl = slice(int(60 * RATE), int(68 * RATE))
+    acc[crawl] += 0.02 * rng.standard_normal((crawl.stop - crawl.start, 3))
+    gyr[crawl] += 2.0 * (gyr[crawl] - np.radians(0.3))
+    candidates = [(0, int(15 * RATE)), (int(20 * RATE), int(35 * RATE))]
+    candidates += [(int(40 * RATE), int(55 * RATE)), (crawl.start, crawl.stop - 1)]
+    verdicts = _confirm(t, acc, gyr, candidates)
+    assert [v.confirmed for v in verdicts] == [True, True, True, False]
+    assert "shakes" in verdicts[3].reason and "max_relative_shake" in verdicts[3].reason
+    assert verdicts[3].relative_shake > 2.0
+    assert all(v.relative_shake < 1.2 for v in verdicts[:3])
+
+
 def _stop(start: float, rate_z: float, sigma: float = math.nan) -> StopSolution:
     return StopSolution(
         start=0,
@@ -227,6 +292,24 @@ def test_drift_rates_that_agree_are_pooled_and_below_their_noise_are_not_applied
     assert [s.compensation[2] for s in kept] == [s.error_rate[2] for s in wander]
     assert kept[0].rate_model == "stop"
     assert combine_drift_rates(stops, IntegritySettings(enabled=False))[0] == stops
+
+
+def test_a_lone_stops_rate_must_outlast_the_bias_wander_it_is_applied_over() -> None:
+    """One stop at 0-10 s, +0.002 ± 0.0005 °/s: over the 600 s after it the walk
+    (0.0016 °/s/√s) widens σ to √(0.0005² + 0.0016² · 600 / 3) = 0.0226 °/s, so it is not
+    applied; a MEMS 0.5 °/s is. Over 30 s, σ = 0.0051 °/s and a 0.02 °/s rate is applied."""
+    lone = [_stop(0.0, math.radians(0.002), math.radians(0.0005))]
+    long_drive, notes = combine_drift_rates(lone, IntegritySettings(), (0.0, 610.0))
+    assert long_drive[0].compensation == (0.0, 0.0, 0.0) and long_drive[0].rate_model == "none"
+    assert "± 0.0226 °/s from its one stop, below its noise" in notes[0]
+    mems = [_stop(0.0, math.radians(0.5), math.radians(0.0005))]
+    applied, _ = combine_drift_rates(mems, IntegritySettings(), (0.0, 610.0))
+    assert applied[0].compensation[2] == pytest.approx(math.radians(0.5))
+    strong = [_stop(0.0, math.radians(0.02), math.radians(0.0005))]
+    short, _ = combine_drift_rates(strong, IntegritySettings(), (0.0, 40.0))
+    assert short[0].compensation[2] == pytest.approx(math.radians(0.02))  # 2σ = 0.0102 °/s
+    unknown, _ = combine_drift_rates(lone, IntegritySettings())  # no span: σ alone, 4σ
+    assert unknown[0].compensation[2] == pytest.approx(math.radians(0.002))
 
 
 def test_a_tilt_error_that_turns_with_a_circling_vehicle_is_levelled_out() -> None:

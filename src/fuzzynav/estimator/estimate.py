@@ -3,6 +3,9 @@
 features (eq. 10-12) → fuzzy rating (Table 1) → stop/move (Table 2) → static solution per stop
 (eq. 4-6, 13) → attitude while moving (eq. 1-3) → dead reckoning (eq. 7-9); plus the paper's "no
 aid" baseline: the same log integrated from the gyros alone from the same initial attitude.
+Beyond the paper, Table 1's breakpoints follow the log's vibration and Table 2's stops must pass
+physical checks; where the confirmed stops' own accumulated jerk reads above Low, the
+breakpoints are raised and Table 2 and the checks run once more (:func:`.adaptation.rest_scale`).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from fuzzynav.estimator.confirmation import Candidate, confirm_stops
 from fuzzynav.estimator.deadreckoning import dead_reckon, track
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.features import compute_features, jerk
-from fuzzynav.estimator.fuzzy import FuzzyEngine
+from fuzzynav.estimator.fuzzy import FuzzyEngine, FuzzyOutput
 from fuzzynav.estimator.integrity import (
     CIRCLE_LEVELLED,
     GYRO_ATTITUDE,
@@ -54,7 +57,7 @@ from fuzzynav.estimator.integrity import (
     screen_drift_rates,
 )
 from fuzzynav.estimator.magdrift import magnetic_yaw_drift
-from fuzzynav.estimator.motion import decide_motion
+from fuzzynav.estimator.motion import MotionDecision, decide_motion
 from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
@@ -259,21 +262,9 @@ def estimate(
     forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))
     forward_jerk = jerk(t, acc[:, :1], forward_lag)[:, 0]
     shared = scatter if settings.vibration.rate_smoothing_s == 0.2 else None
-
-    def find_stops(adaptation: Adaptation) -> tuple:
-        """Table 2 on the adapted rating, and its candidates tested against physics."""
-        fuzzy = FuzzyEngine(adaptation.apply(settings.fuzzy)).evaluate(features.accumulated)
-        decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
-        candidates = _check_stops(log, decision.moving, settings, shared, adaptation.scale)
-        moving = np.ones(len(t), bool) if candidates else decision.moving.copy()
-        for c in candidates:
-            if c.confirmed:
-                moving[c.start : c.end + 1] = False
-        return fuzzy, decision, candidates, moving
-
-    fuzzy, decision, candidates, moving = find_stops(adaptation)
+    found = _find_stops(log, features.accumulated, forward_jerk, adaptation, settings, shared)
     at_rest = rest_scale(
-        features.accumulated, ~moving, adaptation, settings.fuzzy, settings.vibration
+        features.accumulated, ~found[3], adaptation, settings.fuzzy, settings.vibration
     )
     if at_rest.scale != adaptation.scale:
         notes.append(
@@ -282,7 +273,8 @@ def estimate(
             "the engine's shake at rest reads Low"
         )
         adaptation = at_rest
-        fuzzy, decision, candidates, moving = find_stops(adaptation)
+        found = _find_stops(log, features.accumulated, forward_jerk, adaptation, settings, shared)
+    fuzzy, decision, candidates, moving = found
     if not decision.decided:
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
     rejected = [c for c in candidates if not c.confirmed]
@@ -781,6 +773,27 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
     )
     turning = np.abs(rate_z) > settings.attitude.turn_rate_threshold
     return attitude, turning, gravity, quality, np.where(stopped[:, None], gyr, error)
+
+
+def _find_stops(
+    log: SensorLog,
+    accumulated: NDArray[np.float64],
+    forward_jerk: NDArray[np.float64],
+    adaptation: Adaptation,
+    settings: EstimatorSettings,
+    scatter: NDArray[np.float64] | None,
+) -> tuple[FuzzyOutput, MotionDecision, list[Candidate], NDArray[np.bool_]]:
+    """Table 1 on the adapted breakpoints, Table 2's decision, its candidates tested against
+    physics, and the samples that move (all but the confirmed stops)."""
+    t, acc = log.t, log.acc
+    fuzzy = FuzzyEngine(adaptation.apply(settings.fuzzy)).evaluate(accumulated)
+    decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
+    candidates = _check_stops(log, decision.moving, settings, scatter, adaptation.scale)
+    moving = np.ones(len(t), bool) if candidates else decision.moving.copy()
+    for c in candidates:
+        if c.confirmed:
+            moving[c.start : c.end + 1] = False
+    return fuzzy, decision, candidates, moving
 
 
 def _check_stops(
