@@ -222,6 +222,10 @@ def test_a_unit_option_on_a_format_with_fixed_units_is_refused(tmp_path, capsys)
         ('[motion]\nstop_rating = "low"\n', "[motion] stop_rating = 'low': must be a number"),
         ("[integrity]\nenabled = 1\n", "[integrity] enabled = 1: must be true or false"),
         ("[self_calibration]\nmin_stops = 2.5\n", "min_stops = 2.5: must be a whole number"),
+        ("[stop_checks]\nmax_relative_shake = 0.9\n", "max_relative_shake = 0.9: must be above 1"),
+        ("[vibration]\nrest_headroom = 0.5\n", "rest_headroom = 0.5: must be 1 or more"),
+        ("[vibration]\nrest_quantile = 1.5\n", "rest_quantile = 1.5: must be between 0 and 1"),
+        ("[stop_checks]\nmin_relative_candidates = 0\n", "min_relative_candidates = 0: must be 1"),
         (
             "[fuzzy.output]\nStop = [0.0, 0.1, 0.1, 0.2]\nUncertainty = [0.1, 0.5, 0.5, 0.9]\n"
             "Move = [0.8, 0.9, 0.9, 1.0]\n",
