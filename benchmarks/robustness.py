@@ -11,8 +11,11 @@ kept-aside drives are measured (worst seed), the worst fused-minus-gyro heading 
 A combination the vehicle cannot drive (the robot on a road drive, a car on the robot's spins) is
 listed as such, with the reason. ``static`` is not a drive (two hours parked) and is left out.
 
-    python benchmarks/robustness.py [--seeds 5] [--jobs 2] [--scenarios a,b] [--vehicles a,b]
-        [--grades a,b]
+    python benchmarks/robustness.py [--seeds 5] [--first-seed 1] [--jobs 2] [--scenarios a,b]
+        [--vehicles a,b] [--grades a,b] [--rates compact=10,sedan=50]
+
+``--first-seed`` and ``--rates`` check the thresholds on drives they were not chosen on (other
+seeds, other IMU rates).
 """
 
 from __future__ import annotations
@@ -42,12 +45,16 @@ class Case:
     vehicle: str
     grade: str
     seed: int
+    rate_hz: float | None = None  # the vehicle's own from RATES when None
 
 
 def run_case(case: Case) -> Robustness | str:
     """One drive's scores, or why the vehicle cannot drive the scenario."""
     settings = SimulationSettings(
-        rate_hz=RATES[case.vehicle], grade=case.grade, vehicle=case.vehicle, seed=case.seed
+        rate_hz=case.rate_hz or RATES[case.vehicle],
+        grade=case.grade,
+        vehicle=case.vehicle,
+        seed=case.seed,
     )
     try:
         drive = simulate(case.scenario, settings)
@@ -60,19 +67,27 @@ def run_case(case: Case) -> Robustness | str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--first-seed", type=int, default=1)
+    parser.add_argument(
+        "--rates", default="", help="IMU rates to use instead, e.g. compact=10,sedan=50 (Hz)"
+    )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--scenarios", default=",".join(n for n in SCENARIOS if n != "static"))
     parser.add_argument("--vehicles", default=",".join(VEHICLES))
     parser.add_argument("--grades", default=",".join(GRADES))
     args = parser.parse_args()
-    seeds = list(range(1, args.seeds + 1))
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    rates = {
+        **RATES,
+        **{k: float(v) for k, v in (i.split("=") for i in args.rates.split(",") if i)},
+    }
     combos = [
         (s, v, g)
         for s in args.scenarios.split(",")
         for v in args.vehicles.split(",")
         for g in args.grades.split(",")
     ]
-    cases = [Case(s, v, g, seed) for s, v, g in combos for seed in seeds]
+    cases = [Case(s, v, g, seed, rates[v]) for s, v, g in combos for seed in seeds]
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         results = dict(zip(cases, pool.map(run_case, cases, chunksize=1), strict=True))
@@ -80,7 +95,8 @@ def main() -> None:
 
     print(
         f"== robustness matrix: {len(combos)} scenario × vehicle × grade, seeds "
-        f"{seeds[0]}-{seeds[-1]}, default settings, no calibration ({elapsed:.0f} s)"
+        f"{seeds[0]}-{seeds[-1]}, default settings, no calibration ({elapsed:.0f} s); IMU rates "
+        + ", ".join(f"{v} {rates[v]:g} Hz" for v in dict.fromkeys(v for _, v, _ in combos))
     )
     print(
         "scenario    vehicle  grade     false  missed≥3s  aligned heading RMS fused | gyro (deg)"
@@ -89,7 +105,7 @@ def main() -> None:
     failures: list[str] = []
     drives = 0
     for s, v, g in combos:
-        rows = [results[Case(s, v, g, seed)] for seed in seeds]
+        rows = [results[Case(s, v, g, seed, rates[v])] for seed in seeds]
         if isinstance(rows[0], str):
             print(f"{s:11s} {v:8s} {g:8s}  not drivable: {rows[0].split(': ', 1)[-1]}")
             continue

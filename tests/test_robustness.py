@@ -81,8 +81,17 @@ def test_a_single_candidate_is_held_to_the_turn_on_bias_band() -> None:
     t = np.arange(n) / RATE
     acc, gyr = _still(n, rng)
     assert _confirm(t, acc, gyr, [(0, n - 1)])[0].confirmed  # 0.3 °/s of bias
+    pitch_bias = gyr.copy()
+    pitch_bias[:, 1] += np.radians(1.6)  # a phone's 2.3σ bias about y: still a stop
+    assert _confirm(t, acc, pitch_bias, [(0, n - 1)])[0].confirmed
+    pitch_bias[:, 1] += np.radians(2.0)
+    assert "about y beyond the gyro bias (stop_checks.max_tilt_gyro_bias = 3.00" in (
+        _confirm(t, acc, pitch_bias, [(0, n - 1)])[0].reason
+    )
     gyr[:, 2] += np.radians(2.0)
-    assert "max_gyro_bias" in _confirm(t, acc, gyr, [(0, n - 1)])[0].reason
+    assert "about z beyond the gyro bias (stop_checks.max_gyro_bias" in (
+        _confirm(t, acc, gyr, [(0, n - 1)])[0].reason
+    )
 
 
 def test_a_candidate_reached_at_speed_without_braking_is_rejected() -> None:
@@ -234,6 +243,35 @@ def test_a_crawl_is_rejected_with_its_reason() -> None:
     assert "shakes" in verdicts[3].reason and "max_relative_shake" in verdicts[3].reason
     assert verdicts[3].relative_shake > 2.0
     assert all(v.relative_shake < 1.2 for v in verdicts[:3])
+
+
+def test_a_short_candidate_is_held_to_the_stricter_shake_limit() -> None:
+    """An idle shake (3 Hz), 1.27 times stronger around two candidates: beyond
+    max_relative_shake_short (1.2) for the 2-s one, which has two 1-s windows to judge by, within
+    max_relative_shake (1.35) for the 6-s one."""
+    n = int(90 * RATE)
+    t = np.arange(n) / RATE
+    rng = np.random.default_rng(5)
+    acc = np.tile([0.0, 0.0, -G], (n, 1)) + 0.001 * rng.standard_normal((n, 3))
+    gyr = np.radians(0.3) + 0.0002 * rng.standard_normal((n, 3))
+    level = np.ones(n)
+    short, long = (int(60 * RATE), int(62 * RATE)), (int(70 * RATE), int(76 * RATE))
+    for a, b in (short, long):
+        level[a - int(RATE) : b + int(RATE)] = 1.27  # louder a second beyond either end
+    shake = level * np.sin(2 * np.pi * 3.0 * t)
+    acc += 0.1 * shake[:, None]  # the shake, not the noise, is what scatters
+    gyr += 0.008 * shake[:, None]
+    candidates = [(0, int(15 * RATE)), (int(20 * RATE), int(35 * RATE))]
+    candidates += [
+        (int(40 * RATE), int(55 * RATE)),
+        (short[0], short[1] - 1),
+        (long[0], long[1] - 1),
+    ]
+    verdicts = _confirm(t, acc, gyr, candidates)
+    for louder in verdicts[3:]:
+        assert louder.relative_shake == pytest.approx(1.27, abs=0.01)
+    assert not verdicts[3].confirmed and "max_relative_shake_short = 1.2" in verdicts[3].reason
+    assert verdicts[4].confirmed and all(v.confirmed for v in verdicts[:3])
 
 
 def _stop(start: float, rate_z: float, sigma: float = math.nan) -> StopSolution:

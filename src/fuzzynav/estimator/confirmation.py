@@ -7,8 +7,9 @@ in the spirit of the zero-velocity detectors of inertial navigation (Skog et al.
 * **rotation**: a vehicle at rest does not turn. Its gyros read their bias alone, so the
   candidate's mean rate on every axis must agree with the bias the other candidates show (a
   duration-weighted median, robust to a minority of false ones) within ``max_residual_rate``;
-  a log with one candidate compares it with ``max_gyro_bias``, the band a MEMS turn-on bias lies
-  in;
+  a log with one candidate compares its yaw rate with ``max_gyro_bias``, the band a MEMS turn-on
+  bias lies in, and its roll and pitch rates with the wider ``max_tilt_gyro_bias`` (a land
+  vehicle does not turn steadily about those);
 * **stillness**: a moving vehicle pitches and rolls on its suspension; the scatter of its gyro
   rates, averaged over 0.2 s against engine vibration, over 1 s (:func:`.adaptation.rate_scatter`)
   has a median over the candidate of at most ``max_rate_scatter``;
@@ -70,9 +71,16 @@ class StopCheckSettings:
         rest the residual is the in-run bias change and noise: at most 0.06 °/s over simulated
         mt9 and phone stops and 0.03 °/s between the real drives' stops; a turn is above 1 °/s.
     max_gyro_bias : float
-        With a single candidate there is no other stop to compare with: its mean rate (rad/s) must
-        lie within this band of plausible MEMS turn-on biases (default 1.5 °/s, three times the
-        mt9 grade's 0.5 °/s 1σ).
+        With a single candidate there is no other stop to compare with: its mean yaw rate (rad/s)
+        must lie within this band of plausible MEMS turn-on biases (default 1.5 °/s, three times
+        the mt9 grade's 0.5 °/s 1σ; "a candidate at 2 °/s of yaw is not a stop").
+    max_tilt_gyro_bias : float
+        The same for the roll and pitch gyros (rad/s; default 3 °/s, as
+        ``integrity.max_drift_rate``). A land vehicle cannot turn about them at a steady rate for
+        seconds, its accelerometers would see the tilt change, so a steady rate there is bias, and
+        the band is the largest bias a MEMS grade has: a phone's 0.7 °/s 1σ reaches 1.57 °/s on
+        `highway`/compact/phone seed 14, which ``max_gyro_bias`` rejected, leaving the drive with
+        no stop and its heading 117° RMS off.
     trim_rate : float
         A candidate's first and last samples whose gyro rates, averaged over
         ``yaw_smoothing_s``, differ from the candidate's median by more than this (rad/s, any
@@ -100,6 +108,15 @@ class StopCheckSettings:
         vehicle and grade, seeds 1-2, 783 true and 146 false candidates) true stops reach 1.16
         and creeping or moving ones start at 1.56; docs/estimator.md gives the distributions.
         Applied with ``min_relative_candidates`` candidates or more.
+    short_candidate_s : float
+        A candidate shorter than this (s, after trimming) has two or three 1-s windows, and its
+        median scatter is as uncertain as the gap between a stop and a crawl: over seeds 1-10 of
+        the matrix, true stops of 1.5-2.5 s reach 1.28 and crawls' tails come down to 1.31.
+    max_relative_shake_short : float
+        ``max_relative_shake`` for a short candidate (default 1.2). A missed short stop costs its
+        zero-velocity update, a false one sets the speed to zero at walking pace: at 1.2, 2 of 165
+        short true stops (both of 2 s, at 1.28) are rejected and none of 207 short moving ones is
+        accepted.
     min_relative_candidates : int
         Fewest candidates whose median makes a reference for ``max_relative_shake``.
     min_yaw_spread : float
@@ -133,11 +150,14 @@ class StopCheckSettings:
     enabled: bool = True
     max_residual_rate: float = math.radians(0.3)
     max_gyro_bias: float = math.radians(1.5)
+    max_tilt_gyro_bias: float = math.radians(3.0)
     trim_rate: float = math.radians(1.0)
     trim_force: float = 0.15
     trim_still_s: float = 1.0
     max_rate_scatter: float = 0.008
     max_relative_shake: float = 1.35
+    short_candidate_s: float = 2.5
+    max_relative_shake_short: float = 1.2
     min_relative_candidates: int = 3
     min_yaw_spread: float = math.radians(0.5)
     yaw_smoothing_s: float = 0.5
@@ -301,7 +321,8 @@ def confirm_stops(
     durations = np.array([t[b] - t[a] + 1.0 / rate_hz for a, b in candidates])
     if len(candidates) == 1:
         bias = np.zeros(3)
-        band = settings.max_gyro_bias
+        band = np.array([settings.max_tilt_gyro_bias] * 2 + [settings.max_gyro_bias])
+        band_names = ["max_tilt_gyro_bias"] * 2 + ["max_gyro_bias"]
     else:
         keep = steady.copy() if steady.any() else np.ones(len(candidates), bool)
         for _ in range(3):  # the median of the candidates that agree with it
@@ -309,7 +330,8 @@ def confirm_stops(
             keep = steady & (np.abs(means - bias).max(axis=1) <= settings.max_residual_rate)
             if not keep.any():
                 keep[np.argmax(durations)] = True
-        band = settings.max_residual_rate
+        band = np.full(3, settings.max_residual_rate)
+        band_names = ["max_residual_rate"] * 3
     if scatter is None:
         scatter = rate_scatter(gyr, rate_hz, 0.2)
     shaking = np.array([np.median(scatter[a : b + 1]) for a, b in candidates])
@@ -324,10 +346,14 @@ def confirm_stops(
     out: list[Candidate] = []
     rest_end = None  # last sample of the last confirmed stop
     speed0 = initial_speed
-    for (a, b), mean, still, shake, loud in zip(
-        candidates, means, steady, shaking, relative, strict=True
+    for (a, b), mean, still, shake, loud, duration in zip(
+        candidates, means, steady, shaking, relative, durations, strict=True
     ):
-        residual = float(np.abs(mean - bias).max())
+        residuals = np.abs(mean - bias)
+        residual = float(residuals.max())
+        beyond = int(np.argmax(residuals / band))
+        short = duration < settings.short_candidate_s
+        loudest = settings.max_relative_shake_short if short else settings.max_relative_shake
         centripetal = _centripetal_speed(
             lateral[a : b + 1], yaw_rate[a : b + 1], settings.min_yaw_spread
         )
@@ -341,11 +367,11 @@ def confirm_stops(
                 f"stop_checks.trim_rate = {math.degrees(settings.trim_rate):g} °/s or accelerates "
                 f"beyond stop_checks.trim_force = {settings.trim_force:g} m/s² throughout"
             )
-        if residual > band:
+        if residuals[beyond] > band[beyond]:
             reasons.append(
-                f"rotating: {math.degrees(residual):.2f} °/s beyond the gyro bias "
-                f"(stop_checks.{'max_gyro_bias' if len(candidates) == 1 else 'max_residual_rate'}"
-                f" = {math.degrees(band):.2f} °/s)"
+                f"rotating: {math.degrees(residuals[beyond]):.2f} °/s about {'xyz'[beyond]} beyond "
+                f"the gyro bias (stop_checks.{band_names[beyond]} = "
+                f"{math.degrees(band[beyond]):.2f} °/s)"
             )
         if shake > max_scatter:
             scaled_by = (
@@ -357,10 +383,11 @@ def confirm_stops(
                 f"rotation scatters by {shake:.3f} rad/s as a moving vehicle's does "
                 f"(stop_checks.max_rate_scatter = {settings.max_rate_scatter:g} rad/s{scaled_by})"
             )
-        if loud > settings.max_relative_shake:
+        if loud > loudest:
+            name = "max_relative_shake_short" if short else "max_relative_shake"
             reasons.append(
                 f"it shakes {loud:.2f} times as much as the log's stops do, as a creeping vehicle "
-                f"does (stop_checks.max_relative_shake = {settings.max_relative_shake:g})"
+                f"does (stop_checks.{name} = {loudest:g})"
             )
         if math.isfinite(centripetal) and centripetal > settings.max_centripetal_speed:
             reasons.append(

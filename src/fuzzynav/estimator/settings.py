@@ -271,12 +271,13 @@ def check_settings(settings: EstimatorSettings) -> None:
             vibration.rest_headroom,
             "1 or more (1: the motion's scale)",
         )
-    if settings.stop_checks.max_relative_shake <= 1.0:
-        raise _number_error(
-            "[stop_checks] max_relative_shake",
-            settings.stop_checks.max_relative_shake,
-            "above 1 (a stop shakes as much as the log's stops do)",
-        )
+    for name in ("max_relative_shake", "max_relative_shake_short"):
+        if getattr(settings.stop_checks, name) <= 1.0:
+            raise _number_error(
+                f"[stop_checks] {name}",
+                getattr(settings.stop_checks, name),
+                "above 1 (a stop shakes as much as the log's stops do)",
+            )
     if settings.integrity.max_tilt > np.pi / 2:
         raise _number_error("[integrity] max_tilt", settings.integrity.max_tilt, "at most π/2 rad")
     _check_output_sets(settings)
