@@ -7,7 +7,10 @@ drift. Each component is therefore the rate of a damped oscillator driven by whi
 
 a band-pass process (transfer s / (s² + 2ζω₀s + ω₀²)) with no power at DC: its integral (the
 vibration angle, the vibration velocity) is a bounded stationary process, so integrating vibrating
-gyros or accelerometers does not random-walk. The oscillator is discretised exactly (Van Loan) and
+gyros or accelerometers does not random-walk. The level varies with speed and engine, so the
+shake angle δ and the vibration velocity are the level times the displacement x (they return
+to zero with the level), and the sensors read their derivative; the shake also rotates what
+the body senses (:func:`fuzzynav.sim.drive.simulate` applies u − δ × u). The oscillator is discretised exactly (Van Loan) and
 each sample is the mean over its period, as an IMU reports it, so logs at 10, 20 or 100 Hz see the
 same physical signal through their own sample-period average.
 
