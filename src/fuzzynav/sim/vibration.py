@@ -10,9 +10,9 @@ vibration angle, the vibration velocity) is a bounded stationary process, so int
 gyros or accelerometers does not random-walk. The level varies with speed and engine, so the
 shake angle δ and the vibration velocity are the level times the displacement x (they return
 to zero with the level), and the sensors read their derivative; the shake also rotates what
-the body senses (:func:`fuzzynav.sim.drive.simulate` applies u − δ × u). The oscillator is discretised exactly (Van Loan) and
-each sample is the mean over its period, as an IMU reports it, so logs at 10, 20 or 100 Hz see the
-same physical signal through their own sample-period average.
+the body senses (:func:`fuzzynav.sim.drive.simulate` applies u − δ × u). The oscillator is
+discretised exactly (Van Loan) and each sample is the mean over its period, as an IMU reports it,
+so logs at 10, 20 or 100 Hz see the same physical signal through their own sample-period average.
 
 Up to three independent components per body axis: engine shake while the engine runs
 (``idle_*``), the body's motion on its springs over the road (``drive_*``) and road harshness
