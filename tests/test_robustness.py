@@ -15,6 +15,7 @@ from fuzzynav.estimator.adaptation import (
     VibrationAdaptationSettings,
     adapt_to_vibration,
     high_onset,
+    motion_shake,
     rate_scatter,
     rest_scale,
     scaled,
@@ -272,6 +273,48 @@ def test_a_short_candidate_is_held_to_the_stricter_shake_limit() -> None:
         assert louder.relative_shake == pytest.approx(1.27, abs=0.01)
     assert not verdicts[3].confirmed and "max_relative_shake_short = 1.2" in verdicts[3].reason
     assert verdicts[4].confirmed and all(v.confirmed for v in verdicts[:3])
+
+
+def test_a_lone_candidate_that_shakes_like_the_logs_motion_is_not_a_stop() -> None:
+    """No other stop to compare with: a quiet stretch at half the log's certain motion's shake
+    (gyro and force scatter both 0.5 of it) is a vehicle moving slowly, a still one (0.1) a stop;
+    without the motion's level the check does not apply."""
+    rng = np.random.default_rng(6)
+    n = int(30 * RATE)
+    t = np.arange(n) / RATE
+    acc, gyr = _still(n, rng)
+    scatter = rate_scatter(gyr, RATE, 0.2)
+    force = rate_scatter(acc, RATE, 0.2)
+    still = (float(np.median(scatter)), float(np.median(force)))
+    as_moving = (still[0] * 2.0, still[1] * 2.0)  # the candidate shakes half as much
+    as_quiet = (still[0] * 10.0, still[1] * 10.0)
+    settings = StopCheckSettings()
+    common = {
+        "rate_hz": RATE,
+        "initial_speed": None,
+        "initial_tilt": (0.0, 0.0),
+        "scatter": scatter,
+    }
+    moving = confirm_stops(t, acc, gyr, [(0, n - 1)], settings, motion=as_moving, **common)[0]
+    assert moving.motion_shake == pytest.approx(0.5, rel=0.02)
+    assert "max_motion_shake = 0.45" in moving.reason
+    quiet = confirm_stops(t, acc, gyr, [(0, n - 1)], settings, motion=as_quiet, **common)[0]
+    assert quiet.confirmed and quiet.motion_shake == pytest.approx(0.1, rel=0.02)
+    unknown = confirm_stops(t, acc, gyr, [(0, n - 1)], settings, **common)[0]
+    assert unknown.confirmed and math.isnan(unknown.motion_shake)
+
+
+def test_the_logs_motion_level_needs_enough_certain_motion() -> None:
+    settings = VibrationAdaptationSettings()
+    quiet = np.full(1000, 0.005)
+    loud = np.full(1000, 0.03)
+    force = np.full(1000, 0.4)
+    assert motion_shake(quiet, force, RATE, settings) is None  # nothing certainly moves
+    assert motion_shake(loud[:400], force[:400], RATE, settings) is None  # 8 s < min_active_s
+    level = motion_shake(
+        np.concatenate([quiet, loud]), np.concatenate([force / 4, force]), RATE, settings
+    )
+    assert level == (pytest.approx(0.03), pytest.approx(0.4))
 
 
 def _stop(start: float, rate_z: float, sigma: float = math.nan) -> StopSolution:

@@ -178,3 +178,18 @@ def rest_scale(
         return adaptation
     ceiling = min(adaptation.scale * settings.rest_headroom, settings.max_scale)
     return replace(adaptation, scale=min(needed, ceiling))
+
+
+def motion_shake(
+    rate_scatter_: NDArray[np.float64],
+    force_scatter: NDArray[np.float64],
+    rate_hz: float,
+    settings: VibrationAdaptationSettings,
+) -> tuple[float, float] | None:
+    """Median gyro (rad/s) and specific-force (m/s²) scatter of the samples that certainly move
+    (gyro scatter above ``active_rate_std``), the log's own level of motion; None with less than
+    ``min_active_s`` of it. Both scatters are :func:`rate_scatter` at the same smoothing."""
+    active = rate_scatter_ > settings.active_rate_std
+    if float(active.sum()) / rate_hz < settings.min_active_s:
+        return None
+    return float(np.median(rate_scatter_[active])), float(np.median(force_scatter[active]))

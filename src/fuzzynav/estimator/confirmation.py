@@ -20,6 +20,10 @@ in the spirit of the zero-velocity detectors of inertial navigation (Skog et al.
   spends more time stopped than creeping); the geometric mean of the two ratios must stay below
   ``max_relative_shake``. Where the log's vibration adaptation finds a rough vehicle, the
   absolute ``max_rate_scatter`` grows with it;
+* **quieter than the log's motion**: the same two scatters over those of the samples that
+  certainly move (gyro scatter above ``vibration.active_rate_std``), their geometric mean at most
+  ``max_motion_shake``; this needs no other stop, and catches a smooth car cruising slowly in a
+  log that never stops;
 * **centripetal force**: where the candidate's yaw rate varies, the lateral force of a moving
   vehicle follows it, f_y ≈ V ω_z; the least-squares V over the candidate must stay below
   ``max_centripetal_speed``;
@@ -117,6 +121,12 @@ class StopCheckSettings:
         zero-velocity update, a false one sets the speed to zero at walking pace: at 1.2, 2 of 165
         short true stops (both of 2 s, at 1.28) are rejected and none of 207 short moving ones is
         accepted.
+    max_motion_shake : float
+        Largest geometric mean of the candidate's gyro and specific-force scatter over the medians
+        of the log's certain motion (default 0.45). Simulated true stops reach 0.35 (the van's
+        rough idle; every vehicle, grade and scenario, seeds 1-2, and seeds 1-5 at 10, 40 and 100
+        Hz), the real drives' stops 0.04-0.13; the moving candidates every other check accepted
+        (a smooth sedan at 4 m/s sampled at 40 Hz, `cruise`) 0.55 and above.
     min_relative_candidates : int
         Fewest candidates whose median makes a reference for ``max_relative_shake``.
     min_yaw_spread : float
@@ -159,6 +169,7 @@ class StopCheckSettings:
     short_candidate_s: float = 2.5
     max_relative_shake_short: float = 1.2
     min_relative_candidates: int = 3
+    max_motion_shake: float = 0.45
     min_yaw_spread: float = math.radians(0.5)
     yaw_smoothing_s: float = 0.5
     max_centripetal_speed: float = 1.0
@@ -174,8 +185,9 @@ class Candidate:
     """One candidate stop ``start..end`` (sample indices, inclusive) and the checks' verdict.
 
     ``reason`` is empty for a confirmed stop; ``residual_rate``, ``rate_scatter`` (rad/s),
-    ``centripetal_speed``, ``arrival_speed`` (m/s), ``tilt_jump`` (rad) and ``relative_shake``
-    (dimensionless) are what the checks measured (NaN where a check did not apply).
+    ``centripetal_speed``, ``arrival_speed`` (m/s), ``tilt_jump`` (rad), ``relative_shake`` and
+    ``motion_shake`` (dimensionless) are what the checks measured (NaN where a check did not
+    apply).
     """
 
     start: int
@@ -187,6 +199,7 @@ class Candidate:
     arrival_speed: float
     tilt_jump: float = math.nan
     relative_shake: float = math.nan
+    motion_shake: float = math.nan
 
     @property
     def confirmed(self) -> bool:
@@ -282,6 +295,7 @@ def confirm_stops(
     initial_tilt: tuple[float, float],
     scatter: NDArray[np.float64] | None = None,
     vibration_scale: float = 1.0,
+    motion: tuple[float, float] | None = None,
 ) -> list[Candidate]:
     """Test each candidate stop against the rotation, centripetal and motion-model checks.
 
@@ -304,6 +318,9 @@ def confirm_stops(
     vibration_scale : float
         The log's vibration adaptation (:func:`.adaptation.adapt_to_vibration`); above 1 (a
         rough vehicle) it scales ``max_rate_scatter``.
+    motion : (float, float), optional
+        The log's certain motion's median gyro (rad/s) and force (m/s²) scatter
+        (:func:`.adaptation.motion_shake`) for ``max_motion_shake``; None leaves it out.
     """
     if not candidates:
         return []
@@ -335,9 +352,13 @@ def confirm_stops(
     if scatter is None:
         scatter = rate_scatter(gyr, rate_hz, 0.2)
     shaking = np.array([np.median(scatter[a : b + 1]) for a, b in candidates])
-    relative = _relative_shake(
-        shaking, rate_scatter(acc, rate_hz, 0.2), candidates, durations, settings
-    )
+    force_scatter = rate_scatter(acc, rate_hz, 0.2)
+    relative = _relative_shake(shaking, force_scatter, candidates, durations, settings)
+    if motion is None:
+        of_motion = np.full(len(candidates), math.nan)
+    else:
+        force = np.array([np.median(force_scatter[a : b + 1]) for a, b in candidates])
+        of_motion = np.sqrt(shaking / motion[0] * force / motion[1])
     max_scatter = settings.max_rate_scatter * max(1.0, vibration_scale)
     walk = angle_random_walk(t, gyr[:, 1])
     yaw_rate = smooth_rates[:, 2]
@@ -346,8 +367,8 @@ def confirm_stops(
     out: list[Candidate] = []
     rest_end = None  # last sample of the last confirmed stop
     speed0 = initial_speed
-    for (a, b), mean, still, shake, loud, duration in zip(
-        candidates, means, steady, shaking, relative, durations, strict=True
+    for (a, b), mean, still, shake, loud, duration, moving_like in zip(
+        candidates, means, steady, shaking, relative, durations, of_motion, strict=True
     ):
         residuals = np.abs(mean - bias)
         residual = float(residuals.max())
@@ -389,6 +410,12 @@ def confirm_stops(
                 f"it shakes {loud:.2f} times as much as the log's stops do, as a creeping vehicle "
                 f"does (stop_checks.{name} = {loudest:g})"
             )
+        if moving_like > settings.max_motion_shake:
+            reasons.append(
+                f"it shakes {moving_like:.2f} as much as the log's certain motion does, as a "
+                f"moving vehicle does (stop_checks.max_motion_shake = "
+                f"{settings.max_motion_shake:g})"
+            )
         if math.isfinite(centripetal) and centripetal > settings.max_centripetal_speed:
             reasons.append(
                 f"centripetal force of {centripetal:.1f} m/s in the turn "
@@ -406,7 +433,16 @@ def confirm_stops(
                 "stop_checks.max_tilt_jump and its uncertainty): a steady acceleration, not gravity"
             )
         candidate = Candidate(
-            a, b, "; ".join(reasons), residual, float(shake), centripetal, arrival, jump, loud
+            a,
+            b,
+            "; ".join(reasons),
+            residual,
+            float(shake),
+            centripetal,
+            arrival,
+            jump,
+            loud,
+            float(moving_like),
         )
         out.append(candidate)
         if candidate.confirmed:

@@ -22,7 +22,13 @@ from numpy.typing import NDArray
 
 from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.estimator.adaptation import Adaptation, adapt_to_vibration, rate_scatter, rest_scale
+from fuzzynav.estimator.adaptation import (
+    Adaptation,
+    adapt_to_vibration,
+    motion_shake,
+    rate_scatter,
+    rest_scale,
+)
 from fuzzynav.estimator.attitude import moving_average, moving_segment
 from fuzzynav.estimator.baseline import gyro_only
 from fuzzynav.estimator.calibration import (
@@ -262,7 +268,13 @@ def estimate(
     forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))
     forward_jerk = jerk(t, acc[:, :1], forward_lag)[:, 0]
     shared = scatter if settings.vibration.rate_smoothing_s == 0.2 else None
-    found = _find_stops(log, features.accumulated, forward_jerk, adaptation, settings, shared)
+    motion = None  # the log's certain motion, what a stop must be much quieter than
+    if shared is not None and settings.vibration.enabled:
+        force = rate_scatter(acc, rate, settings.vibration.rate_smoothing_s)
+        motion = motion_shake(shared, force, rate, settings.vibration)
+    found = _find_stops(
+        log, features.accumulated, forward_jerk, adaptation, settings, shared, motion
+    )
     at_rest = rest_scale(
         features.accumulated, ~found[3], adaptation, settings.fuzzy, settings.vibration
     )
@@ -273,7 +285,9 @@ def estimate(
             "the engine's shake at rest reads Low"
         )
         adaptation = at_rest
-        found = _find_stops(log, features.accumulated, forward_jerk, adaptation, settings, shared)
+        found = _find_stops(
+            log, features.accumulated, forward_jerk, adaptation, settings, shared, motion
+        )
     fuzzy, decision, candidates, moving = found
     if not decision.decided:
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
@@ -782,13 +796,14 @@ def _find_stops(
     adaptation: Adaptation,
     settings: EstimatorSettings,
     scatter: NDArray[np.float64] | None,
+    motion: tuple[float, float] | None,
 ) -> tuple[FuzzyOutput, MotionDecision, list[Candidate], NDArray[np.bool_]]:
     """Table 1 on the adapted breakpoints, Table 2's decision, its candidates tested against
     physics, and the samples that move (all but the confirmed stops)."""
     t, acc = log.t, log.acc
     fuzzy = FuzzyEngine(adaptation.apply(settings.fuzzy)).evaluate(accumulated)
     decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
-    candidates = _check_stops(log, decision.moving, settings, scatter, adaptation.scale)
+    candidates = _check_stops(log, decision.moving, settings, scatter, adaptation.scale, motion)
     moving = np.ones(len(t), bool) if candidates else decision.moving.copy()
     for c in candidates:
         if c.confirmed:
@@ -802,6 +817,7 @@ def _check_stops(
     settings: EstimatorSettings,
     scatter: NDArray[np.float64] | None = None,
     vibration_scale: float = 1.0,
+    motion: tuple[float, float] | None = None,
 ) -> list[Candidate]:
     """Table 2's stops tested against physics (:mod:`.confirmation`)."""
     candidates = intervals(~moving)
@@ -822,6 +838,7 @@ def _check_stops(
         initial_tilt=tilt0,
         scatter=scatter,
         vibration_scale=vibration_scale,
+        motion=motion,
     )
 
 

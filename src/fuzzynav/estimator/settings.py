@@ -167,6 +167,7 @@ POSITIVE = frozenset(
         "stop_checks.trim_still_s",
         "stop_checks.max_rate_scatter",
         "stop_checks.max_relative_shake",
+        "stop_checks.max_motion_shake",
         "stop_checks.arrival_sigmas",
         "static.min_stop_s",
         "attitude.turn_smoothing_s",
