@@ -129,6 +129,14 @@ class Adaptation:
         return settings if self.scale == 1.0 else scaled(settings, self.scale)
 
 
+def certain_motion(
+    scatter: NDArray[np.float64], settings: VibrationAdaptationSettings
+) -> NDArray[np.bool_]:
+    """The samples that certainly move: their :func:`rate_scatter` (rad/s) above
+    ``active_rate_std`` (a vehicle at rest does not rotate)."""
+    return scatter > settings.active_rate_std
+
+
 def adapt_to_vibration(
     gyr: NDArray[np.float64],
     accumulated: NDArray[np.float64],
@@ -144,9 +152,8 @@ def adapt_to_vibration(
         return Adaptation(1.0, 0.0, float("nan"))
     if scatter is None:
         scatter = rate_scatter(gyr, rate_hz, settings.rate_smoothing_s)
-    active = scatter > settings.active_rate_std
     total = accumulated.sum(axis=1)
-    active &= np.isfinite(total)
+    active = certain_motion(scatter, settings) & np.isfinite(total)
     active_s = float(active.sum()) / rate_hz
     if active_s < settings.min_active_s:
         return Adaptation(1.0, active_s, float("nan"))
@@ -189,7 +196,7 @@ def motion_shake(
     """Median gyro (rad/s) and specific-force (m/s²) scatter of the samples that certainly move
     (gyro scatter above ``active_rate_std``), the log's own level of motion; None with less than
     ``min_active_s`` of it. Both scatters are :func:`rate_scatter` at the same smoothing."""
-    active = rate_scatter_ > settings.active_rate_std
+    active = certain_motion(rate_scatter_, settings)
     if float(active.sum()) / rate_hz < settings.min_active_s:
         return None
     return float(np.median(rate_scatter_[active])), float(np.median(force_scatter[active]))
