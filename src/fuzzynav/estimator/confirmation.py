@@ -297,7 +297,7 @@ def confirm_stops(
     vibration_scale: float = 1.0,
     motion: tuple[float, float] | None = None,
 ) -> list[Candidate]:
-    """Test each candidate stop against the rotation, centripetal and motion-model checks.
+    """Test each candidate stop against the physical checks of the module docstring.
 
     Parameters
     ----------
@@ -358,7 +358,8 @@ def confirm_stops(
         of_motion = np.full(len(candidates), math.nan)
     else:
         force = np.array([np.median(force_scatter[a : b + 1]) for a, b in candidates])
-        of_motion = np.sqrt(shaking / motion[0] * force / motion[1])
+        levels = np.maximum(np.stack([shaking, force], axis=1), SCATTER_FLOOR)
+        of_motion = np.sqrt(np.prod(levels / np.maximum(motion, SCATTER_FLOOR), axis=1))
     max_scatter = settings.max_rate_scatter * max(1.0, vibration_scale)
     walk = angle_random_walk(t, gyr[:, 1])
     yaw_rate = smooth_rates[:, 2]
