@@ -296,6 +296,7 @@ def confirm_stops(
     scatter: NDArray[np.float64] | None = None,
     vibration_scale: float = 1.0,
     motion: tuple[float, float] | None = None,
+    force_scatter: NDArray[np.float64] | None = None,
 ) -> list[Candidate]:
     """Test each candidate stop against the physical checks of the module docstring.
 
@@ -321,6 +322,8 @@ def confirm_stops(
     motion : (float, float), optional
         The log's certain motion's median gyro (rad/s) and force (m/s²) scatter
         (:func:`.adaptation.motion_shake`) for ``max_motion_shake``; None leaves it out.
+    force_scatter : ndarray, shape (n,), optional
+        :func:`.adaptation.rate_scatter` of ``acc`` with 0.2-s smoothing, when the caller has it.
     """
     if not candidates:
         return []
@@ -352,7 +355,8 @@ def confirm_stops(
     if scatter is None:
         scatter = rate_scatter(gyr, rate_hz, 0.2)
     shaking = np.array([np.median(scatter[a : b + 1]) for a, b in candidates])
-    force_scatter = rate_scatter(acc, rate_hz, 0.2)
+    if force_scatter is None:
+        force_scatter = rate_scatter(acc, rate_hz, 0.2)
     relative = _relative_shake(shaking, force_scatter, candidates, durations, settings)
     if motion is None:
         of_motion = np.full(len(candidates), math.nan)

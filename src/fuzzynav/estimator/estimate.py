@@ -268,13 +268,12 @@ def estimate(
     forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))
     forward_jerk = jerk(t, acc[:, :1], forward_lag)[:, 0]
     shared = scatter if settings.vibration.rate_smoothing_s == 0.2 else None
-    motion = None  # the log's certain motion, what a stop must be much quieter than
-    if shared is not None and settings.vibration.enabled:
+    shaking = None  # the scatters at 0.2 s, and the log's certain motion's level of them
+    if shared is not None:
         force = rate_scatter(acc, rate, settings.vibration.rate_smoothing_s)
         motion = motion_shake(shared, force, rate, settings.vibration)
-    found = _find_stops(
-        log, features.accumulated, forward_jerk, adaptation, settings, shared, motion
-    )
+        shaking = (shared, force, motion if settings.vibration.enabled else None)
+    found = _find_stops(log, features.accumulated, forward_jerk, adaptation, settings, shaking)
     at_rest = rest_scale(
         features.accumulated, ~found[3], adaptation, settings.fuzzy, settings.vibration
     )
@@ -285,9 +284,7 @@ def estimate(
             "the engine's shake at rest reads Low"
         )
         adaptation = at_rest
-        found = _find_stops(
-            log, features.accumulated, forward_jerk, adaptation, settings, shared, motion
-        )
+        found = _find_stops(log, features.accumulated, forward_jerk, adaptation, settings, shaking)
     fuzzy, decision, candidates, moving = found
     if not decision.decided:
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
@@ -795,15 +792,16 @@ def _find_stops(
     forward_jerk: NDArray[np.float64],
     adaptation: Adaptation,
     settings: EstimatorSettings,
-    scatter: NDArray[np.float64] | None,
-    motion: tuple[float, float] | None,
+    shaking: tuple[NDArray[np.float64], NDArray[np.float64], tuple[float, float] | None] | None,
 ) -> tuple[FuzzyOutput, MotionDecision, list[Candidate], NDArray[np.bool_]]:
     """Table 1 on the adapted breakpoints, Table 2's decision, its candidates tested against
-    physics, and the samples that move (all but the confirmed stops)."""
+    physics, and the samples that move (all but the confirmed stops). ``shaking`` is the gyro
+    and force :func:`.adaptation.rate_scatter` at 0.2 s and the log's certain motion's level of
+    them (:func:`.adaptation.motion_shake`), when the caller has them."""
     t, acc = log.t, log.acc
     fuzzy = FuzzyEngine(adaptation.apply(settings.fuzzy)).evaluate(accumulated)
     decision = decide_motion(t, fuzzy.rating, forward_jerk, settings.motion, acc[:, 0])
-    candidates = _check_stops(log, decision.moving, settings, scatter, adaptation.scale, motion)
+    candidates = _check_stops(log, decision.moving, settings, adaptation.scale, shaking)
     moving = np.ones(len(t), bool) if candidates else decision.moving.copy()
     for c in candidates:
         if c.confirmed:
@@ -815,11 +813,13 @@ def _check_stops(
     log: SensorLog,
     moving: NDArray[np.bool_],
     settings: EstimatorSettings,
-    scatter: NDArray[np.float64] | None = None,
     vibration_scale: float = 1.0,
-    motion: tuple[float, float] | None = None,
+    shaking: tuple[NDArray[np.float64], NDArray[np.float64], tuple[float, float] | None]
+    | None = None,
 ) -> list[Candidate]:
-    """Table 2's stops tested against physics (:mod:`.confirmation`)."""
+    """Table 2's stops tested against physics (:mod:`.confirmation`); ``shaking`` as
+    :func:`_find_stops` takes it."""
+    scatter, force, motion = shaking if shaking is not None else (None, None, None)
     candidates = intervals(~moving)
     speed0, tilt0 = None, (0.0, 0.0)
     if moving[0]:
@@ -839,6 +839,7 @@ def _check_stops(
         scatter=scatter,
         vibration_scale=vibration_scale,
         motion=motion,
+        force_scatter=force,
     )
 
 
