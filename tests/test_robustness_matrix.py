@@ -22,9 +22,11 @@ benchmark = sys.modules["robustness_benchmark"] = importlib.util.module_from_spe
 _spec.loader.exec_module(benchmark)
 
 
-def _scores(scenario: str, vehicle: str, grade: str = "mt9", seed: int = 1) -> Robustness:
-    """The benchmark's own run of one case (its rates, settings and scoring)."""
-    scores = benchmark.run_case(benchmark.Case(scenario, vehicle, grade, seed))
+def _scores(
+    scenario: str, vehicle: str, grade: str = "mt9", seed: int = 1, rate_hz: float | None = None
+) -> Robustness:
+    """The benchmark's own run of one case (its rates, unless given, settings and scoring)."""
+    scores = benchmark.run_case(benchmark.Case(scenario, vehicle, grade, seed, rate_hz))
     assert isinstance(scores, Robustness), scores
     return scores
 
@@ -56,6 +58,20 @@ def test_a_smooth_sedan_that_never_stops_gets_no_stop() -> None:
     scores = _scores("cruise", "sedan")
     assert scores.false_stops == 0 and scores.long_stops == 0
     assert scores.speed_rms < 70.0  # bounded by integrity.max_speed, not by an aid
+
+
+def test_a_smooth_sedan_cruising_slowly_at_40_hz_is_not_stopped() -> None:
+    """Seed 3: 10 s at 4 m/s, straight and quiet, with no other stop to compare it with; it shakes
+    more than half as much as the log's certain motion (stop_checks.max_motion_shake)."""
+    assert _scores("cruise", "sedan", "tactical", seed=3, rate_hz=40.0).false_stops == 0
+
+
+def test_a_phone_whose_roll_gyro_is_biased_keeps_its_only_stop() -> None:
+    """Seed 14: a turn-on bias of 1.57 °/s about x is bias, not rotation
+    (stop_checks.max_tilt_gyro_bias); the stop found, its yaw rate compensates the heading."""
+    scores = _scores("highway", "compact", "phone", seed=14)
+    assert scores.missed_stops == 0 and scores.long_stops == 1
+    assert scores.aligned_heading_rms_deg < scores.aligned_gyro_heading_rms_deg
 
 
 def test_queueing_crawls_are_not_stops() -> None:
