@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.rotations import dcm_from_euler
+from fuzzynav.runs import samples
 from fuzzynav.sensorlog import SensorLog
 
 _TERM = re.compile(r"^\s*([xyz])\s*=\s*([+-]?)\s*([xyz])\s*$")
@@ -258,7 +259,7 @@ def estimate_mounting(
     source = log.metadata.source or "log"
     fix = "give --mounting (an axis mapping or three angles)"
     rate = log.metadata.rate_hz
-    length = max(1, round(settings.window_s * rate))
+    length = samples(settings.window_s, rate)
     stops = [(a, b) for a, b in intervals(stopped) if log.t[b] - log.t[a] >= settings.min_stop_s]
     if len(stops) < settings.min_stops:
         raise FuzzynavError(
@@ -303,7 +304,7 @@ def estimate_mounting(
     for _, b in stops:
         if b + 1 >= len(log):
             continue
-        span = slice(b + 1, min(len(log), b + 1 + round(3.0 * rate)))
+        span = slice(b + 1, min(len(log), b + 1 + samples(3.0, rate, least=0)))
         push = float(np.mean(horizontal[span] @ forward))
         if abs(push) > 0.5 * settings.min_acceleration:
             pushes.append(np.sign(push))
@@ -427,7 +428,7 @@ def mounting_from_speed(
     source = log.metadata.source or "log"
     fix = "give --mounting (an axis mapping or three angles)"
     t = log.t
-    length = max(1, round(settings.window_s * log.metadata.rate_hz))
+    length = samples(settings.window_s, log.metadata.rate_hz)
     force = moving_average(log.acc, length)
     inside = (t >= speed_t[0]) & (t <= speed_t[-1])
     v = moving_average(np.interp(t, speed_t, speed), length)

@@ -1,10 +1,16 @@
-"""Runs of a boolean series: the stops, turns and gaps of a drive as index intervals; and the
-whole-second blocks of a time series."""
+"""Runs of a boolean series: the stops, turns and gaps of a drive as index intervals; the
+whole-second blocks of a time series; and durations as sample counts, with one rounding rule."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+
+def samples(seconds: float, rate_hz: float, least: int = 1) -> int:
+    """The number of samples ``seconds`` (s) spans at ``rate_hz`` (Hz), rounded to the nearest,
+    and at least ``least`` (a window of one sample is no average, of zero no window)."""
+    return max(least, round(seconds * rate_hz))
 
 
 def intervals(mask: ArrayLike) -> list[tuple[int, int]]:

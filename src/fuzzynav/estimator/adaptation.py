@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.estimator.attitude import moving_average
 from fuzzynav.estimator.fuzzy import FuzzySettings, Trapezoid
+from fuzzynav.runs import samples
 
 
 @dataclass(frozen=True)
@@ -81,8 +82,8 @@ def rate_scatter(
 ) -> NDArray[np.float64]:
     """Norm over the axes of the centred ``window_s`` standard deviation of the gyro rates
     averaged over ``smoothing_s`` (rad/s), per sample."""
-    smooth = moving_average(gyr, max(1, round(smoothing_s * rate_hz)))
-    window = max(2, round(window_s * rate_hz))
+    smooth = moving_average(gyr, samples(smoothing_s, rate_hz))
+    window = samples(window_s, rate_hz, least=2)
     mean = moving_average(smooth, window)
     square = moving_average(smooth**2, window)
     return np.sqrt(np.maximum(square - mean**2, 0.0).sum(axis=1))

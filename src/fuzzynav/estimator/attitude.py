@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.euler import euler_rates, integrate_gyros
-from fuzzynav.runs import intervals
+from fuzzynav.runs import intervals, samples
 
 
 @dataclass(frozen=True)
@@ -209,17 +209,19 @@ def moving_segment(
     lateral = acc[:, 1]
     if speed is not None and settings.centripetal_correction:
         lateral = lateral - (gyr[:, 2] - error[2]) * speed
-    smooth_fy = moving_average(lateral, max(1, round(settings.roll_smoothing_s * rate_hz)))
+    smooth_fy = moving_average(lateral, samples(settings.roll_smoothing_s, rate_hz))
     # turning from the compensated yaw rate at the start tilt (cos θ ≈ cos θ₀ within a segment)
     yaw_rate = math.cos(roll0) / math.cos(pitch0) * gyr[:, 2] - error[2]
-    smooth_rate = moving_average(yaw_rate, max(1, round(settings.turn_smoothing_s * rate_hz)))
+    smooth_rate = moving_average(yaw_rate, samples(settings.turn_smoothing_s, rate_hz))
     turning = np.abs(smooth_rate) > settings.turn_rate_threshold
     turning[0] = False
     roll = roll_from_lateral_force(smooth_fy, np.full(n, pitch0), gravity)
     roll[0] = roll0
     # the smoothed f_y feels a turn's centripetal force half a smoothing window before and after
     # the smoothed yaw rate crosses the threshold: interpolate across the turn widened by that
-    margin = round(0.5 * (settings.roll_smoothing_s + settings.turn_smoothing_s) * rate_hz)
+    margin = samples(
+        0.5 * (settings.roll_smoothing_s + settings.turn_smoothing_s), rate_hz, least=0
+    )
     widened = _widen(turning, margin)
     widened[0] = False
     turns = intervals(widened)

@@ -26,6 +26,7 @@ from fuzzynav.atomic import write_text_atomic
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.euler import magnetic_heading, tilt_from_specific_force
 from fuzzynav.rotations import dcm_from_euler, wrap_angle
+from fuzzynav.runs import samples
 from fuzzynav.sensorlog import SensorLog
 
 #: Heading coverage needed for a hard/soft-iron fit (deg of 360, in 10° bins).
@@ -384,7 +385,7 @@ def fit_heading_error(
             },
         )
     rate = log.metadata.rate_hz
-    window = max(1, round(rate))
+    window = samples(1.0, rate)
     kernel = np.ones(window) / window
     mag = np.stack(
         [np.convolve(c, kernel, mode="same") for c in calibration.apply(log.mag).T], axis=1

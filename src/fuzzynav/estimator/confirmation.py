@@ -58,7 +58,7 @@ from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.estimator.adaptation import rate_scatter
 from fuzzynav.estimator.attitude import moving_average
 from fuzzynav.estimator.euler import integrate_gyros, tilt_from_specific_force
-from fuzzynav.runs import intervals
+from fuzzynav.runs import intervals, samples
 
 
 @dataclass(frozen=True)
@@ -329,9 +329,9 @@ def confirm_stops(
         return []
     if not settings.enabled:
         return [Candidate(a, b, "", math.nan, math.nan, math.nan, math.nan) for a, b in candidates]
-    smoothing = max(1, round(settings.yaw_smoothing_s * rate_hz))
+    smoothing = samples(settings.yaw_smoothing_s, rate_hz)
     smooth_rates = moving_average(gyr, smoothing)
-    least = max(1, round(settings.trim_still_s * rate_hz))
+    least = samples(settings.trim_still_s, rate_hz)
     smooth_force = moving_average(acc, smoothing)
     bands = (settings.trim_rate, settings.trim_force)
     trimmed = [_trim(a, b, smooth_rates, smooth_force, bands, least) for a, b in candidates]

@@ -71,7 +71,7 @@ from fuzzynav.estimator.speedaid import aid_speed, turn_speed_fixes
 from fuzzynav.estimator.startup import initial_attitude, initial_speed
 from fuzzynav.estimator.static import StopSolution, solve_stop
 from fuzzynav.rotations import wrap_angle
-from fuzzynav.runs import intervals
+from fuzzynav.runs import intervals, samples
 from fuzzynav.sensorlog import SensorLog
 from fuzzynav.tables import write_table
 
@@ -265,7 +265,7 @@ def estimate(
             f"certain motion) is {'below' if quiet else 'above'} the start of Table 1's High, "
             f"so the membership breakpoints are scaled by {adaptation.scale:.2f}"
         )
-    forward_lag = max(1, round(settings.motion.forward_jerk_timescale_s * rate))
+    forward_lag = samples(settings.motion.forward_jerk_timescale_s, rate)
     forward_jerk = jerk(t, acc[:, :1], forward_lag)[:, 0]
     shared = scatter if settings.vibration.rate_smoothing_s == 0.2 else None
     shaking = None  # the scatters at 0.2 s, and the log's certain motion's level of them
@@ -780,7 +780,7 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
     if settings.attitude.heading_closure:
         _close_heading(t, attitude, stopped, solutions)
     rate_z = moving_average(
-        gyr[:, 2] - error[:, 2], max(1, round(settings.attitude.turn_smoothing_s * rate))
+        gyr[:, 2] - error[:, 2], samples(settings.attitude.turn_smoothing_s, rate)
     )
     turning = np.abs(rate_z) > settings.attitude.turn_rate_threshold
     return attitude, turning, gravity, quality, np.where(stopped[:, None], gyr, error)

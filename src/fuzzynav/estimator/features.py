@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError
+from fuzzynav.runs import samples
 
 
 @dataclass(frozen=True)
@@ -47,13 +48,13 @@ class FeatureSettings:
         """Number of samples in the window at ``rate_hz``."""
         if self.window_samples is not None:
             return int(self.window_samples)
-        return max(1, round(self.window_s * rate_hz))
+        return samples(self.window_s, rate_hz)
 
     def jerk_lag(self, rate_hz: float) -> int:
         """Number of samples the jerk difference spans at ``rate_hz``."""
         if self.jerk_timescale_s is None:
             return 1
-        return max(1, round(self.jerk_timescale_s * rate_hz))
+        return samples(self.jerk_timescale_s, rate_hz)
 
 
 @dataclass(frozen=True)

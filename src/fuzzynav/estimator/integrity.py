@@ -39,7 +39,7 @@ from scipy.integrate import cumulative_trapezoid
 
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.static import StopSolution
-from fuzzynav.runs import intervals, second_means
+from fuzzynav.runs import intervals, samples, second_means
 
 #: ``quality`` bits of ``estimates.csv``.
 QUALITY_BITS = {
@@ -374,7 +374,7 @@ def level_in_circles(
     """
     from fuzzynav.estimator.attitude import moving_average
 
-    yaw_rate = moving_average(gyr[:, 2], max(1, round(0.5 * rate_hz)))
+    yaw_rate = moving_average(gyr[:, 2], samples(0.5, rate_hz))
     yaw = np.unwrap(attitude[:, 2])
     runs = [
         (a, b)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzynav.runs import intervals
+from fuzzynav.runs import intervals, samples
 
 
 @dataclass(frozen=True)
@@ -175,7 +175,7 @@ def _backdate(
     run of |jerk| above ``onset_jerk_level`` that leads to the detection.
     """
     rate = 1.0 / float(np.median(np.diff(t)))
-    lag = round(settings.forward_jerk_timescale_s * rate)
+    lag = samples(settings.forward_jerk_timescale_s, rate, least=0)
     quiet = jerk <= settings.onset_jerk_level
     for stop_start, stop_end in intervals(state == 0):
         k = stop_end + 1
@@ -196,8 +196,8 @@ def _settle_stop_onsets(
 ) -> None:
     """Move each moving → stopped transition forward to where f_x has settled (in place)."""
     rate = 1.0 / float(np.median(np.diff(t)))
-    window = max(1, round(settings.settle_window_s * rate))
-    longest = round(settings.max_settle_s * rate)
+    window = samples(settings.settle_window_s, rate)
+    longest = samples(settings.max_settle_s, rate, least=0)
     cumulative = np.concatenate([[0.0], np.cumsum(force_x)])
     for k, end in intervals(state == 0):
         if k == 0 or state[k - 1] != 1:  # the log's start, or after an undecided stretch

@@ -34,7 +34,7 @@ from scipy.integrate import cumulative_trapezoid
 
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.estimator.attitude import moving_average
-from fuzzynav.runs import intervals
+from fuzzynav.runs import intervals, samples
 
 
 @dataclass(frozen=True)
@@ -95,8 +95,8 @@ def turn_speed_fixes(
 
     ``t``, ``acc`` (m/s²), ``gyr`` (rad/s) in body axes; ``moving`` marks the samples not at rest.
     """
-    length = max(3, round(settings.window_s * rate_hz))
-    smoothing = max(1, round(settings.smoothing_s * rate_hz))
+    length = samples(settings.window_s, rate_hz, least=3)
+    smoothing = samples(settings.smoothing_s, rate_hz)
     yaw_rate = moving_average(gyr[:, 2], smoothing)
     lateral = moving_average(acc[:, 1], smoothing)
     turn_accel = np.gradient(yaw_rate, t)

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from fuzzynav.estimator.calibration import Calibration
 from fuzzynav.estimator.euler import euler_rates, magnetic_heading, tilt_from_specific_force
 from fuzzynav.rotations import wrap_angle
+from fuzzynav.runs import samples
 
 #: Typical Earth field magnitudes (µT), used when neither a calibration nor the WMM gives one.
 EARTH_FIELD_RANGE = (22.0, 67.0)
@@ -169,7 +170,7 @@ def solve_stop(
 
     The error rates are in the Euler-rate form the moving attitude uses (``full_euler``).
     """
-    last = max(start + 1, end - round(settings.trim_end_s * rate))
+    last = max(start + 1, end - samples(settings.trim_end_s, rate, least=0))
     span = slice(start, last + 1)
     duration = float(t[end] - t[start])
     roll, pitch = (

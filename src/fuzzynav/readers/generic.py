@@ -38,6 +38,7 @@ import pandas as pd
 
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, IMU_COLUMNS, MAG_COLUMNS
 from fuzzynav.errors import LogFormatError
+from fuzzynav.runs import samples
 from fuzzynav.sensorlog import InputChecks, LogMetadata, Place, SensorLog
 from fuzzynav.tables import SI_UNITS, UNIT_FACTORS, convert_units, read_table
 from fuzzynav.tomlfile import read_toml
@@ -196,7 +197,7 @@ def check_axes_agree(log: SensorLog, name: str, *, turn_rate: float = math.radia
     """
     from fuzzynav.estimator.attitude import moving_average
 
-    length = max(1, round(log.metadata.rate_hz))
+    length = samples(1.0, log.metadata.rate_hz)  # 1-s means
     rates = moving_average(log.gyr, length)
     force = moving_average(log.acc, length)
     turning = np.linalg.norm(rates, axis=1) > turn_rate
