@@ -93,6 +93,12 @@ def test_a_robot_moving_off_after_a_spin_is_not_stopped() -> None:
     assert _scores("robot", "robot").false_stops == 0
 
 
+def test_a_robot_s_speed_is_closed_on_its_turns_in_place() -> None:
+    """Seed 2, tactical: speed RMS 0.32 m/s closed on its stops alone, 0.13 m/s closed on its
+    spins too (speed_aid.spin_rests)."""
+    assert _scores("robot", "robot", "tactical", seed=2).speed_rms < 0.2
+
+
 def test_the_robot_keeps_its_stops() -> None:
     scores = _scores("robot", "robot")
     assert scores.missed_stops == 0 and scores.long_stops >= 3

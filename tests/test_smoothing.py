@@ -52,3 +52,33 @@ def test_a_segment_between_stops_is_closed_on_both() -> None:
     # is 3A/4: a quarter of the bump's peak A is left at mid-segment
     left = np.abs(pitch - true_pitch)[moving].max()
     assert left == pytest.approx(0.25 * np.radians(1.5), rel=0.02)
+
+
+def test_a_rest_inside_the_segment_closes_its_first_part_too() -> None:
+    """The same bump, and a turn in place at mid-segment (speed 0, pitch known): the closure
+    meets that rest's pitch and zero speed as well as the stop's, and removes what it corrected
+    there from the rest of the segment."""
+    t = np.arange(0.0, 80.0, 0.1)
+    moving = (t > 10.0) & (t < 70.0)
+    first, last = np.flatnonzero(moving)[[0, -1]]
+    true_pitch = np.full(t.size, 0.02)
+    error = np.where(moving, np.radians(1.5) * np.sin(np.pi * (t - 10.0) / 60.0) ** 2, 0.0)
+    pitch = true_pitch + error
+    force_x = G * np.sin(true_pitch)
+    gravity = np.full(t.size, G)
+
+    def unclamped(p):
+        accel = force_x - G * np.sin(p)
+        v = np.concatenate([[0.0], np.cumsum(0.5 * (accel[1:] + accel[:-1]) * 0.1)])
+        return np.where(moving, v - v[first - 1], 0.0)
+
+    spin = int(np.searchsorted(t, 40.0))
+    close_pitch_and_speed_on_stops(
+        t, pitch, [(first, last)], {last + 1: 0.02}, unclamped, gravity, anchors={spin: 0.02}
+    )
+    speed = unclamped(pitch)
+    assert abs(speed[spin - 1]) < 1e-3 and abs(speed[last]) < 1e-3
+    assert pitch[spin - 1] == pytest.approx(0.02, abs=1e-5)
+    assert pitch[last] == pytest.approx(0.02, abs=1e-5)
+    # each half's bump is closed on its own ends: less is left than with the stops alone
+    assert np.abs(pitch - true_pitch)[moving].max() < 0.2 * np.radians(1.5)

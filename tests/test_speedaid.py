@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from fuzzynav.estimator import EstimatorSettings, estimate
-from fuzzynav.estimator.speedaid import SpeedAidSettings, turn_speed_fixes
+from fuzzynav.estimator.speedaid import SpeedAidSettings, spin_rests, turn_speed_fixes
 from fuzzynav.scoring import score
 from fuzzynav.sim import SimulationSettings, simulate
 
@@ -50,3 +50,26 @@ def test_a_drive_that_never_stops_has_its_speed_corrected_by_its_turns() -> None
 def test_a_drive_closed_by_its_stops_is_left_to_the_closure() -> None:
     result = estimate(simulate("paper", SimulationSettings()).log)
     assert not ((result.estimates["quality"] & 512) > 0).any()
+
+
+def test_a_turn_in_place_is_a_rest_with_its_tilt_and_a_turn_at_speed_is_not() -> None:
+    """A robot still, spinning at 40 °/s for 6 s on a 1° slope, then still: rests in the spin
+    with pitch 1°. A car turning at 40 °/s and 5 m/s (f_y = V ω_z): none; the setting off: none."""
+    rate = 100.0
+    t = np.arange(0.0, 20.0, 1.0 / rate)
+    spin = (t > 7.0) & (t < 13.0)
+    gyr = np.zeros((t.size, 3))
+    gyr[:, 2] = np.where(spin, math.radians(40.0), 0.0)
+    gyr[:, 2] = np.convolve(gyr[:, 2], np.ones(50) / 50, mode="same")  # 0.5-s spin-up and down
+    pitch = math.radians(1.0)
+    acc = np.tile([G * math.sin(pitch), 0.0, -G * math.cos(pitch)], (t.size, 1))
+    acc += 0.02 * np.random.default_rng(3).standard_normal(acc.shape)
+    moving = np.abs(gyr[:, 2]) > 0.0
+    rests = spin_rests(t, acc, gyr, moving, SpeedAidSettings(), rate)
+    assert rests and all(7.0 < t[k] < 13.0 for k in rests)
+    assert all(abs(p - pitch) < math.radians(0.05) for p in rests.values())
+    car = acc.copy()
+    car[:, 1] += 5.0 * gyr[:, 2]
+    assert spin_rests(t, car, gyr, moving, SpeedAidSettings(), rate) == {}
+    off = SpeedAidSettings(spin_rests=False)
+    assert spin_rests(t, acc, gyr, moving, off, rate) == {}

@@ -67,7 +67,7 @@ from fuzzynav.estimator.motion import MotionDecision, decide_motion
 from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
-from fuzzynav.estimator.speedaid import aid_speed, turn_speed_fixes
+from fuzzynav.estimator.speedaid import aid_speed, spin_rests, turn_speed_fixes
 from fuzzynav.estimator.startup import initial_attitude, initial_speed
 from fuzzynav.estimator.static import StopSolution, solve_stop
 from fuzzynav.rotations import wrap_angle
@@ -413,9 +413,16 @@ def estimate(
                 0
             ]
 
+        compensated = gyr - np.column_stack([applied[:, 0], np.zeros((len(t), 2))])
+        spins = spin_rests(t, acc, compensated, ~stopped, settings.speed_aid, rate)
         close_pitch_and_speed_on_stops(
-            t, attitude[:, 1], intervals(~stopped), arrivals, unclamped, gravity
+            t, attitude[:, 1], intervals(~stopped), arrivals, unclamped, gravity, anchors=spins
         )
+        if spins:
+            notes.append(
+                f"the speed was also closed on {len(spins)} turns in place (a skid-steer vehicle "
+                "spinning: no speed, its tilt from the accelerometers)"
+            )
         speed, north, east = reckon(attitude, gravity)
     unusable = [s for s in solutions if s.used and mag is not None and not math.isfinite(s.heading)]
     if unusable:

@@ -77,20 +77,45 @@ def close_pitch_and_speed_on_stops(
     unclamped_speed: Callable[[NDArray[np.float64]], NDArray[np.float64]],
     gravity: NDArray[np.float64],
     iterations: int = 2,
+    anchors: dict[int, float] | None = None,
 ) -> None:
     """Correct ``pitch`` (n,) rad in place so each segment meets its stop's pitch and speed 0.
 
     ``arrivals`` maps the first sample of a used stop to its static pitch (rad);
     ``unclamped_speed(pitch)`` is eq. 7 without the non-negative clamp (m/s, per sample);
     ``gravity`` (n,) m/s². Eq. 7 is nonlinear in θ (sin θ), so the linear correction is
-    repeated ``iterations`` times.
+    repeated ``iterations`` times. ``anchors`` maps samples inside a segment where the vehicle
+    is at rest for the speed (a turn in place, :func:`.speedaid.spin_rests`) to their pitch: the
+    segment is closed part by part on them, each part from the one before, and what a part
+    removes at its end is removed from the rest of the segment too (it is not reset there).
     """
     closable = [(a, b) for a, b in moving if b + 1 in arrivals and t[b] > t[max(a - 1, 0)]]
+    anchors = anchors or {}
     for _ in range(iterations):
         speed = unclamped_speed(pitch)
         for first, last in closable:
-            origin = max(first - 1, 0)
-            tau = t[first : last + 1] - t[origin]
-            pitch[first : last + 1] -= pitch_correction(
-                tau, pitch[last] - arrivals[last + 1], float(speed[last]), float(gravity[last])
-            )
+            inside = sorted(k for k in anchors if first < k <= last)
+            if not inside:
+                origin = max(first - 1, 0)
+                tau = t[first : last + 1] - t[origin]
+                pitch[first : last + 1] -= pitch_correction(
+                    tau, pitch[last] - arrivals[last + 1], float(speed[last]), float(gravity[last])
+                )
+                continue
+            ends = [*(k - 1 for k in inside), last]  # each part ends before its rest
+            targets = [anchors[k] for k in inside] + [arrivals[last + 1]]
+            start = first
+            for end, target in zip(ends, targets, strict=True):
+                if end > start:
+                    origin = max(start - 1, 0)
+                    tau = t[start : end + 1] - t[origin]
+                    ahead = (
+                        float(speed[end] - speed[origin]) if start > first else float(speed[end])
+                    )
+                    correction = pitch_correction(
+                        tau, pitch[end] - target, ahead, float(gravity[end])
+                    )
+                    pitch[start : end + 1] -= correction
+                    pitch[end + 1 : last + 1] -= correction[-1]
+                    speed = unclamped_speed(pitch)
+                start = end + 1

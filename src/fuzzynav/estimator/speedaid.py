@@ -15,6 +15,11 @@ would read as extra speed; an uncompensated mt9 roll bias of 0.5 °/s biased the
 L ω̇_z takes the IMU's lever arm ahead of the axle and c the roll and bank at the window's start. A
 fix is kept when its 1σ (from the fit's residuals) is at most ``max_sigma``.
 
+A skid-steer vehicle turning in place is a rest for the speed: its turn fits read V ≈ 0 while
+it yaws fast, and since it does not accelerate, its specific force gives its tilt
+(:func:`spin_rests`). The pitch-speed closure (:mod:`.smoothing`) closes on these rests as on the
+stops, so a robot's speed is bounded between its spins too.
+
 The fixes then correct eq. 7's speed in the one segment that nothing else bounds, the moving one
 the log ends in (a drive that never stops is one such segment); a segment that arrives at a stop
 is closed on it instead (``attitude.pitch_speed_closure``). At each fix the difference is weighed
@@ -34,6 +39,7 @@ from scipy.integrate import cumulative_trapezoid
 
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.estimator.attitude import moving_average
+from fuzzynav.estimator.euler import tilt_from_specific_force
 from fuzzynav.runs import intervals, samples
 
 
@@ -60,6 +66,13 @@ class SpeedAidSettings:
         1σ error (m/s²) of eq. 7's forward force less gravity (bias, tilt) for σ_dr.
     rate_uncertainty : float
         1σ error (rad/s) of the pitch rate carried from the last stop for σ_dr.
+    spin_rests : bool
+        Close the speed on the turns in place (:func:`spin_rests`).
+    spin_rate : float
+        Least |yaw rate| (rad/s, 0.5-s mean) of a turn in place (default 15 °/s: the simulated
+        robot spins at 27-62 °/s; a car's sharpest turns at walking pace stay below it).
+    spin_max_speed : float
+        Largest V + 2σ (m/s) of a turn fit that counts as turning in place (default 0.5 m/s).
     """
 
     enabled: bool = True
@@ -69,6 +82,9 @@ class SpeedAidSettings:
     max_sigma: float = 1.5
     accel_uncertainty: float = 0.05
     rate_uncertainty: float = math.radians(0.05)
+    spin_rests: bool = True
+    spin_rate: float = math.radians(15.0)
+    spin_max_speed: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -122,6 +138,42 @@ def turn_speed_fixes(
                 speeds.append(max(speed, 0.0))
                 sigmas.append(sigma)
     return SpeedFixes(np.array(times), np.array(speeds), np.array(sigmas))
+
+
+def spin_rests(
+    t: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    moving: NDArray[np.bool_],
+    settings: SpeedAidSettings,
+    rate_hz: float,
+) -> dict[int, float]:
+    """The turns in place of the ``moving`` samples as rests for the speed: the sample at the
+    middle of each turn fit (:func:`turn_speed_fixes`) that reads V + 2σ ≤ ``spin_max_speed``
+    while the 0.5-s yaw rate exceeds ``spin_rate`` there, and the pitch (rad, eq. 5) of the mean
+    specific force over the spinning samples within 1 s of it. Empty when ``spin_rests`` is off.
+    ``gyr`` (rad/s) should have its roll drift compensated, as for the fixes."""
+    if not (settings.enabled and settings.spin_rests):
+        return {}
+    yaw_rate = moving_average(gyr[:, 2], samples(0.5, rate_hz))
+    spinning = np.abs(yaw_rate) > settings.spin_rate
+    if not (spinning & moving).any():
+        return {}
+    near = moving & (
+        moving_average(spinning.astype(float), samples(2 * settings.window_s, rate_hz)) > 0
+    )
+    fixes = turn_speed_fixes(t, acc, gyr, near, settings, rate_hz)
+    second = samples(1.0, rate_hz)
+    rests: dict[int, float] = {}
+    for when, speed, sigma in zip(fixes.t, fixes.speed, fixes.sigma, strict=True):
+        k = min(int(np.searchsorted(t, when)), t.size - 1)
+        if speed + 2.0 * sigma > settings.spin_max_speed or not spinning[k]:
+            continue
+        window = np.zeros(t.size, bool)
+        window[max(k - second, 0) : k + second] = True
+        _, pitch = tilt_from_specific_force(acc[window & spinning].mean(axis=0))
+        rests[k] = float(pitch[0])
+    return rests
 
 
 def aid_speed(
