@@ -23,6 +23,7 @@ from fuzzynav.estimator.adaptation import (
 from fuzzynav.estimator.confirmation import (
     StopCheckSettings,
     _relative_shake,
+    _shake_levels,
     angle_random_walk,
     confirm_stops,
 )
@@ -219,11 +220,13 @@ def test_a_crawl_shakes_more_than_the_logs_stops() -> None:
     durations = np.array([10.0, 20.0, 5.0, 4.0])
     rates = np.array([0.002, 0.002, 0.002, 0.006])
     settings = StopCheckSettings()
-    shake = _relative_shake(rates, force, candidates, durations, settings)
+    shake = _relative_shake(_shake_levels(rates, force, candidates), durations, settings)
     np.testing.assert_allclose(shake, [1.0, 1.0, 1.0, math.sqrt(3.0 * 2.5)])
-    few = _relative_shake(rates[:2], force, candidates[:2], durations[:2], settings)
+    few = _relative_shake(_shake_levels(rates[:2], force, candidates[:2]), durations[:2], settings)
     assert np.isnan(few).all()  # two candidates make no reference
-    still = _relative_shake(np.zeros(4), np.zeros(n), candidates, durations, settings)
+    still = _relative_shake(
+        _shake_levels(np.zeros(4), np.zeros(n), candidates), durations, settings
+    )
     np.testing.assert_allclose(still, 1.0)  # below the sensors' floor: finite, equal
 
 

@@ -10,6 +10,24 @@ from fuzzynav.estimator.smoothing import close_pitch_and_speed_on_stops, pitch_c
 G = 9.80665
 
 
+def _bump():
+    """60 s between stops at a true pitch of 0.02 rad and speed 0, the pitch carrying a bump of
+    error (random-walk-like, up and back, 1.5° at its peak); eq. 7 without the clamp."""
+    t = np.arange(0.0, 80.0, 0.1)
+    moving = (t > 10.0) & (t < 70.0)
+    first, last = np.flatnonzero(moving)[[0, -1]]
+    true_pitch = np.full(t.size, 0.02)
+    error = np.where(moving, np.radians(1.5) * np.sin(np.pi * (t - 10.0) / 60.0) ** 2, 0.0)
+    force_x = G * np.sin(true_pitch)  # true speed stays 0 ... and eq. 7 should say so
+
+    def unclamped(p):
+        accel = force_x - G * np.sin(p)
+        v = np.concatenate([[0.0], np.cumsum(0.5 * (accel[1:] + accel[:-1]) * 0.1)])
+        return np.where(moving, v - v[first - 1], 0.0)
+
+    return t, moving, first, last, true_pitch, true_pitch + error, unclamped
+
+
 def test_a_linear_pitch_drift_is_recovered_exactly() -> None:
     """δθ = r·t gives δθ(T) = rT and V̂(T) = −g r T²/2: the correction is r·t itself."""
     tau = np.linspace(0.0, 40.0, 401)
@@ -30,19 +48,8 @@ def test_the_correction_meets_the_pitch_and_the_speed_at_the_stop() -> None:
 def test_a_segment_between_stops_is_closed_on_both() -> None:
     """A bump of pitch error (random-walk-like, up and back) makes eq. 7's speed end at −7 m/s;
     the closed pitch brings the unclamped speed to 0 and the pitch to the stop's at the end."""
-    t = np.arange(0.0, 80.0, 0.1)
-    moving = (t > 10.0) & (t < 70.0)
-    first, last = np.flatnonzero(moving)[[0, -1]]
-    true_pitch = np.full(t.size, 0.02)
-    error = np.where(moving, np.radians(1.5) * np.sin(np.pi * (t - 10.0) / 60.0) ** 2, 0.0)
-    pitch = true_pitch + error
-    force_x = G * np.sin(true_pitch)  # true speed stays 0 ... and eq. 7 should say so
+    t, moving, first, last, true_pitch, pitch, unclamped = _bump()
     gravity = np.full(t.size, G)
-
-    def unclamped(p):
-        accel = force_x - G * np.sin(p)
-        v = np.concatenate([[0.0], np.cumsum(0.5 * (accel[1:] + accel[:-1]) * 0.1)])
-        return np.where(moving, v - v[first - 1], 0.0)
 
     assert unclamped(pitch)[last] < -7.0
     close_pitch_and_speed_on_stops(t, pitch, [(first, last)], {last + 1: 0.02}, unclamped, gravity)
@@ -58,19 +65,8 @@ def test_a_rest_inside_the_segment_closes_its_first_part_too() -> None:
     """The same bump, and a turn in place at mid-segment (speed 0, pitch known): the closure
     meets that rest's pitch and zero speed as well as the stop's, and removes what it corrected
     there from the rest of the segment."""
-    t = np.arange(0.0, 80.0, 0.1)
-    moving = (t > 10.0) & (t < 70.0)
-    first, last = np.flatnonzero(moving)[[0, -1]]
-    true_pitch = np.full(t.size, 0.02)
-    error = np.where(moving, np.radians(1.5) * np.sin(np.pi * (t - 10.0) / 60.0) ** 2, 0.0)
-    pitch = true_pitch + error
-    force_x = G * np.sin(true_pitch)
+    t, moving, first, last, true_pitch, pitch, unclamped = _bump()
     gravity = np.full(t.size, G)
-
-    def unclamped(p):
-        accel = force_x - G * np.sin(p)
-        v = np.concatenate([[0.0], np.cumsum(0.5 * (accel[1:] + accel[:-1]) * 0.1)])
-        return np.where(moving, v - v[first - 1], 0.0)
 
     spin = int(np.searchsorted(t, 40.0))
     close_pitch_and_speed_on_stops(

@@ -239,25 +239,29 @@ def _weighted_median(means: NDArray[np.float64], weights: NDArray[np.float64]) -
     return out
 
 
-#: Scatter below which a sensor is taken as still for :func:`_relative_shake` (rad/s, m/s²):
+#: Scatter below which a sensor is taken as still for :func:`_shake_levels` (rad/s, m/s²):
 #: under any MEMS gyro's or accelerometer's own noise over 0.2 s, it keeps the ratio finite.
 SCATTER_FLOOR = (1e-4, 1e-3)
 
 
-def _relative_shake(
+def _shake_levels(
     rate_shake: NDArray[np.float64],
     force_scatter: NDArray[np.float64],
     candidates: list[tuple[int, int]],
-    durations: NDArray[np.float64],
-    settings: StopCheckSettings,
 ) -> NDArray[np.float64]:
-    """Each candidate's geometric mean of its median gyro scatter ``rate_shake`` (rad/s) and
-    specific-force scatter (m/s², per sample in ``force_scatter``) over the candidates'
-    duration-weighted medians; NaN with fewer than ``min_relative_candidates`` candidates."""
-    if len(candidates) < settings.min_relative_candidates:
-        return np.full(len(candidates), math.nan)
+    """Each candidate's median gyro scatter ``rate_shake`` (rad/s) and median specific-force
+    scatter (m/s², per sample in ``force_scatter``), (k, 2), at least ``SCATTER_FLOOR``."""
     force = np.array([np.median(force_scatter[a : b + 1]) for a, b in candidates])
-    levels = np.maximum(np.stack([rate_shake, force], axis=1), SCATTER_FLOOR)
+    return np.maximum(np.stack([rate_shake, force], axis=1), SCATTER_FLOOR)
+
+
+def _relative_shake(
+    levels: NDArray[np.float64], durations: NDArray[np.float64], settings: StopCheckSettings
+) -> NDArray[np.float64]:
+    """Each candidate's geometric mean of its :func:`_shake_levels` over the candidates'
+    duration-weighted medians; NaN with fewer than ``min_relative_candidates`` candidates."""
+    if len(levels) < settings.min_relative_candidates:
+        return np.full(len(levels), math.nan)
     reference = _weighted_median(levels, durations)
     return np.sqrt(np.prod(levels / reference, axis=1))
 
@@ -357,12 +361,11 @@ def confirm_stops(
     shaking = np.array([np.median(scatter[a : b + 1]) for a, b in candidates])
     if force_scatter is None:
         force_scatter = rate_scatter(acc, rate_hz, 0.2)
-    relative = _relative_shake(shaking, force_scatter, candidates, durations, settings)
+    levels = _shake_levels(shaking, force_scatter, candidates)
+    relative = _relative_shake(levels, durations, settings)
     if motion is None:
         of_motion = np.full(len(candidates), math.nan)
     else:
-        force = np.array([np.median(force_scatter[a : b + 1]) for a, b in candidates])
-        levels = np.maximum(np.stack([shaking, force], axis=1), SCATTER_FLOOR)
         of_motion = np.sqrt(np.prod(levels / np.maximum(motion, SCATTER_FLOOR), axis=1))
     max_scatter = settings.max_rate_scatter * max(1.0, vibration_scale)
     walk = angle_random_walk(t, gyr[:, 1])

@@ -398,7 +398,7 @@ def estimate(
             t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
         )
         if fixes is None and settings.speed_aid.enabled:  # the roll gyro less its drift
-            compensated = gyr - np.column_stack([applied[:, 0], np.zeros((len(t), 2))])
+            compensated = _roll_compensated(gyr, applied)
             open_end = _unaided(t, stopped, 0.0)  # the only segment the fixes correct
             fixes = turn_speed_fixes(t, acc, compensated, open_end, settings.speed_aid, rate)
         speed, north, east = reckon(attitude, gravity)
@@ -413,8 +413,9 @@ def estimate(
                 0
             ]
 
-        compensated = gyr - np.column_stack([applied[:, 0], np.zeros((len(t), 2))])
-        spins = spin_rests(t, acc, compensated, ~stopped, settings.speed_aid, rate)
+        spins = spin_rests(
+            t, acc, _roll_compensated(gyr, applied), ~stopped, settings.speed_aid, rate
+        )
         close_pitch_and_speed_on_stops(
             t, attitude[:, 1], intervals(~stopped), arrivals, unclamped, gravity, anchors=spins
         )
@@ -791,6 +792,12 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
     )
     turning = np.abs(rate_z) > settings.attitude.turn_rate_threshold
     return attitude, turning, gravity, quality, np.where(stopped[:, None], gyr, error)
+
+
+def _roll_compensated(gyr: NDArray[np.float64], applied: NDArray[np.float64]) -> NDArray:
+    """The gyro rates (rad/s) less the roll drift compensation ``applied``, as the turn fits
+    of :mod:`.speedaid` take them."""
+    return gyr - np.column_stack([applied[:, 0], np.zeros((len(gyr), 2))])
 
 
 def _find_stops(

@@ -106,6 +106,12 @@ def _columns(frame: pd.DataFrame, names: list[str], origin: Origin) -> np.ndarra
     return frame[names].to_numpy(dtype=float)
 
 
+def _stream(files: _Files, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """A Sensor Logger sensor file's times (s, from its ``time`` in ns) and ``x y z``."""
+    frame, origin = files.read(name)
+    return _columns(frame, ["time"], origin)[:, 0] * 1e-9, _columns(frame, ["x", "y", "z"], origin)
+
+
 def read_sensorlogger(
     path: str | os.PathLike[str],
     *,
@@ -128,23 +134,14 @@ def read_sensorlogger(
     streams = {}
     for kind, name in (("gyr", "Gyroscope.csv"), ("mag", "Magnetometer.csv")):
         if files.has(name):
-            frame, origin = files.read(name)
-            streams[kind] = (
-                _columns(frame, ["time"], origin)[:, 0] * 1e-9,
-                _columns(frame, ["x", "y", "z"], origin),
-            )
+            streams[kind] = _stream(files, name)
     if files.has("TotalAcceleration.csv"):
-        frame, origin = files.read("TotalAcceleration.csv")
-        acc_t = _columns(frame, ["time"], origin)[:, 0] * 1e-9
-        acc = sign * _columns(frame, ["x", "y", "z"], origin)
+        acc_t, acc = _stream(files, "TotalAcceleration.csv")
+        acc = sign * acc
         how = "TotalAcceleration"
     elif files.has("Accelerometer.csv") and files.has("Gravity.csv"):
-        frame, origin = files.read("Accelerometer.csv")
-        acc_t = _columns(frame, ["time"], origin)[:, 0] * 1e-9
-        user = _columns(frame, ["x", "y", "z"], origin)
-        gravity, g_origin = files.read("Gravity.csv")
-        g_t = _columns(gravity, ["time"], g_origin)[:, 0] * 1e-9
-        g = _columns(gravity, ["x", "y", "z"], g_origin)
+        acc_t, user = _stream(files, "Accelerometer.csv")
+        g_t, g = _stream(files, "Gravity.csv")
         acc = sign * (user + np.column_stack([np.interp(acc_t, g_t, g[:, k]) for k in range(3)]))
         how = "Accelerometer + Gravity"
     else:
