@@ -6,7 +6,10 @@ estimated and scored against truth at 1 Hz, as the paper scored against its DGPS
 never comes from the drive it scores. Then: ``highway`` (no false stop), ``hilly`` (pitch while
 stopped on a slope) and the ``tactical`` grade (the code, not the sensor, is the limit).
 
-    python benchmarks/accuracy.py [--seeds 10]
+    python benchmarks/accuracy.py [--seeds 10] [--mode smoothed|online]
+
+``--mode online`` scores the causal estimator (issue 10's acceptance: medians heading std
+≤ 1.2°, speed std ≤ 0.5 m/s, final position ≤ 35 m).
 """
 
 from __future__ import annotations
@@ -42,9 +45,12 @@ def calibration_for(grade: str, seed: int):
     return calibrate(drive.log, stopped=drive.truth["moving"].to_numpy() == 0)
 
 
+MODE = "smoothed"
+
+
 def run(scenario: str, seed: int, grade: str = "mt9"):
     drive = simulate(scenario, SimulationSettings(seed=seed, sensor_seed=0, grade=grade))
-    result = estimate(drive.log, calibration=calibration_for(grade, seed))
+    result = estimate(drive.log, calibration=calibration_for(grade, seed), mode=MODE)
     return drive, result
 
 
@@ -139,7 +145,11 @@ def hilly(seeds: list[int]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--mode", choices=("smoothed", "online"), default="smoothed")
     args = parser.parse_args()
+    global MODE
+    MODE = args.mode
+    print(f"mode: {MODE}")
     seeds = list(range(1, args.seeds + 1))
     paper_table(seeds, "mt9")
     paper_table(seeds[:3], "tactical")

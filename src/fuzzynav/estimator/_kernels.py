@@ -82,6 +82,41 @@ def _centroid(
     return moment / area if area > 0.0 else np.nan
 
 
+@numba.njit(cache=True, inline="always")
+def rate_one(
+    x: np.ndarray,
+    input_traps: np.ndarray,
+    rule_terms: np.ndarray,
+    rule_output: np.ndarray,
+    output_traps: np.ndarray,
+    static: np.ndarray,
+    lo: float,
+    hi: float,
+    rules: np.ndarray,
+    sets: np.ndarray,
+) -> float:
+    """Rate one input row ``x`` (p,): the rating, with each rule's strength written to ``rules``
+    (r,) and each output set's to ``sets`` (m,); NaN throughout for a NaN input."""
+    p = x.shape[0]
+    for q in range(p):
+        if np.isnan(x[q]):
+            rules[:] = np.nan
+            sets[:] = np.nan
+            return np.nan
+    sets[:] = 0.0
+    for rule in range(rule_terms.shape[0]):
+        strength = 1.0
+        for q in range(p):
+            term = rule_terms[rule, q]
+            if term >= 0:
+                mf = input_traps[q, term]
+                strength = min(strength, trapezoid(x[q], mf[0], mf[1], mf[2], mf[3]))
+        rules[rule] = strength
+        k = rule_output[rule]
+        sets[k] = max(sets[k], strength)
+    return _centroid(sets, output_traps, static, lo, hi)
+
+
 @numba.njit(cache=True, parallel=True)
 def infer(
     inputs: np.ndarray,
@@ -110,35 +145,25 @@ def infer(
     -------
     rating (n,), rule strength (n, r), output-set strength (n, m); NaN rows for NaN inputs.
     """
-    n, p = inputs.shape
+    n = inputs.shape[0]
     r = rule_terms.shape[0]
     m = output_traps.shape[0]
     rating = np.empty(n)
     rules = np.empty((n, r))
     sets = np.empty((n, m))
     for i in numba.prange(n):
-        has_nan = False
-        for q in range(p):
-            if np.isnan(inputs[i, q]):
-                has_nan = True
-        if has_nan:
-            rating[i] = np.nan
-            rules[i, :] = np.nan
-            sets[i, :] = np.nan
-            continue
-        for k in range(m):
-            sets[i, k] = 0.0
-        for rule in range(r):
-            strength = 1.0
-            for q in range(p):
-                term = rule_terms[rule, q]
-                if term >= 0:
-                    mf = input_traps[q, term]
-                    strength = min(strength, trapezoid(inputs[i, q], mf[0], mf[1], mf[2], mf[3]))
-            rules[i, rule] = strength
-            k = rule_output[rule]
-            sets[i, k] = max(sets[i, k], strength)
-        rating[i] = _centroid(sets[i], output_traps, static, lo, hi)
+        rating[i] = rate_one(
+            inputs[i],
+            input_traps,
+            rule_terms,
+            rule_output,
+            output_traps,
+            static,
+            lo,
+            hi,
+            rules[i],
+            sets[i],
+        )
     return rating, rules, sets
 
 

@@ -225,6 +225,7 @@ def estimate(
     settings: EstimatorSettings | None = None,
     *,
     calibration: Calibration | None = None,
+    mode: str = "smoothed",
 ) -> Result:
     """Run the paper's fuzzy expert-rule fusion and the gyro-only baseline on ``log``.
 
@@ -237,6 +238,11 @@ def estimate(
         Hard/soft iron and eq. 6, made on another drive of the same installation
         (:func:`fuzzynav.estimator.calibration.calibrate`). Without it the raw
         field is used where its magnitude is plausible.
+    mode : {"smoothed", "online"}
+        ``"smoothed"`` (the default, the most accurate for a log on disk) uses the whole log:
+        closures on the next stop, bracketing drift rates, the interpolated roll.
+        ``"online"`` runs the causal :class:`~fuzzynav.estimator.online.OnlineEstimator` over
+        it: every estimate depends only on the samples up to its declared latency after it.
 
     Returns
     -------
@@ -247,6 +253,12 @@ def estimate(
     FuzzynavError
         A log too slow (below ``min_rate_hz``) or shorter than the accumulation window.
     """
+    if mode == "online":
+        from fuzzynav.estimator.online import estimate_online
+
+        return estimate_online(log, settings, calibration=calibration)
+    if mode != "smoothed":
+        raise FuzzynavError(f"mode = {mode!r}: choose 'smoothed' or 'online'")
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)
     t, acc, gyr, mag = log.t, log.acc, log.gyr, log.mag

@@ -324,6 +324,22 @@ class FuzzyEngine:
             [out.term_names.index(rule.then) for rule in settings.rules], dtype=np.int64
         )
 
+    @property
+    def arrays(self) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, float, float]:
+        """The compiled system for the kernels: input trapezoids (p, t, 4), each rule's term per
+        input (r, p; -1 ignores it), each rule's output set (r,), the output trapezoids (m, 4),
+        their fixed breakpoints, and the output universe's ends."""
+        lo, hi = self.settings.output.universe
+        return (
+            self._input_traps,
+            self._rule_terms,
+            self._rule_output,
+            self._output_traps,
+            self._static,
+            float(lo),
+            float(hi),
+        )
+
     def evaluate(self, accumulated: NDArray[np.float64]) -> FuzzyOutput:
         """Rate ``accumulated`` (n, inputs) AJ values (m/s²)."""
         from fuzzynav.estimator._kernels import infer

@@ -15,6 +15,7 @@ from fuzzynav.atomic import write_text_atomic
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.adaptation import VibrationAdaptationSettings
 from fuzzynav.estimator.attitude import AttitudeSettings
+from fuzzynav.estimator.compiled import OnlineSettings, RateSettings, at_rate
 from fuzzynav.estimator.confirmation import StopCheckSettings
 from fuzzynav.estimator.features import FeatureSettings
 from fuzzynav.estimator.fuzzy import FuzzySettings
@@ -62,10 +63,16 @@ class EstimatorSettings:
     self_calibration: SelfCalibrationSettings = field(default_factory=SelfCalibrationSettings)
     magnetic_drift: MagneticDriftSettings = field(default_factory=MagneticDriftSettings)
     speed_aid: SpeedAidSettings = field(default_factory=SpeedAidSettings)
+    online: OnlineSettings = field(default_factory=OnlineSettings)
     min_rate_hz: float = 5.0
 
     def __post_init__(self) -> None:
         check_settings(self)
+
+    def at_rate(self, rate_hz: float) -> RateSettings:
+        """These settings compiled for a log at ``rate_hz`` (Hz): every window in samples, and
+        the invariants that hold only at a rate checked (:func:`.compiled.at_rate`)."""
+        return at_rate(self, rate_hz)
 
     @classmethod
     def paper(cls) -> EstimatorSettings:
@@ -181,6 +188,7 @@ POSITIVE = frozenset(
         "magnetic_drift.window_s",
         "speed_aid.window_s",
         "speed_aid.smoothing_s",
+        "online.latency_s",
         "min_rate_hz",
     }
 )

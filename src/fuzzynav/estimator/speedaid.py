@@ -211,30 +211,3 @@ def aid_speed(
         out[span] = np.maximum(speed[span] + np.interp(t[span], knots_t, knots_d), 0.0)
         changed[span] = True
     return out, changed
-    for a, b in intervals(~stopped):
-        inside = (fixes.t >= t[a]) & (fixes.t <= t[b])
-        if not inside.any():
-            continue
-        tf, vf, sf = fixes.t[inside], fixes.speed[inside], fixes.sigma[inside]
-        opens, closes = a > 0, b < t.size - 1  # a stop before it, after it
-        anchors = ([t[a - 1]] if opens else []) + ([t[b + 1]] if closes else [])
-        if anchors:
-            since = np.min(np.abs(tf[:, None] - np.array(anchors)[None, :]), axis=1)
-        else:
-            since = np.full(tf.size, np.inf)
-        drift = (
-            settings.accel_uncertainty * since
-            + 0.5 * gravity * settings.rate_uncertainty * since**2
-        )
-        gain = np.where(np.isfinite(drift), drift**2 / (drift**2 + sf**2), 1.0)
-        k = np.clip(np.searchsorted(t, tf), a, b)
-        delta = gain * (vf - speed[k])
-        knots_t, knots_d = list(tf), list(delta)
-        if opens:
-            knots_t, knots_d = [t[a - 1], *knots_t], [0.0, *knots_d]
-        if closes:
-            knots_t, knots_d = [*knots_t, t[b + 1]], [*knots_d, 0.0]
-        span = slice(a, b + 1)
-        out[span] = np.maximum(speed[span] + np.interp(t[span], knots_t, knots_d), 0.0)
-        changed[span] = True
-    return out, changed

@@ -1,0 +1,895 @@
+"""The online estimator's compiled core: one pass over the samples as they arrive.
+
+Each arriving sample i goes through the causal stages (jerk and accumulated jerk, eq. 10-12;
+the gyro and force scatter; the vibration scale; Table 1's rating; Table 2's state and the
+look-back its rules take), and then sample k = i − L, whose L samples of look-ahead have now
+arrived, is made final: its stop candidate judged by the physical checks, its attitude (eq. 1-5,
+13), dead reckoning (eq. 7-9) and gyro-only baseline advanced. Everything the pass carries
+between calls lives in the arrays of :func:`new_state`, and every sum is taken in the same order
+whatever the chunking, so the output does not depend on how the samples were split into calls.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from fuzzynav.estimator._kernels import _full_rates, rate_one
+
+
+def _layout(*names: str) -> tuple[int, ...]:
+    """Consecutive indices for ``names``; a name ending in ``*k`` takes k slots."""
+    out, at = [], 0
+    for name in names:
+        out.append(at)
+        at += int(name.split("*")[1]) if "*" in name else 1
+    out.append(at)  # the size
+    return tuple(out)
+
+
+# ring columns, per sample
+(T, ACC, GYR, MAG, MEAN_F, MEAN_T, JERK, AJ_TERM, AJ, FWD_MEAN, FWD_T, FWD_JERK, SMOOTH_G, SMOOTH_F,
+ SCATTER_G, SCATTER_F, RATING, STATE, RULE, AT_REST, COLUMNS) = _layout(
+    "t", "acc*3", "gyr*3", "mag*3", "mean_f*3", "mean_t", "jerk*3", "aj_term*3", "aj*3", "fwd_mean",
+    "fwd_t", "fwd_jerk", "smooth_g*3", "smooth_f*3", "scatter_g", "scatter_f", "rating", "state",
+    "rule", "at_rest",
+)  # fmt: skip
+
+# float state
+(S_LAG_F, S_LAG_T, S_AJ, S_FWD_F, S_FWD_T, S_SMOOTH_G, S_SMOOTH_F, S_SC_G, S_SC_G2, S_SC_F,
+ S_SC_F2, T0, SCALE, STOPPED_SINCE, LOW_SINCE, ATT, BASE, SPEED, NORTH, EAST, ACCEL_PREV, GN_PREV,
+ GE_PREV, B_SPEED, B_NORTH, B_EAST, B_ACCEL_PREV, B_GN_PREV, B_GE_PREV, GRAVITY, B_GRAVITY,
+ RATE_APPLIED, STOP_TILT, STOP_GRAVITY, STOP_SUM, STOP_GYRO, BLOCK_SUM, BLOCK_M, BLOCK_M2,
+ POOL_W, POOL_WR, POOL_WRR, RATE_SIGMA, ARW, LAST_REST_T, LAST_RATE_T, REF_G, SHAKE_W, SHAKE_G,
+ SHAKE_F, INITIAL_YAW, INITIAL_SPEED, CAND_T, STOP_HEADING, ANCHOR_T, KF_P, KF_T, CORR_A, CORR_J,
+ CORR_T, F_SIZE) = _layout(
+    "s_lag_f*3", "s_lag_t", "s_aj*3", "s_fwd_f", "s_fwd_t", "s_smooth_g*3", "s_smooth_f*3",
+    "s_sc_g*3", "s_sc_g2*3", "s_sc_f*3", "s_sc_f2*3", "t0", "scale", "stopped_since",
+    "low_since", "att*3", "base*3", "speed", "north", "east", "accel_prev", "gn_prev", "ge_prev",
+    "b_speed", "b_north", "b_east", "b_accel_prev", "b_gn_prev", "b_ge_prev", "gravity",
+    "b_gravity", "rate_applied*3", "stop_tilt*3", "stop_gravity", "stop_sum*3", "stop_gyro*3",
+    "block_sum*3", "block_m*3", "block_m2*3", "pool_w*3", "pool_wr*3", "pool_wrr*3", "rate_sigma",
+    "arw", "last_rest_t", "last_rate_t", "ref_g*3", "shake_w", "shake_g", "shake_f",
+    "initial_yaw", "initial_speed", "cand_t", "stop_heading", "anchor_t", "kf_p*9", "kf_t",
+    "corr_a", "corr_j", "corr_t",
+)  # fmt: skip
+
+# int state
+(N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
+ VERDICT, CAND_START, STOP_COUNT, BLOCK_COUNT, BLOCKS, RATED_STOPS, HAS_REF_G, ACCEPTED,
+ DECIDED, STOP_BY_STOP, FIXED, I_SIZE) = _layout(
+    "n_seen", "n_final", "motion", "fired", "confirmed", "prov_stop_start", "settle_onset",
+    "active_count", "verdict", "cand_start", "stop_count", "block_count", "blocks",
+    "rated_stops", "has_ref_g", "accepted", "decided", "stop_by_stop*3", "fixed",
+)  # fmt: skip
+
+# float parameters
+(P_MOVE_LEVEL, P_STOP_LEVEL, P_JERK_CRITERION, P_HOLD, P_CONFIRM, P_CONFIRM_LEVEL, P_PERSIST,
+ P_ARM, P_ONSET_JERK, P_SETTLE_TOL, P_ACTIVE_STD, P_HIGH_ONSET, P_MIN_SCALE, P_MAX_SCALE,
+ P_MAX_RESIDUAL, P_MAX_GYRO_BIAS, P_MAX_TILT_BIAS, P_MAX_SCATTER, P_MAX_RELATIVE,
+ P_MAX_RELATIVE_SHORT, P_MAX_MOTION_SHAKE, P_MAX_ARRIVAL, P_ARRIVAL_ACCEL, P_ARRIVAL_RATE,
+ P_ARRIVAL_SIGMAS, P_MAX_TILT_JUMP, P_MAX_TILT, P_MAX_SPEED, P_MAX_DRIFT, P_SIGNIFICANCE,
+ P_CONSTANCY, P_DRIFT_WALK, P_MAX_UNAIDED, P_GRAVITY, P_OUT_LO, P_OUT_HI, P_HARD_IRON,
+ P_SOFT_IRON, P_HEADING_BIAS, P_HEADING_SCALE, P_DECLINATION, P_FIELD_REF, P_FIELD_TOL,
+ P_FIELD_VARIATION, P_FIX_SPREAD, P_FIX_MAX_SIGMA, P_FIX_ACCEL, P_FIX_RATE, P_FIX_INDEPENDENT,
+ P_INITIAL_SPEED_SIGMA, FP_SIZE) = _layout(
+    "move_level", "stop_level", "jerk_criterion", "hold", "confirm", "confirm_level", "persist",
+    "arm", "onset_jerk", "settle_tol", "active_std", "high_onset", "min_scale", "max_scale",
+    "max_residual", "max_gyro_bias", "max_tilt_bias", "max_scatter", "max_relative",
+    "max_relative_short", "max_motion_shake", "max_arrival", "arrival_accel", "arrival_rate",
+    "arrival_sigmas", "max_tilt_jump", "max_tilt", "max_speed", "max_drift", "significance",
+    "constancy", "drift_walk", "max_unaided", "gravity", "out_lo", "out_hi", "hard_iron*3",
+    "soft_iron*9", "heading_bias", "heading_scale",
+    "declination", "field_ref", "field_tol", "field_variation", "fix_spread", "fix_max_sigma",
+    "fix_accel", "fix_rate", "fix_independent", "initial_speed_sigma",
+)  # fmt: skip
+
+# int parameters
+(P_LATENCY, P_LAG, P_WINDOW, P_FWD_LAG, P_SMOOTH, P_SCATTER_WINDOW, P_TRIM_END, P_MIN_STOP,
+ P_MIN_RATE_STOP, P_SETTLE_WINDOW, P_MAX_SETTLE, P_MAX_BACKDATE, P_ACTIVE, P_SHORT,
+ P_MIN_RELATIVE, P_RATE, P_CHECKS, P_ADAPT, P_BACKDATE, P_SETTLE, P_INTEGRITY, P_NON_NEGATIVE,
+ P_USE_MAG, P_CALIBRATED, P_FIX, P_FIX_LENGTH, P_FIX_SMOOTH, IP_SIZE) = _layout(
+    "latency", "lag", "window", "fwd_lag", "smooth", "scatter_window", "trim_end", "min_stop",
+    "min_rate_stop", "settle_window", "max_settle", "max_backdate", "active", "short",
+    "min_relative", "rate", "checks", "adapt", "backdate", "settle", "integrity", "non_negative",
+    "use_mag", "calibrated", "fix", "fix_length", "fix_smooth",
+)  # fmt: skip
+
+#: Why a candidate was rejected (index: the reason code; 0 accepted).
+REASONS = (
+    "",
+    "shorter than static.min_stop_s",
+    "rotating: its gyro rates leave the bias band (stop_checks.max_residual_rate, "
+    "max_gyro_bias, max_tilt_gyro_bias)",
+    "shaking: its gyro scatter is above stop_checks.max_rate_scatter",
+    "shaking like the log's motion (stop_checks.max_motion_shake)",
+    "shaking more than the log's stops (stop_checks.max_relative_shake)",
+    "the motion model cannot have come to rest (stop_checks.max_arrival_speed)",
+    "its tilt is not where the gyros carried it (stop_checks.max_tilt_jump)",
+)
+
+#: Columns of the final samples' rows.
+OUT_COLUMNS = (
+    "t", "roll", "pitch", "yaw", "speed", "north", "east", "rating", "moving", "quality",
+    "heading_sigma", "baseline_roll", "baseline_pitch", "baseline_yaw", "baseline_speed",
+    "baseline_north", "baseline_east",
+)  # fmt: skip
+#: Columns of the closed candidates' rows.
+STOP_COLUMNS = (
+    "t_start", "t_end", "reason", "roll", "pitch", "heading", "roll_rate_error",
+    "pitch_rate_error", "yaw_rate_error", "yaw_rate_sigma", "yaw_rate_applied", "rate_used",
+)  # fmt: skip
+
+HIST_LO, HIST_PER_DECADE, HIST_BINS = -5.0, 40, 360  # log10 bins from 1e-5
+TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE, SPEED_UNAIDED, TURN_SPEED = (
+    2,
+    4,
+    8,
+    16,
+    256,
+    512,
+)
+
+
+def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Fresh arrays for a pass: the ring of recent samples (capacity, COLUMNS), the float and
+    int state, and the histograms of the certain motion's ΣAJ, gyro and force scatter."""
+    ring = np.zeros((capacity, COLUMNS))
+    f = np.zeros(F_SIZE)
+    f[STOPPED_SINCE] = -np.inf
+    f[LOW_SINCE] = np.inf
+    f[SCALE] = 1.0
+    f[RATE_SIGMA] = f[ARW] = f[LAST_RATE_T] = f[LAST_REST_T] = f[STOP_HEADING] = np.nan
+    s = np.zeros(I_SIZE, np.int64)
+    s[MOTION] = s[FIRED] = s[PROV_STOP_START] = s[SETTLE_ONSET] = -1
+    s[VERDICT] = s[CAND_START] = s[DECIDED] = -1
+    return ring, f, s, np.zeros((3, HIST_BINS))
+
+
+@numba.njit(cache=True, inline="always")
+def _bin(value: float) -> int:
+    if not value > 0.0:
+        return 0
+    return min(max(int((np.log10(value) - HIST_LO) * HIST_PER_DECADE), 0), HIST_BINS - 1)
+
+
+@numba.njit(cache=True)
+def _median(hist: np.ndarray) -> float:
+    """The median of a histogram of :func:`_bin`, interpolated within its bin."""
+    half = 0.5 * hist.sum()
+    run = 0.0
+    for k in range(hist.shape[0]):
+        if hist[k] > 0 and run + hist[k] >= half:
+            return 10.0 ** (HIST_LO + (k + (half - run) / hist[k]) / HIST_PER_DECADE)
+        run += hist[k]
+    return np.nan
+
+
+@numba.njit(cache=True, inline="always")
+def _slide(f, at, value, old, has_old):
+    f[at] += value
+    if has_old:
+        f[at] -= old
+
+
+@numba.njit(cache=True)
+def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, i):
+    """The stages that need samples up to i alone: features, scatter, scale, rating, Table 2."""
+    cap = ring.shape[0]
+    row = i % cap
+    t = ring[row, T]
+    rel = t - f[T0]  # times from the first sample keep the running sums small
+    lag, window, fwd = ip[P_LAG], ip[P_WINDOW], ip[P_FWD_LAG]
+    # lag means of the force and of t
+    old = (i - lag) % cap
+    for c in range(3):
+        _slide(f, S_LAG_F + c, ring[row, ACC + c], ring[old, ACC + c], i >= lag)
+    _slide(f, S_LAG_T, rel, ring[old, T] - f[T0], i >= lag)
+    n = min(i + 1, lag)
+    for c in range(3):
+        ring[row, MEAN_F + c] = f[S_LAG_F + c] / n
+    ring[row, MEAN_T] = f[S_LAG_T] / n
+    # jerk (eq. 10-12 over the time scale), and its term of the accumulated jerk
+    first = 2 * lag - 1 if lag > 1 else 1
+    valid = i >= first
+    back = (i - lag) % cap
+    for c in range(3):
+        if not valid:
+            ring[row, JERK + c] = np.nan
+        elif lag == 1:
+            ring[row, JERK + c] = (ring[row, ACC + c] - ring[back, ACC + c]) / (t - ring[back, T])
+        else:
+            ring[row, JERK + c] = (ring[row, MEAN_F + c] - ring[back, MEAN_F + c]) / (
+                ring[row, MEAN_T] - ring[back, MEAN_T]
+            )
+        dt = t - ring[(i - 1) % cap, T] if i > 0 else 0.0
+        ring[row, AJ_TERM + c] = abs(ring[row, JERK + c]) * dt if valid else 0.0
+    old = (i - window) % cap
+    count = min(i + 1 - first, window) if valid else 0
+    for c in range(3):
+        _slide(f, S_AJ + c, ring[row, AJ_TERM + c], ring[old, AJ_TERM + c], i >= window)
+        ring[row, AJ + c] = f[S_AJ + c] * window / count if count > 0 else np.nan
+    # rule 4's forward jerk
+    old = (i - fwd) % cap
+    _slide(f, S_FWD_F, ring[row, ACC], ring[old, ACC], i >= fwd)
+    _slide(f, S_FWD_T, rel, ring[old, T] - f[T0], i >= fwd)
+    n = min(i + 1, fwd)
+    ring[row, FWD_MEAN] = f[S_FWD_F] / n
+    ring[row, FWD_T] = f[S_FWD_T] / n
+    ring[row, FWD_JERK] = 0.0
+    if i >= 2 * fwd - 1:
+        back = (i - fwd) % cap
+        ring[row, FWD_JERK] = (ring[row, FWD_MEAN] - ring[back, FWD_MEAN]) / (
+            ring[row, FWD_T] - ring[back, FWD_T]
+        )
+    # the 1-s scatter of the averaged gyro and force
+    smooth, sw = ip[P_SMOOTH], ip[P_SCATTER_WINDOW]
+    old = (i - smooth) % cap
+    n = min(i + 1, smooth)
+    for c in range(3):
+        _slide(f, S_SMOOTH_G + c, ring[row, GYR + c], ring[old, GYR + c], i >= smooth)
+        _slide(f, S_SMOOTH_F + c, ring[row, ACC + c], ring[old, ACC + c], i >= smooth)
+        ring[row, SMOOTH_G + c] = f[S_SMOOTH_G + c] / n
+        ring[row, SMOOTH_F + c] = f[S_SMOOTH_F + c] / n
+    old = (i - sw) % cap
+    n = min(i + 1, sw)
+    var_g = var_f = 0.0
+    for c in range(3):
+        g, a = ring[row, SMOOTH_G + c], ring[row, SMOOTH_F + c]
+        g0, a0 = ring[old, SMOOTH_G + c], ring[old, SMOOTH_F + c]
+        _slide(f, S_SC_G + c, g, g0, i >= sw)
+        _slide(f, S_SC_G2 + c, g * g, g0 * g0, i >= sw)
+        _slide(f, S_SC_F + c, a, a0, i >= sw)
+        _slide(f, S_SC_F2 + c, a * a, a0 * a0, i >= sw)
+        mg, ma = f[S_SC_G + c] / n, f[S_SC_F + c] / n
+        var_g += max(f[S_SC_G2 + c] / n - mg * mg, 0.0)
+        var_f += max(f[S_SC_F2 + c] / n - ma * ma, 0.0)
+    ring[row, SCATTER_G] = np.sqrt(var_g)
+    ring[row, SCATTER_F] = np.sqrt(var_f)
+    # the certain motion so far, and the vibration scale from it (re-read once a second)
+    total = ring[row, AJ] + ring[row, AJ + 1] + ring[row, AJ + 2]
+    if i >= sw and ring[row, SCATTER_G] > fp[P_ACTIVE_STD] and np.isfinite(total):
+        hist[0, _bin(total)] += 1.0
+        hist[1, _bin(ring[row, SCATTER_G])] += 1.0
+        hist[2, _bin(ring[row, SCATTER_F])] += 1.0
+        s[ACTIVE_COUNT] += 1
+    if ip[P_ADAPT] and s[ACTIVE_COUNT] >= ip[P_ACTIVE] and i % ip[P_RATE] == 0:
+        level = _median(hist[0])
+        f[SCALE] = min(max(level / fp[P_HIGH_ONSET], fp[P_MIN_SCALE]), fp[P_MAX_SCALE])
+    # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
+    x = np.empty(3)
+    for c in range(3):
+        x[c] = ring[row, AJ + c] / f[SCALE]
+    rules = np.empty(rule_terms.shape[0])
+    sets = np.empty(out_traps.shape[0])
+    ring[row, RATING] = rate_one(
+        x, traps, rule_terms, rule_output, out_traps, static, fp[P_OUT_LO], fp[P_OUT_HI], rules,
+        sets,
+    )  # fmt: skip
+    _table2(ring, f, s, fp, ip, i)
+
+
+@numba.njit(cache=True)
+def _table2(ring, f, s, fp, ip, i):
+    """Table 2 at sample i (the batch's :func:`._kernels.decide`, one step), with the look-back
+    its rules take: an unconfirmed rule-4 start undone, a confirmed start backdated over the
+    jerk that led to it, a stop's onset settled once its force at rest is known."""
+    cap = ring.shape[0]
+    row = i % cap
+    r, t = ring[row, RATING], ring[row, T]
+    low = r <= fp[P_STOP_LEVEL]
+    if not low:
+        f[LOW_SINCE] = np.inf
+    elif f[LOW_SINCE] == np.inf:
+        f[LOW_SINCE] = t
+    fired = s[FIRED]
+    if fired >= 0 and r > fp[P_CONFIRM_LEVEL] and not s[CONFIRMED]:
+        s[CONFIRMED] = 1
+        _backdate(ring, s, fp, ip, fired)
+    jolt = abs(ring[row, FWD_JERK]) > fp[P_JERK_CRITERION] and t - f[STOPPED_SINCE] >= fp[P_ARM]
+    state = s[MOTION]
+    was = state
+    rule = 0
+    if state == 0 and jolt and not r >= fp[P_MOVE_LEVEL]:
+        state, rule = 1, 4
+        s[FIRED], s[CONFIRMED] = i, 0
+    elif r >= fp[P_MOVE_LEVEL]:
+        if state == 0:
+            _backdate(ring, s, fp, ip, i)
+        state, rule = 1, 1
+        s[FIRED] = -1
+    elif low:
+        stop = True
+        if fired >= 0:
+            elapsed = t - ring[fired % cap, T]
+            confirmed = s[CONFIRMED] == 1
+            settled = confirmed and elapsed >= fp[P_HOLD] and t - f[LOW_SINCE] >= fp[P_PERSIST]
+            stop = settled or (not confirmed and elapsed >= fp[P_CONFIRM])
+            if stop and not confirmed:  # a jolt, not a start: stopped all along
+                for k in range(max(fired, s[N_FINAL]), i):
+                    ring[k % cap, STATE] = 0
+                    ring[k % cap, RULE] = 2
+            if stop:
+                s[FIRED] = -1
+        if stop:
+            if state != 0:
+                f[STOPPED_SINCE] = t
+            state, rule = 0, 2
+        else:
+            rule = 3
+    elif state >= 0:
+        rule = 3
+    ring[row, STATE] = state
+    ring[row, RULE] = rule
+    s[MOTION] = state
+    if s[DECIDED] < 0 and state >= 0:  # samples before the first decision take it
+        s[DECIDED] = i
+        for k in range(max(0, s[N_FINAL], i - cap + 1), i):
+            ring[k % cap, STATE] = state
+    previous = ring[(i - 1) % cap, STATE] if i > 0 else -1.0
+    if state == 0 and was != 0:
+        if previous != 0:
+            s[PROV_STOP_START] = i
+        if previous == 1:
+            s[SETTLE_ONSET] = i
+    if state != 0:
+        s[SETTLE_ONSET] = -1
+    onset = s[SETTLE_ONSET]
+    if ip[P_SETTLE] and onset >= 0 and i == onset + ip[P_MAX_SETTLE] + ip[P_SETTLE_WINDOW] - 1:
+        _settle(ring, s, fp, ip, onset)
+        s[SETTLE_ONSET] = -1
+
+
+@numba.njit(cache=True)
+def _backdate(ring, s, fp, ip, onset):
+    """Move the start detected at ``onset`` back over the run of |forward jerk| above
+    ``onset_jerk_level`` that led to it, by at most ``max_backdate_s``; the jerk lags the motion
+    by its time scale, which goes back too (the batch's ``motion._backdate``)."""
+    if not ip[P_BACKDATE]:
+        return
+    cap = ring.shape[0]
+    first = max(s[PROV_STOP_START] + 1, onset - ip[P_MAX_BACKDATE], s[N_FINAL])
+    j = first
+    for k in range(onset - 1, first - 1, -1):
+        if abs(ring[k % cap, FWD_JERK]) <= fp[P_ONSET_JERK]:
+            j = k + 1
+            break
+    if j < onset:
+        for k in range(max(first, j - ip[P_FWD_LAG]), onset):
+            ring[k % cap, STATE] = 1
+
+
+@numba.njit(cache=True)
+def _settle(ring, s, fp, ip, onset):
+    """Move a stop's onset forward to where f_x has settled to its value at rest, the mean over
+    the window that begins ``max_settle_s`` after the onset (the batch's ``motion
+    ._settle_stop_onsets``, which takes the median of the whole stop)."""
+    cap = ring.shape[0]
+    window, longest = ip[P_SETTLE_WINDOW], ip[P_MAX_SETTLE]
+    rest = 0.0
+    for k in range(onset + longest, onset + longest + window):
+        rest += ring[k % cap, ACC]
+    rest /= window
+    for j in range(onset, onset + longest + 1):
+        mean = 0.0
+        for k in range(j, j + window):
+            mean += ring[k % cap, ACC]
+        if abs(mean / window - rest) <= fp[P_SETTLE_TOL]:
+            for k in range(max(onset, s[N_FINAL]), j):
+                ring[k % cap, STATE] = 1
+            return
+
+
+@numba.njit(cache=True, inline="always")
+def _tilt(fx, fy, fz, gravity):
+    """Eq. 4-5 (with eq. 4's cos θ): roll and pitch (rad) from the specific force at rest."""
+    g = np.sqrt(fx * fx + fy * fy + fz * fz) if np.isnan(gravity) else gravity
+    pitch = np.arcsin(min(max(fx / g, -1.0), 1.0))
+    roll = -np.arcsin(min(max(fy / (g * np.cos(pitch)), -1.0), 1.0))
+    return roll, pitch, g
+
+
+@numba.njit(cache=True)
+def _judge(ring, f, s, hist, fp, ip, k, last):
+    """The physical checks on the candidate that begins at k, over its samples up to ``last``
+    (the latest arrived): the reason code (0 accepted). Sets the stop's tilt and gravity."""
+    cap = ring.shape[0]
+    end = last
+    for j in range(k + 1, last + 1):
+        if ring[j % cap, STATE] != 0:
+            end = j - 1
+            break
+    n = end - k + 1
+    mean_f = np.zeros(3)
+    mean_g = np.zeros(3)
+    for j in range(k, end + 1):
+        for c in range(3):
+            mean_f[c] += ring[j % cap, ACC + c] / n
+            mean_g[c] += ring[j % cap, GYR + c] / n
+    roll, pitch, g = _tilt(mean_f[0], mean_f[1], mean_f[2], fp[P_GRAVITY])
+    f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY] = roll, pitch, g
+    if n < ip[P_MIN_STOP] and end < last:
+        return 1
+    if not ip[P_CHECKS]:
+        _stop_heading(ring, f, fp, ip, k, end, roll, pitch)
+        return 0
+    # the scatter after its trailing window has left the motion before the stop
+    skip = ip[P_SCATTER_WINDOW] if n > 2 * ip[P_SCATTER_WINDOW] else 0
+    scatter_g = np.empty(n - skip)
+    scatter_f = np.empty(n - skip)
+    for j in range(k + skip, end + 1):
+        scatter_g[j - k - skip] = ring[j % cap, SCATTER_G]
+        scatter_f[j - k - skip] = ring[j % cap, SCATTER_F]
+    sg = max(np.median(scatter_g), 1e-9)
+    sf = max(np.median(scatter_f), 1e-9)
+    if s[HAS_REF_G]:
+        for c in range(3):
+            if abs(mean_g[c] - f[REF_G + c]) > fp[P_MAX_RESIDUAL]:
+                return 2
+    elif (
+        abs(mean_g[2]) > fp[P_MAX_GYRO_BIAS]
+        or max(abs(mean_g[0]), abs(mean_g[1])) > fp[P_MAX_TILT_BIAS]
+    ):
+        return 2
+    if sg > fp[P_MAX_SCATTER] * max(1.0, f[SCALE]):
+        return 3
+    if s[ACTIVE_COUNT] >= ip[P_ACTIVE]:  # quieter than the log's certain motion
+        motion = np.sqrt(sg / _median(hist[1]) * sf / _median(hist[2]))
+        if motion > fp[P_MAX_MOTION_SHAKE]:
+            return 4
+    if s[ACCEPTED] >= ip[P_MIN_RELATIVE]:  # shaking like the log's stops so far
+        ref_g = np.exp(f[SHAKE_G] / f[SHAKE_W])
+        ref_f = np.exp(f[SHAKE_F] / f[SHAKE_W])
+        limit = fp[P_MAX_RELATIVE_SHORT] if n < ip[P_SHORT] else fp[P_MAX_RELATIVE]
+        if np.sqrt(sg / ref_g * sf / ref_f) > limit:
+            return 5
+    if k > 0:
+        since = ring[k % cap, T] - (f[LAST_REST_T] if np.isfinite(f[LAST_REST_T]) else f[T0])
+        sigma_rate = fp[P_ARRIVAL_RATE] * since
+        sigma = np.hypot(fp[P_ARRIVAL_ACCEL] * since, 0.5 * g * sigma_rate * since)
+        if f[SPEED] > fp[P_MAX_ARRIVAL] + fp[P_ARRIVAL_SIGMAS] * sigma:
+            return 6
+        jump = max(abs(roll - f[ATT]), abs(pitch - f[ATT + 1]))
+        if jump > fp[P_MAX_TILT_JUMP] + fp[P_ARRIVAL_SIGMAS] * sigma_rate:
+            return 7
+    _stop_heading(ring, f, fp, ip, k, end, roll, pitch)
+    s[ACCEPTED] += 1
+    f[SHAKE_W] += n
+    f[SHAKE_G] += n * np.log(sg)
+    f[SHAKE_F] += n * np.log(sf)
+    return 0
+
+
+@numba.njit(cache=True)
+def _stop_heading(ring, f, fp, ip, k, end, roll, pitch):
+    """The stop's heading from its magnetometer (the batch's ``static.solve_stop``): the mean
+    calibrated field over samples k..end, used where its magnitude is within ``field_tolerance``
+    of the expected one and its scatter below ``field_variation_max``; tilt-compensated, plus
+    declination, then eq. 6. NaN where it is not usable (the heading is then held)."""
+    f[STOP_HEADING] = np.nan
+    if not ip[P_USE_MAG]:
+        return
+    cap = ring.shape[0]
+    n = end - k + 1
+    field = np.zeros((n, 3))
+    for j in range(k, end + 1):
+        raw = ring[j % cap, MAG : MAG + 3] - fp[P_HARD_IRON : P_HARD_IRON + 3]
+        for r in range(3):
+            a = P_SOFT_IRON + 3 * r
+            field[j - k, r] = fp[a] * raw[0] + fp[a + 1] * raw[1] + fp[a + 2] * raw[2]
+    if np.isnan(field).any():
+        return
+    mean = np.zeros(3)
+    for c in range(3):
+        mean[c] = field[:, c].mean()
+    size = np.sqrt(mean @ mean)
+    spread = 0.0
+    for j in range(n):
+        d = field[j] - mean
+        spread += (d @ d) / n
+    if np.isnan(fp[P_FIELD_REF]):
+        plausible = 22.0 <= size <= 67.0  # the Earth's field anywhere (static.EARTH_FIELD_RANGE)
+    else:
+        plausible = abs(size / fp[P_FIELD_REF] - 1.0) <= fp[P_FIELD_TOL]
+    if not plausible or np.sqrt(spread) > fp[P_FIELD_VARIATION]:
+        return
+    sf, cf, st, ct = np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch)
+    xh = mean[0] * ct + mean[1] * sf * st + mean[2] * cf * st
+    yh = mean[1] * cf - mean[2] * sf
+    psi = np.arctan2(-yh, xh) + fp[P_DECLINATION]
+    if ip[P_CALIBRATED]:  # eq. 6 on ψ̂ in [0, 2π)
+        psi = np.mod(psi, 2.0 * np.pi)
+        psi = psi + fp[P_HEADING_BIAS] + fp[P_HEADING_SCALE] * psi
+    f[STOP_HEADING] = np.arctan2(np.sin(psi), np.cos(psi))
+
+
+@numba.njit(cache=True, inline="always")
+def _heun(att, g0, g1, rate, dt):
+    """One Heun step of the full eq. 1-3 less the drift ``rate`` (as ``integrate_full``)."""
+    r0 = _full_rates(att, g0) - rate
+    r1 = _full_rates(att + dt * r0, g1) - rate
+    return att + 0.5 * dt * (r0 + r1)
+
+
+@numba.njit(cache=True)
+def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
+    """The candidate that ended at k − 1: its row, and an accepted stop's eq. 13 rates (the mean
+    Euler rates over the stop less its last ``trim_end`` samples, their σ from the 1-s blocks)
+    screened, pooled across stops and put in force."""
+    cap = ring.shape[0]
+    verdict = s[VERDICT]
+    row = stops[n_stops]
+    row[:] = np.nan
+    row[0] = f[CAND_T]
+    row[1] = ring[(k - 1) % cap, T]
+    row[2] = verdict
+    row[11] = 0.0
+    if verdict == 0:
+        row[3], row[4], row[5] = f[STOP_TILT], f[STOP_TILT + 1], f[STOP_HEADING]
+        count = s[STOP_COUNT]
+        used = count - ip[P_TRIM_END]
+        att = np.array([f[STOP_TILT], f[STOP_TILT + 1], f[ATT + 2]])
+        rates = np.zeros(3)
+        if used > 0:
+            for c in range(3):
+                rates[c] = f[STOP_SUM + c]
+                f[REF_G + c] = f[STOP_GYRO + c] / count
+            for j in range(k - ip[P_TRIM_END], k):
+                rates -= _full_rates(att, ring[j % cap, GYR : GYR + 3])
+            rates /= used
+            s[HAS_REF_G] = 1
+        f[LAST_REST_T] = row[1]
+        blocks = s[BLOCKS]
+        if used >= ip[P_MIN_RATE_STOP] and blocks >= 3:
+            sigma = np.empty(3)
+            for c in range(3):
+                mean = f[BLOCK_M + c] / blocks
+                spread = max(f[BLOCK_M2 + c] / blocks - mean * mean, 0.0)
+                sigma[c] = max(np.sqrt(spread / (blocks - 1)), 1e-12)
+            row[6], row[7], row[8], row[9] = rates[0], rates[1], rates[2], sigma[2]
+            plausible = True
+            if ip[P_INTEGRITY]:
+                for c in range(3):
+                    if abs(rates[c]) > fp[P_MAX_DRIFT]:
+                        plausible = False
+            if plausible:
+                row[11] = 1.0
+                _apply_rates(f, s, fp, ip, rates, sigma, row[1], used / ip[P_RATE])
+                row[10] = f[RATE_APPLIED + 2]
+    return n_stops + 1
+
+
+@numba.njit(cache=True)
+def _apply_rates(f, s, fp, ip, rates, sigma, t_end, duration):
+    """A stop's eq. 13 rates in force, axis by axis: pooled with the earlier stops' while they
+    agree on one bias (χ² within ``constancy`` σ of its degrees of freedom) and applied only
+    beyond ``significance`` of the pooled σ; once they disagree (a bias that wanders), each stop's
+    own from then on. Online there is no next stop to close roll and pitch on, so they are
+    pooled as yaw is (:func:`.integrity.combine_drift_rates` pools yaw alone)."""
+    s[RATED_STOPS] += 1
+    f[ARW] = sigma[2] * np.sqrt(duration)
+    f[LAST_RATE_T] = t_end
+    dof = s[RATED_STOPS] - 1
+    for c in range(3):
+        weight = 1.0 / sigma[c] ** 2
+        f[POOL_W + c] += weight
+        f[POOL_WR + c] += weight * rates[c]
+        f[POOL_WRR + c] += weight * rates[c] ** 2
+        mean = f[POOL_WR + c] / f[POOL_W + c]
+        chi2 = f[POOL_WRR + c] - f[POOL_WR + c] * mean
+        if dof > 0 and chi2 > dof + fp[P_CONSTANCY] * np.sqrt(2.0 * dof):
+            s[STOP_BY_STOP + c] = 1
+        if s[STOP_BY_STOP + c] or not ip[P_INTEGRITY]:
+            f[RATE_APPLIED + c] = rates[c]
+            spread = sigma[c]
+        else:
+            spread = 1.0 / np.sqrt(f[POOL_W + c])
+            significant = abs(mean) > fp[P_SIGNIFICANCE] * spread
+            f[RATE_APPLIED + c] = mean if significant else 0.0
+            if not significant:
+                spread = np.hypot(spread, mean)
+        if c == 2:
+            f[RATE_SIGMA] = spread
+
+
+@numba.njit(cache=True)
+def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
+    """Make sample k final, with the samples up to ``last`` known: its candidate judged (when it
+    opens one), its attitude, speed, track, quality and baseline advanced and written."""
+    cap = ring.shape[0]
+    row = k % cap
+    t = ring[row, T]
+    candidate = ring[row, STATE] == 0
+    if not candidate and s[VERDICT] >= 0:
+        n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
+        s[VERDICT] = -1
+    if candidate and s[VERDICT] < 0:
+        s[VERDICT] = _judge(ring, f, s, hist, fp, ip, k, last)
+        s[CAND_START] = k
+        f[CAND_T] = t
+        s[STOP_COUNT] = s[BLOCK_COUNT] = s[BLOCKS] = 0
+        for c in range(3):
+            f[STOP_SUM + c] = f[STOP_GYRO + c] = f[BLOCK_SUM + c] = 0.0
+            f[BLOCK_M + c] = f[BLOCK_M2 + c] = 0.0
+    at_rest = candidate and s[VERDICT] == 0
+    gyro = ring[row, GYR : GYR + 3]
+    quality = 0
+    if k == 0:
+        _start(ring, f, fp, ip, at_rest, last)
+    else:
+        dt = t - ring[(k - 1) % cap, T]
+        before = ring[(k - 1) % cap, GYR : GYR + 3]
+        base = _heun(f[BASE : BASE + 3], before, gyro, np.zeros(3), dt)
+        f[BASE : BASE + 3] = base
+        accel = ring[row, ACC] - f[B_GRAVITY] * np.sin(base[1])
+        speed = f[B_SPEED] + 0.5 * (f[B_ACCEL_PREV] + accel) * dt
+        f[B_SPEED] = max(speed, 0.0) if ip[P_NON_NEGATIVE] else speed
+        f[B_ACCEL_PREV] = accel
+        ground = f[B_SPEED] * np.cos(base[1])
+        north, east = ground * np.cos(base[2]), ground * np.sin(base[2])
+        f[B_NORTH] += 0.5 * (f[B_GN_PREV] + north) * dt
+        f[B_EAST] += 0.5 * (f[B_GE_PREV] + east) * dt
+        f[B_GN_PREV], f[B_GE_PREV] = north, east
+        if at_rest:
+            if s[STOP_COUNT] == 0:  # the stop's static tilt (eq. 4-5) and heading
+                f[ATT], f[ATT + 1] = f[STOP_TILT], f[STOP_TILT + 1]
+                f[GRAVITY] = f[STOP_GRAVITY]
+                if np.isfinite(f[STOP_HEADING]):  # else the heading is held
+                    f[ATT + 2] = f[STOP_HEADING]
+                    f[ANCHOR_T] = t
+            f[SPEED] = 0.0
+        else:
+            att = f[ATT : ATT + 3].copy()
+            new = _heun(att, before, gyro, f[RATE_APPLIED : RATE_APPLIED + 3], dt)
+            if ip[P_INTEGRITY] and max(abs(new[0]), abs(new[1])) > fp[P_MAX_TILT]:
+                new[0], new[1] = att[0], att[1]  # a land vehicle's tilt is bounded: hold it
+                quality |= TILT_HELD
+            f[ATT : ATT + 3] = new
+            accel = ring[row, ACC] - f[GRAVITY] * np.sin(new[1]) - _correction(f, t)
+            speed = f[SPEED] + 0.5 * (f[ACCEL_PREV] + accel) * dt
+            if ip[P_NON_NEGATIVE] and speed <= 0.0:
+                speed = 0.0
+                quality |= SPEED_AT_ZERO
+            if ip[P_INTEGRITY] and speed > fp[P_MAX_SPEED]:
+                speed = fp[P_MAX_SPEED]
+                quality |= SPEED_LIMITED
+            f[SPEED] = speed
+    ring[row, AT_REST] = 1.0 if at_rest else 0.0
+    if at_rest:
+        _rest_filter(f, fp, t, 0.0)
+    elif k == 0:
+        _rest_filter(f, fp, t, fp[P_INITIAL_SPEED_SIGMA])
+    elif ip[P_FIX] and k % max(1, ip[P_FIX_LENGTH] // 2) == 0:
+        fix, sigma = _turn_fix(ring, f, fp, ip, k, last)
+        if np.isfinite(fix):
+            _speed_update(f, t, fix, sigma)
+            s[FIXED] = 1
+    if s[FIXED] and not at_rest:
+        quality |= TURN_SPEED
+    if at_rest:
+        s[FIXED] = 0
+    att = f[ATT : ATT + 3]
+    f[ACCEL_PREV] = ring[row, ACC] - f[GRAVITY] * np.sin(att[1]) - _correction(f, t)
+    if k > 0:
+        ground = f[SPEED] * np.cos(att[1])
+        north, east = ground * np.cos(att[2]), ground * np.sin(att[2])
+        dt = t - ring[(k - 1) % cap, T]
+        f[NORTH] += 0.5 * (f[GN_PREV] + north) * dt
+        f[EAST] += 0.5 * (f[GE_PREV] + east) * dt
+        f[GN_PREV], f[GE_PREV] = north, east
+    if at_rest:
+        _accumulate_stop(f, s, ip, gyro)
+    elif ip[P_INTEGRITY]:
+        if s[RATED_STOPS] == 0:
+            quality |= NO_DRIFT_RATE
+        rest = f[LAST_REST_T] if np.isfinite(f[LAST_REST_T]) else f[T0]
+        if t - rest > fp[P_MAX_UNAIDED]:
+            quality |= SPEED_UNAIDED
+    o = out[n_out]
+    o[0], o[1], o[2], o[3] = t, att[0], att[1], att[2]
+    o[4], o[5], o[6] = f[SPEED], f[NORTH], f[EAST]
+    o[7] = ring[row, RATING]
+    o[8] = 0.0 if at_rest else 1.0
+    o[9] = quality
+    o[10] = _heading_sigma(f, fp, t)
+    o[11], o[12], o[13] = f[BASE], f[BASE + 1], f[BASE + 2]
+    o[14], o[15], o[16] = f[B_SPEED], f[B_NORTH], f[B_EAST]
+    s[N_FINAL] = k + 1
+    return n_out + 1, n_stops
+
+
+@numba.njit(cache=True, inline="always")
+def _correction(f, t):
+    """The error (m/s²) the speed fixes found in eq. 7's forward acceleration at time t."""
+    return f[CORR_A] + f[CORR_J] * (t - f[CORR_T])
+
+
+@numba.njit(cache=True)
+def _rest_filter(f, fp, t, speed_sigma):
+    """Restart the speed filter at a rest (``speed_sigma`` 0) or a log's moving start: eq. 7's
+    error model since then, δV̇ = δa, δȧ = j with δa ~ N(0, σ_a²) (accelerometer bias, the rest's
+    tilt) and j ~ N(0, (g σ_r)²) (a pitch-rate error: the stop checks' and the closure's model)."""
+    for c in range(9):
+        f[KF_P + c] = 0.0
+    f[KF_P] = speed_sigma**2
+    f[KF_P + 4] = fp[P_FIX_ACCEL] ** 2
+    f[KF_P + 8] = (9.80665 * fp[P_FIX_RATE]) ** 2
+    f[KF_T] = f[CORR_T] = t
+    f[CORR_A] = f[CORR_J] = 0.0
+
+
+@numba.njit(cache=True)
+def _speed_update(f, t, fix, sigma):
+    """A speed fix (m/s, 1σ) at time t: the filter's covariance carried to t, the speed, and the
+    acceleration error and its trend, corrected by their gains."""
+    dt = t - f[KF_T]
+    F = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    P = F @ f[KF_P : KF_P + 9].reshape(3, 3) @ F.T
+    z = f[SPEED] - fix
+    gain = P[:, 0] / (P[0, 0] + sigma * sigma)
+    f[SPEED] = max(f[SPEED] - gain[0] * z, 0.0)
+    f[CORR_A] = _correction(f, t) + gain[1] * z
+    f[CORR_J] += gain[2] * z
+    f[CORR_T] = t
+    P = P - np.outer(gain, P[0, :])
+    f[KF_P : KF_P + 9] = P.reshape(9)
+    f[KF_T] = t
+
+
+@numba.njit(cache=True)
+def _turn_fix(ring, f, fp, ip, k, last):
+    """The speed (m/s) and its 1σ from the turn around sample k (the batch's
+    ``speedaid.turn_speed_fixes``): over the window of ``speed_aid.window_s`` centred on k, all
+    of it moving, the least-squares V of f_y + g Δφ = V ω_z + L ω̇_z + c on the smoothed yaw rate
+    and lateral force; NaN where the yaw rate does not vary enough or the fit is too loose."""
+    cap = ring.shape[0]
+    length, sm = ip[P_FIX_LENGTH], ip[P_FIX_SMOOTH]
+    first = k - length // 2
+    end = first + length - 1
+    if first < 1 or end + 1 > last or first - 1 - sm < last - cap + 1:
+        return np.nan, np.nan
+    for j in range(first, end + 1):
+        if (j <= k and ring[j % cap, AT_REST] != 0.0) or (j > k and ring[j % cap, STATE] == 0):
+            return np.nan, np.nan
+    n = length + 2
+    w = np.empty(n)
+    lateral = np.empty(n)
+    for m in range(n):  # centred means (as attitude.moving_average), one sample beyond each end
+        j = first - 1 + m
+        lo, hi = max(j - sm // 2, 0), min(j - sm // 2 + sm, last + 1)
+        sw = sl = 0.0
+        for q in range(lo, hi):
+            sw += ring[q % cap, GYR + 2]
+            sl += ring[q % cap, ACC + 1]
+        w[m], lateral[m] = sw / (hi - lo), sl / (hi - lo)
+    spread = np.std(w[1:-1])
+    if spread < fp[P_FIX_SPREAD]:
+        return np.nan, np.nan
+    design = np.empty((length, 3))
+    y = np.empty(length)
+    rolled = 0.0
+    for m in range(length):
+        j = first + m
+        if m > 0:
+            dt = ring[j % cap, T] - ring[(j - 1) % cap, T]
+            rate0 = ring[(j - 1) % cap, GYR] - f[RATE_APPLIED]
+            rate1 = ring[j % cap, GYR] - f[RATE_APPLIED]
+            rolled += 0.5 * (rate0 + rate1) * dt
+        span = ring[(j + 1) % cap, T] - ring[(j - 1) % cap, T]
+        design[m, 0] = w[m + 1]
+        design[m, 1] = (w[m + 2] - w[m]) / span
+        design[m, 2] = 1.0
+        y[m] = lateral[m + 1] + 9.80665 * rolled
+    normal = design.T @ design
+    inverse = np.linalg.pinv(normal)
+    solution = inverse @ (design.T @ y)
+    residual = y - design @ solution
+    sigma = np.std(residual) * np.sqrt(inverse[0, 0] * length / fp[P_FIX_INDEPENDENT])
+    if not 0.0 < sigma <= fp[P_FIX_MAX_SIGMA]:
+        return np.nan, np.nan
+    return max(solution[0], 0.0), sigma
+
+
+@numba.njit(cache=True)
+def _start(ring, f, fp, ip, at_rest, last):
+    """The first sample: the tilt of the stop the log begins in, or of its first second's
+    averaged force (it starts moving); heading and speed as given."""
+    cap = ring.shape[0]
+    if at_rest:
+        roll, pitch, g = f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY]
+        speed = 0.0
+    else:
+        n = min(ip[P_RATE], last + 1)
+        force = np.zeros(3)
+        for j in range(n):
+            for c in range(3):
+                force[c] += ring[j % cap, ACC + c] / n
+        roll, pitch, g = _tilt(force[0], force[1], force[2], fp[P_GRAVITY])
+        speed = f[INITIAL_SPEED]
+    yaw = f[INITIAL_YAW]
+    if at_rest and np.isfinite(f[STOP_HEADING]):
+        yaw = f[STOP_HEADING]
+    for target in (ATT, BASE):
+        f[target], f[target + 1], f[target + 2] = roll, pitch, yaw
+    f[GRAVITY] = f[B_GRAVITY] = g
+    f[SPEED] = f[B_SPEED] = speed
+    f[B_ACCEL_PREV] = ring[0, ACC] - g * np.sin(pitch)
+    ground = speed * np.cos(pitch)
+    f[GN_PREV] = f[B_GN_PREV] = ground * np.cos(yaw)
+    f[GE_PREV] = f[B_GE_PREV] = ground * np.sin(yaw)
+    f[ANCHOR_T] = ring[0, T]
+
+
+@numba.njit(cache=True)
+def _accumulate_stop(f, s, ip, gyro):
+    """A final stop sample's Euler rates (at the stop's attitude) into the stop's sums and its
+    1-s blocks (eq. 13)."""
+    att = np.array([f[STOP_TILT], f[STOP_TILT + 1], f[ATT + 2]])
+    rates = _full_rates(att, gyro)
+    for c in range(3):
+        f[STOP_SUM + c] += rates[c]
+        f[STOP_GYRO + c] += gyro[c]
+        f[BLOCK_SUM + c] += rates[c]
+    s[STOP_COUNT] += 1
+    s[BLOCK_COUNT] += 1
+    if s[BLOCK_COUNT] == ip[P_RATE]:
+        for c in range(3):
+            mean = f[BLOCK_SUM + c] / ip[P_RATE]
+            f[BLOCK_M + c] += mean
+            f[BLOCK_M2 + c] += mean * mean
+            f[BLOCK_SUM + c] = 0.0
+        s[BLOCK_COUNT] = 0
+        s[BLOCKS] += 1
+
+
+@numba.njit(cache=True, inline="always")
+def _heading_sigma(f, fp, t):
+    """1σ (rad) of the heading error the gyros' drift has added since the heading was last set
+    (the log's start, or a stop's magnetometer heading): the rate
+    in force's σ, grown by the bias walk since the stop that gave it, and the angle random walk
+    (NaN before any stop gave a rate)."""
+    if not np.isfinite(f[RATE_SIGMA]):
+        return np.nan
+    since = t - f[ANCHOR_T]
+    rate = np.hypot(f[RATE_SIGMA], fp[P_DRIFT_WALK] * np.sqrt(max(t - f[LAST_RATE_T], 0.0)))
+    return np.sqrt((rate * since) ** 2 + f[ARW] ** 2 * since)
+
+
+@numba.njit(cache=True)
+def advance(
+    ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static,
+    t_new, acc_new, gyr_new, mag_new, finish, out, stops,
+):  # fmt: skip
+    """Feed the samples ``t_new`` (s), ``acc_new`` (m/s²), ``gyr_new`` (rad/s), ``mag_new``
+    (µT, NaN without a magnetometer) and, with
+    ``finish``, end the log; rows of the samples now final go to ``out``, closed candidates to
+    ``stops``. Returns how many of each were written."""
+    cap = ring.shape[0]
+    latency = ip[P_LATENCY]
+    n_out = n_stops = 0
+    for j in range(t_new.shape[0]):
+        i = s[N_SEEN]
+        if i == 0:
+            f[T0] = t_new[j]
+        row = i % cap
+        ring[row, T] = t_new[j]
+        for c in range(3):
+            ring[row, ACC + c] = acc_new[j, c]
+            ring[row, GYR + c] = gyr_new[j, c]
+            ring[row, MAG + c] = mag_new[j, c]
+        _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, i)
+        s[N_SEEN] = i + 1
+        if i - latency >= 0:
+            n_out, n_stops = _finalize(
+                ring, f, s, hist, fp, ip, i - latency, i, out, n_out, stops, n_stops
+            )
+    if finish and s[N_SEEN] > 0:
+        last = s[N_SEEN] - 1
+        for k in range(s[N_FINAL], last + 1):
+            n_out, n_stops = _finalize(
+                ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops
+            )
+        if s[VERDICT] >= 0:
+            n_stops = _close_stop(ring, f, s, fp, ip, last + 1, stops, n_stops)
+            s[VERDICT] = -1
+    return n_out, n_stops

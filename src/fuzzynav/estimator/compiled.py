@@ -1,0 +1,156 @@
+"""The estimator's settings compiled for one log rate: every window in samples, one rounding rule.
+
+:meth:`EstimatorSettings.at_rate <fuzzynav.estimator.settings.EstimatorSettings.at_rate>` makes a
+:class:`RateSettings` once per log, and checks there the invariants that only hold at a rate: the
+online estimator's declared latency must hold every look-ahead its rules take (Table 2's rule-4
+confirmation and the onset backdating it may trigger, the settling of a stop's onset).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.runs import samples
+
+if TYPE_CHECKING:
+    from fuzzynav.estimator.settings import EstimatorSettings
+
+
+@dataclass(frozen=True)
+class OnlineSettings:
+    """The online estimator (:class:`fuzzynav.OnlineEstimator`).
+
+    Parameters
+    ----------
+    latency_s : float
+        Declared latency L (s): a sample's estimate is final once the samples L seconds after it
+        have arrived, and never changes after that. It must hold the look-ahead the rules take
+        (:func:`required_latency_s`); default 8 s, the 7.5 s of the default rules (a rule-4 start
+        confirmed up to 5 s after it fired, backdated by up to 2 s plus the 0.5-s jerk span).
+    """
+
+    latency_s: float = 8.0
+
+
+def required_latency_s(settings: EstimatorSettings) -> float:
+    """The look-ahead (s) the online rules need: a rule-4 start is confirmed or undone up to
+    ``motion.move_confirm_s`` after it fired and then backdated by up to ``max_backdate_s`` plus
+    one forward-jerk time scale; a stop's onset settles up to ``max_settle_s`` after it, judged on
+    the mean of ``settle_window_s`` that begins then; a turn's speed fix is centred on its
+    sample, half of ``speed_aid.window_s`` (plus half the smoothing) after it."""
+    motion = settings.motion
+    start = motion.move_confirm_s
+    if motion.backdate_onset:
+        start += motion.max_backdate_s + motion.forward_jerk_timescale_s
+    settle = motion.max_settle_s + motion.settle_window_s if motion.settle_stop_onset else 0.0
+    aid = settings.speed_aid
+    fix = 0.5 * (aid.window_s + aid.smoothing_s) if aid.enabled else 0.0
+    return max(start, settle, fix)
+
+
+@dataclass(frozen=True)
+class RateSettings:
+    """:class:`EstimatorSettings` at one log rate (samples unless a unit is given).
+
+    Attributes
+    ----------
+    rate_hz : float
+        The log's rate (Hz).
+    latency : int
+        The online latency L.
+    jerk_lag, window : int
+        Eq. 10-12's jerk time scale and accumulation window.
+    forward_lag : int
+        Rule 4's forward-jerk time scale.
+    smoothing, scatter_window : int
+        The gyro and force averaging before their scatter is taken, and the scatter's window.
+    trim_end : int
+        Samples dropped at a stop's end before its eq. 13 rate.
+    min_stop, min_rate_stop : int
+        Shortest stop that gives a static solution, and an eq. 13 rate.
+    settle_window, max_settle, max_backdate : int
+        Table 2's onset settling and backdating.
+    active : int
+        Certain motion a log needs before its breakpoints are scaled (``vibration.min_active_s``).
+    short_candidate : int
+        Candidates shorter than this are held to ``max_relative_shake_short``.
+    history : int
+        The longest trailing window any stage reads.
+    """
+
+    rate_hz: float
+    latency: int
+    jerk_lag: int
+    window: int
+    forward_lag: int
+    smoothing: int
+    scatter_window: int
+    trim_end: int
+    min_stop: int
+    min_rate_stop: int
+    settle_window: int
+    max_settle: int
+    max_backdate: int
+    active: int
+    short_candidate: int
+    history: int
+
+    @property
+    def latency_s(self) -> float:
+        """The latency (s)."""
+        return self.latency / self.rate_hz
+
+
+def at_rate(settings: EstimatorSettings, rate_hz: float) -> RateSettings:
+    """``settings`` compiled for a log at ``rate_hz`` (Hz).
+
+    Raises
+    ------
+    FuzzynavError
+        A rate that is not a positive finite number, or a latency shorter than the rules'
+        look-ahead.
+    """
+    if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
+        raise FuzzynavError(f"rate_hz = {rate_hz!r}: must be a positive number of Hz")
+    needed = required_latency_s(settings)
+    if settings.online.latency_s < needed:
+        raise FuzzynavError(
+            f"[online] latency_s = {settings.online.latency_s:g}: must be at least {needed:g} s, "
+            "the look-ahead of Table 2's rule 4 and its onset backdating "
+            "(motion.move_confirm_s + max_backdate_s + forward_jerk_timescale_s) and of the "
+            "stop-onset settling (max_settle_s + settle_window_s) and of the turns' speed fixes "
+            "(speed_aid.window_s / 2)"
+        )
+    motion, vibration = settings.motion, settings.vibration
+    windows = {
+        "jerk_lag": settings.features.jerk_lag(rate_hz),
+        "window": settings.features.window_length(rate_hz),
+        "forward_lag": samples(motion.forward_jerk_timescale_s, rate_hz),
+        "smoothing": samples(vibration.rate_smoothing_s, rate_hz),
+        "scatter_window": samples(1.0, rate_hz, least=2),
+        "trim_end": samples(settings.static.trim_end_s, rate_hz, least=0),
+    }
+    history = max(
+        2 * windows["jerk_lag"],
+        windows["window"],
+        2 * windows["forward_lag"],
+        windows["smoothing"] + windows["scatter_window"],
+        windows["trim_end"],
+        samples(1.0, rate_hz),
+    )
+    return RateSettings(
+        rate_hz=float(rate_hz),
+        latency=samples(settings.online.latency_s, rate_hz),
+        min_stop=samples(settings.static.min_stop_s, rate_hz),
+        min_rate_stop=samples(settings.static.min_rate_stop_s, rate_hz),
+        settle_window=samples(motion.settle_window_s, rate_hz),
+        max_settle=samples(motion.max_settle_s, rate_hz, least=0),
+        max_backdate=samples(motion.max_backdate_s, rate_hz, least=0),
+        active=samples(vibration.min_active_s, rate_hz),
+        short_candidate=samples(settings.stop_checks.short_candidate_s, rate_hz),
+        history=history + 2,
+        **windows,
+    )

@@ -1,0 +1,519 @@
+"""The estimator online, as the paper runs it: samples in as they arrive, final estimates out
+after a fixed, declared latency.
+
+:class:`OnlineEstimator` keeps O(window) state: a ring of the last L + W samples (L the latency,
+W the longest trailing window) and a few hundred numbers. Each call runs the compiled pass of
+:mod:`._online` over the new samples and returns the rows that became final, which never change
+afterwards; the rows do not depend on how the samples were split into calls.
+
+What the online pass does, stage by stage (docs/estimator.md, "Online"):
+
+* eq. 10-12 (jerk, accumulated jerk) and rule 4's forward jerk over trailing windows, as the
+  batch estimator; the gyro and force scatter over trailing, not centred, windows;
+* Table 1 with its breakpoints scaled by the median ΣAJ of the certain motion seen so far
+  (Table 1's own until ``vibration.min_active_s`` of it);
+* Table 2, its rule-4 confirmation, the onset backdating and the stop-onset settling, all
+  within the latency;
+* each candidate stop judged once, on its first L seconds, by the physical checks of
+  :mod:`.confirmation` that need no hindsight (rotation against the last stop's bias, gyro
+  scatter, quieter than the log's motion so far, shaking like the stops so far, the motion
+  model's arrival speed and tilt); the centripetal check and the candidates' trimming are the
+  batch's alone;
+* at an accepted stop: eq. 4-5's tilt from its first L seconds, the heading held, the speed
+  zero; at its end eq. 13's rates (the mean Euler rates over the stop), screened and pooled as
+  :func:`.integrity.combine_drift_rates` does with the stops so far, in force until the next;
+* while moving: the full eq. 1-3 (Heun) less the rates in force, a land vehicle's tilt bound,
+  eq. 7-9 with the non-negative and ``max_speed`` limits; the gyro-only baseline beside it;
+* the speed fixes of turns (:mod:`.speedaid`, f_y = V ω_z), one per half window, each weighed
+  against eq. 7's error model since the last rest by a three-state filter (speed error,
+  acceleration error and its trend), which also corrects the acceleration from then on. The
+  batch closes a segment on its next stop instead; online there is no next stop yet.
+
+* at an accepted stop with a calibrated magnetometer, the heading from its mean field (eq. 6),
+  as the batch's stops.
+
+The batch's closures, bracketing rates and levelling, which need the next stop, are not online.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+
+from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, IMU_TIME, MAG_COLUMNS
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator import _online as core
+from fuzzynav.estimator.adaptation import high_onset
+from fuzzynav.estimator.calibration import Calibration
+from fuzzynav.estimator.fuzzy import FuzzyEngine
+from fuzzynav.estimator.settings import EstimatorSettings
+from fuzzynav.rotations import wrap_angle
+from fuzzynav.runs import samples
+from fuzzynav.sensorlog import LogMetadata, SensorLog
+
+if TYPE_CHECKING:
+    from fuzzynav.estimator.estimate import Result
+
+#: The rows :meth:`OnlineEstimator.update` returns: ``estimates.csv``'s columns.
+ONLINE_COLUMNS = core.OUT_COLUMNS[:11]
+#: The gyro-only baseline's columns beside them (``baseline=True``).
+BASELINE_COLUMNS = core.OUT_COLUMNS[11:]
+
+#: 1σ (m/s) of the speed given for a log that starts moving, for the speed filter.
+INITIAL_SPEED_SIGMA = 1.0
+
+#: Largest gap between samples, in sample periods, that :meth:`OnlineEstimator.update` accepts.
+MAX_GAP_PERIODS = 10.0
+
+
+@dataclass(frozen=True)
+class _Compiled:
+    fp: NDArray[np.float64]
+    ip: NDArray[np.int64]
+    fuzzy: tuple
+    capacity: int
+    latency: int
+
+
+def _magnetometer(
+    settings: EstimatorSettings, calibration: Calibration | None, metadata: LogMetadata | None
+) -> tuple[dict[int, float], bool]:
+    """The stop heading's parameters (as ``static.solve_stop``): calibration, declination from
+    the World Magnetic Model at the log's place and date, the field magnitude to expect."""
+    declination, expected = 0.0, math.nan
+    if metadata is not None and metadata.place is not None and metadata.date is not None:
+        from fuzzynav.geomagnetism import earth_field
+
+        place = metadata.place
+        earth = earth_field(place.lat_deg, place.lon_deg, place.alt_m, metadata.date)
+        declination = earth.declination
+        expected = math.sqrt(earth.north**2 + earth.east**2 + earth.down**2)
+    use = calibration is not None or settings.static.use_uncalibrated_magnetometer
+    values = {
+        core.P_DECLINATION: declination,
+        core.P_FIELD_REF: expected,
+        core.P_FIELD_TOL: settings.static.field_tolerance,
+        core.P_FIELD_VARIATION: settings.static.field_variation_max,
+    }
+    soft = np.eye(3)
+    if calibration is not None:
+        if not calibration.declination_included:
+            values[core.P_DECLINATION] = 0.0  # eq. 6's bias carries it
+        if math.isfinite(calibration.field_magnitude):
+            values[core.P_FIELD_REF] = calibration.field_magnitude
+        values[core.P_HEADING_BIAS] = calibration.heading_bias
+        values[core.P_HEADING_SCALE] = calibration.heading_scale
+        soft = np.asarray(calibration.soft_iron, float)
+        for c in range(3):
+            values[core.P_HARD_IRON + c] = calibration.hard_iron[c]
+    for r in range(3):
+        for c in range(3):
+            values[core.P_SOFT_IRON + 3 * r + c] = soft[r, c]
+    return values, use
+
+
+def _compile(
+    settings: EstimatorSettings,
+    rate_hz: float,
+    calibration: Calibration | None = None,
+    metadata: LogMetadata | None = None,
+) -> _Compiled:
+    """The kernel's parameter arrays for ``settings`` at ``rate_hz``."""
+    at = settings.at_rate(rate_hz)
+    motion, checks, integrity = settings.motion, settings.stop_checks, settings.integrity
+    vibration, aid = settings.vibration, settings.speed_aid
+    traps, terms, outputs, out_traps, static, lo, hi = FuzzyEngine(settings.fuzzy).arrays
+    fp = np.zeros(core.FP_SIZE)
+    values = {
+        core.P_MOVE_LEVEL: motion.move_rating - motion.rating_tolerance,
+        core.P_STOP_LEVEL: motion.stop_rating + motion.rating_tolerance,
+        core.P_JERK_CRITERION: motion.forward_jerk_criterion,
+        core.P_HOLD: motion.move_hold_s,
+        core.P_CONFIRM: motion.move_confirm_s,
+        core.P_CONFIRM_LEVEL: motion.move_confirm_rating,
+        core.P_PERSIST: motion.restop_persistence_s,
+        core.P_ARM: 2.0 * motion.forward_jerk_timescale_s,
+        core.P_ONSET_JERK: motion.onset_jerk_level,
+        core.P_SETTLE_TOL: motion.settle_tolerance,
+        core.P_ACTIVE_STD: vibration.active_rate_std,
+        core.P_HIGH_ONSET: high_onset(settings.fuzzy),
+        core.P_MIN_SCALE: vibration.min_scale,
+        core.P_MAX_SCALE: vibration.max_scale,
+        core.P_MAX_RESIDUAL: checks.max_residual_rate,
+        core.P_MAX_GYRO_BIAS: checks.max_gyro_bias,
+        core.P_MAX_TILT_BIAS: checks.max_tilt_gyro_bias,
+        core.P_MAX_SCATTER: checks.max_rate_scatter,
+        core.P_MAX_RELATIVE: checks.max_relative_shake,
+        core.P_MAX_RELATIVE_SHORT: checks.max_relative_shake_short,
+        core.P_MAX_MOTION_SHAKE: checks.max_motion_shake,
+        core.P_MAX_ARRIVAL: checks.max_arrival_speed,
+        core.P_ARRIVAL_ACCEL: checks.arrival_accel_uncertainty,
+        core.P_ARRIVAL_RATE: checks.arrival_rate_uncertainty,
+        core.P_ARRIVAL_SIGMAS: checks.arrival_sigmas,
+        core.P_MAX_TILT_JUMP: checks.max_tilt_jump,
+        core.P_MAX_TILT: integrity.max_tilt,
+        core.P_MAX_SPEED: integrity.max_speed,
+        core.P_MAX_DRIFT: integrity.max_drift_rate,
+        core.P_SIGNIFICANCE: integrity.drift_significance,
+        core.P_CONSTANCY: integrity.drift_constancy,
+        core.P_DRIFT_WALK: integrity.drift_walk,
+        core.P_MAX_UNAIDED: integrity.max_unaided_s,
+        core.P_GRAVITY: math.nan if settings.static.gravity is None else settings.static.gravity,
+        core.P_OUT_LO: lo,
+        core.P_OUT_HI: hi,
+        core.P_FIX_SPREAD: aid.min_yaw_spread,
+        core.P_FIX_MAX_SIGMA: aid.max_sigma,
+        core.P_FIX_ACCEL: aid.accel_uncertainty,
+        core.P_FIX_RATE: aid.rate_uncertainty,
+        core.P_FIX_INDEPENDENT: max(aid.window_s / aid.smoothing_s - 2.0, 1.0),
+        core.P_INITIAL_SPEED_SIGMA: INITIAL_SPEED_SIGMA,
+    }
+    magnetometer, use_mag = _magnetometer(settings, calibration, metadata)
+    for key, value in {**values, **magnetometer}.items():
+        fp[key] = value
+    ip = np.zeros(core.IP_SIZE, np.int64)
+    counts = {
+        core.P_LATENCY: at.latency,
+        core.P_LAG: at.jerk_lag,
+        core.P_WINDOW: at.window,
+        core.P_FWD_LAG: at.forward_lag,
+        core.P_SMOOTH: at.smoothing,
+        core.P_SCATTER_WINDOW: at.scatter_window,
+        core.P_TRIM_END: at.trim_end,
+        core.P_MIN_STOP: at.min_stop,
+        core.P_MIN_RATE_STOP: at.min_rate_stop,
+        core.P_SETTLE_WINDOW: at.settle_window,
+        core.P_MAX_SETTLE: at.max_settle,
+        core.P_MAX_BACKDATE: at.max_backdate,
+        core.P_ACTIVE: at.active,
+        core.P_SHORT: at.short_candidate,
+        core.P_MIN_RELATIVE: checks.min_relative_candidates,
+        core.P_RATE: samples(1.0, rate_hz),
+        core.P_CHECKS: checks.enabled,
+        core.P_ADAPT: vibration.enabled,
+        core.P_BACKDATE: motion.backdate_onset,
+        core.P_SETTLE: motion.settle_stop_onset,
+        core.P_INTEGRITY: integrity.enabled,
+        core.P_NON_NEGATIVE: settings.dead_reckoning.non_negative_speed,
+        core.P_USE_MAG: use_mag,
+        core.P_CALIBRATED: calibration is not None,
+        core.P_FIX: aid.enabled,
+        core.P_FIX_LENGTH: samples(aid.window_s, rate_hz, least=3),
+        core.P_FIX_SMOOTH: samples(aid.smoothing_s, rate_hz),
+    }
+    for key, value in counts.items():
+        ip[key] = int(value)
+    fuzzy = (traps, terms, outputs, out_traps, static)
+    fix = samples(aid.window_s, rate_hz, least=3) + 2 * samples(aid.smoothing_s, rate_hz)
+    capacity = at.latency + max(at.history, fix) + at.trim_end + 8
+    return _Compiled(fp, ip, fuzzy, capacity, at.latency)
+
+
+class OnlineEstimator:
+    """The fused estimate (and optionally the gyro-only baseline) of samples fed as they arrive.
+
+    Parameters
+    ----------
+    settings : EstimatorSettings, optional
+        ``settings.online.latency_s`` is the declared latency.
+    calibration : Calibration, optional
+        Hard and soft iron and eq. 6 for the stops' magnetometer headings; its level tilt is
+        taken off the reported roll and pitch (as the batch estimator does). Without it the
+        magnetometer is not used for heading (``static.use_uncalibrated_magnetometer``).
+    rate_hz : float, optional
+        The log's nominal rate (Hz), which sets every window; taken from ``metadata`` if not
+        given.
+    metadata : LogMetadata, optional
+    initial_heading : float
+        Heading at the first sample (rad), e.g. from the reference course; default 0.
+    initial_speed : float
+        Speed at the first sample (m/s) if the log starts moving; default 0.
+    baseline : bool
+        Also return the gyro-only baseline's ``baseline_*`` columns.
+
+    Examples
+    --------
+    >>> est = OnlineEstimator(rate_hz=100.0)  # doctest: +SKIP
+    >>> rows = est.update(t, acc, gyr)  # the rows now final, maybe none  # doctest: +SKIP
+    >>> rest = est.finish()  # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        settings: EstimatorSettings | None = None,
+        calibration: Calibration | None = None,
+        rate_hz: float | None = None,
+        metadata: LogMetadata | None = None,
+        *,
+        initial_heading: float = 0.0,
+        initial_speed: float = 0.0,
+        baseline: bool = False,
+    ) -> None:
+        self.settings = settings or EstimatorSettings()
+        if rate_hz is None:
+            if metadata is None:
+                raise FuzzynavError("OnlineEstimator needs rate_hz (Hz) or metadata with one")
+            rate_hz = metadata.rate_hz
+        for name, value in (("initial_heading", initial_heading), ("initial_speed", initial_speed)):
+            if not math.isfinite(value):
+                raise FuzzynavError(f"OnlineEstimator: {name} = {value!r} must be finite")
+        self.rate_hz = float(rate_hz)
+        self.metadata = metadata
+        self.calibration = calibration
+        self._compiled = _compile(self.settings, self.rate_hz, calibration, metadata)
+        self._ring, self._f, self._s, self._hist = core.new_state(self._compiled.capacity)
+        self._f[core.INITIAL_YAW] = initial_heading
+        self._f[core.INITIAL_SPEED] = initial_speed
+        self._baseline = baseline
+        self._last_t = -math.inf
+        self._finished = False
+        self._stops: list[NDArray[np.float64]] = []
+        self._source = (metadata.source if metadata is not None else "") or "OnlineEstimator"
+
+    @property
+    def latency_s(self) -> float:
+        """The declared latency (s): a sample's row is final once the samples this long after
+        it have arrived."""
+        return self._compiled.latency / self.rate_hz
+
+    @property
+    def samples_seen(self) -> int:
+        """Samples fed so far."""
+        return int(self._s[core.N_SEEN])
+
+    @property
+    def vibration_scale(self) -> float:
+        """The factor Table 1's breakpoints are scaled by now (1: the paper's)."""
+        return float(self._f[core.SCALE])
+
+    def update(
+        self,
+        t: ArrayLike | pd.DataFrame,
+        acc: ArrayLike | None = None,
+        gyr: ArrayLike | None = None,
+        mag: ArrayLike | None = None,
+    ) -> pd.DataFrame:
+        """Feed samples; return the rows that are now final (maybe none).
+
+        Parameters
+        ----------
+        t : array_like, shape (n,), or DataFrame
+            Times (s), increasing, after every sample fed before; or a table with the canonical
+            columns ``t acc_x .. gyr_z`` (``mag_*`` optional).
+        acc, gyr : array_like, shape (n, 3)
+            Specific force (m/s²) and body rates (rad/s) in body axes (x forward, y right, z
+            down).
+        mag : array_like, shape (n, 3), optional
+            Magnetic field (µT) in body axes; NaN rows are samples without one.
+
+        Raises
+        ------
+        FuzzynavError
+            After :meth:`finish`; missing columns, shapes that disagree, values that are not
+            finite, times that do not increase, or a gap of more than ``MAX_GAP_PERIODS``
+            sample periods.
+        """
+        if self._finished:
+            raise FuzzynavError(f"{self._source}: update() after finish(); start a new estimator")
+        t, acc, gyr, mag = self._checked(t, acc, gyr, mag)
+        return self._advance(t, acc, gyr, mag, finish=False)
+
+    def finish(self) -> pd.DataFrame:
+        """End the log: return the rows of the samples still waiting for their look-ahead."""
+        if self._finished:
+            return self._frame(np.empty((0, len(core.OUT_COLUMNS))))
+        self._finished = True
+        empty = np.empty((0, 3))
+        return self._advance(np.empty(0), empty, empty, empty, finish=True)
+
+    @property
+    def stops(self) -> pd.DataFrame:
+        """The candidate stops closed so far, accepted or rejected, with the reason and the
+        eq. 13 rates (s, rad, rad/s)."""
+        rows = np.array(self._stops).reshape(-1, len(core.STOP_COLUMNS))
+        frame = pd.DataFrame(rows, columns=list(core.STOP_COLUMNS))
+        reason = frame.pop("reason").astype(int)
+        frame.insert(2, "duration", frame["t_end"] - frame["t_start"])
+        frame.insert(3, "rejected_because", [core.REASONS[k] for k in reason])
+        frame.insert(4, "used", reason == 0)
+        frame["rate_used"] = frame["rate_used"] > 0
+        return frame
+
+    def _checked(
+        self, t: ArrayLike | pd.DataFrame, acc: ArrayLike | None, gyr: ArrayLike | None, mag
+    ) -> tuple[NDArray[np.float64], ...]:
+        source = self._source
+        if isinstance(t, pd.DataFrame):
+            frame = t
+            missing = [c for c in (IMU_TIME, *ACC_COLUMNS, *GYR_COLUMNS) if c not in frame]
+            if missing:
+                raise FuzzynavError(
+                    f"{source}: the table lacks {', '.join(missing)}; it needs the canonical "
+                    f"columns {IMU_TIME}, {', '.join(ACC_COLUMNS)}, {', '.join(GYR_COLUMNS)} "
+                    f"({', '.join(MAG_COLUMNS)} optional)"
+                )
+            t = frame[IMU_TIME].to_numpy(float)
+            acc = frame[list(ACC_COLUMNS)].to_numpy(float)
+            gyr = frame[list(GYR_COLUMNS)].to_numpy(float)
+            if all(c in frame for c in MAG_COLUMNS):
+                mag = frame[list(MAG_COLUMNS)].to_numpy(float)
+        elif acc is None or gyr is None:
+            raise FuzzynavError(f"{source}: update(t, acc, gyr) needs acc and gyr, or a table")
+        t = np.ascontiguousarray(t, dtype=float).reshape(-1)
+        acc = np.ascontiguousarray(acc, dtype=float)
+        gyr = np.ascontiguousarray(gyr, dtype=float)
+        if mag is None:
+            mag = np.full((t.size, 3), np.nan)
+        mag = np.ascontiguousarray(mag, dtype=float)
+        for name, values in (("acc", acc), ("gyr", gyr), ("mag", mag)):
+            if values.shape != (t.size, 3):
+                raise FuzzynavError(
+                    f"{source}: {name} has shape {values.shape}, expected ({t.size}, 3) for "
+                    f"{t.size} times"
+                )
+        for name, values in (("t", t), ("acc", acc), ("gyr", gyr)):
+            bad = ~np.isfinite(values.reshape(t.size, -1)).all(axis=1)
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                raise FuzzynavError(
+                    f"{source}: {name} at sample {self.samples_seen + k} is not finite "
+                    f"({values[k]}); drop or fill it before feeding the estimator"
+                )
+        if t.size:
+            steps = np.diff(np.concatenate([[self._last_t], t]))
+            bad = steps <= 0
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                raise FuzzynavError(
+                    f"{source}: t = {t[k]:.6f} s at sample {self.samples_seen + k} does not "
+                    "increase on the sample before it; timestamps must be strictly increasing"
+                )
+            gap = MAX_GAP_PERIODS / self.rate_hz
+            wide = steps[1:] > gap if self._last_t == -math.inf else steps > gap
+            if wide.any():
+                k = int(np.flatnonzero(wide)[0]) + (1 if self._last_t == -math.inf else 0)
+                raise FuzzynavError(
+                    f"{source}: a gap of {steps[k]:.3f} s before t = {t[k]:.6f} s (sample "
+                    f"{self.samples_seen + k}), more than {MAX_GAP_PERIODS:g} periods at "
+                    f"{self.rate_hz:g} Hz; split the log at the gap"
+                )
+            self._last_t = float(t[-1])
+        return t, acc, gyr, mag
+
+    def _advance(
+        self, t: NDArray, acc: NDArray, gyr: NDArray, mag: NDArray, *, finish: bool
+    ) -> pd.DataFrame:
+        c = self._compiled
+        room = t.size + c.latency + 2
+        out = np.empty((room, len(core.OUT_COLUMNS)))
+        stops = np.empty((room + 1, len(core.STOP_COLUMNS)))
+        n_out, n_stops = core.advance(
+            self._ring, self._f, self._s, self._hist, c.fp, c.ip, *c.fuzzy,
+            t, acc, gyr, mag, finish, out, stops,
+        )  # fmt: skip
+        self._stops.extend(stops[:n_stops].copy())
+        return self._frame(out[:n_out])
+
+    def _frame(self, rows: NDArray[np.float64]) -> pd.DataFrame:
+        columns = core.OUT_COLUMNS if self._baseline else ONLINE_COLUMNS
+        frame = pd.DataFrame(rows[:, : len(columns)], columns=list(columns))
+        if self.calibration is not None:
+            frame["roll"] -= self.calibration.level_roll
+            frame["pitch"] -= self.calibration.level_pitch
+        for name in ("yaw", "baseline_yaw"):
+            if name in frame:
+                frame[name] = wrap_angle(frame[name].to_numpy())
+        frame["moving"] = frame["moving"].astype(np.int8)
+        frame["quality"] = frame["quality"].astype(np.int16)
+        return frame
+
+
+def estimate_online(
+    log: SensorLog,
+    settings: EstimatorSettings | None = None,
+    *,
+    calibration: Calibration | None = None,
+) -> Result:
+    """:func:`fuzzynav.estimate` with ``mode="online"``: the whole log through one
+    :class:`OnlineEstimator` (one chunk, then :meth:`~OnlineEstimator.finish`), the initial
+    heading and speed from the log's reference at its first sample."""
+    from fuzzynav.estimator.estimate import STOP_COLUMNS, Result, check_estimable, estimates_frame
+    from fuzzynav.estimator.integrity import QUALITY_BITS
+    from fuzzynav.estimator.startup import initial_speed, start_course
+
+    settings = settings or EstimatorSettings()
+    check_estimable(log, settings)
+    course = start_course(log)
+    speed, speed_note = initial_speed(log, True)
+    est = OnlineEstimator(
+        settings,
+        calibration,
+        metadata=log.metadata,
+        initial_heading=0.0 if course is None else course[0],
+        initial_speed=speed,
+        baseline=True,
+    )
+    rows = est.update(log.t, log.acc, log.gyr, log.mag)
+    frame = pd.concat([rows, est.finish()], ignore_index=True)
+    rate = log.metadata.rate_hz
+    notes = [
+        f"online: every estimate final {est.latency_s:g} s after its sample (no closure on the "
+        "next stop)",
+        "initial heading from " + ("zero (no reference course)" if course is None else course[1]),
+    ]
+    if speed_note and frame["moving"].iloc[0]:
+        notes.append(speed_note)
+    stops = est.stops
+    rejected = int((~stops["used"]).sum())
+    if rejected:
+        notes.append(
+            f"{rejected} of {len(stops)} candidate stops rejected by the physical checks "
+            "(stops.csv says why); their samples count as moving"
+        )
+    if not stops["rate_used"].any():
+        notes.append("no stop gave an eq. 13 rate: gyro drift is not compensated")
+    quality = frame["quality"].to_numpy()
+    for bit, text in QUALITY_BITS.items():
+        seconds = float((quality & bit > 0).sum() / rate)
+        if seconds:
+            notes.append(f"{text}: {seconds:.1f} s (quality bit {bit})")
+    estimates = frame[list(ONLINE_COLUMNS)]
+    baseline = estimates_frame(
+        frame["t"],
+        *(frame[name] for name in BASELINE_COLUMNS[:3]),
+        *(frame[name] for name in BASELINE_COLUMNS[3:]),
+        np.nan,
+        np.ones(len(frame)),
+    )
+    table = stops.reindex(columns=list(STOP_COLUMNS))
+    table["heading_source"] = np.where(np.isfinite(table["heading"]), "magnetometer", "gyros")
+    table["rate_model"] = "online"
+    gap = np.abs(np.remainder(frame["yaw"] - frame["baseline_yaw"] + np.pi, 2 * np.pi) - np.pi)
+    integrity = {
+        "rejected_stops": rejected,
+        "rejected_drift_rates": int((stops["used"] & ~stops["rate_used"]).sum()),
+        "flagged_s": {
+            text: float((quality & bit > 0).sum() / rate) for bit, text in QUALITY_BITS.items()
+        },
+        "heading_disagreement": {"max_heading_gap_deg": float(np.degrees(gap.max()))},
+    }
+    return Result(
+        estimates=estimates,
+        baseline=baseline,
+        stops=table,
+        diagnostic_columns={
+            "t": frame["t"].to_numpy(),
+            "rating": frame["rating"].to_numpy(),
+            "moving": frame["moving"].to_numpy(),
+        },
+        notes=tuple(notes),
+        settings=settings,
+        integrity=integrity,
+        reference=log.reference,
+        t0=float(log.t[0]),
+    )
