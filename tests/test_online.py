@@ -1,0 +1,189 @@
+"""The online estimator: the same rows whatever the chunking, final after the declared latency,
+close to the truth of a simulated drive, and one-line errors for bad input."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator import EstimatorSettings, estimate
+from fuzzynav.estimator.compiled import OnlineSettings, required_latency_s
+from fuzzynav.estimator.online import ONLINE_COLUMNS, OnlineEstimator
+from fuzzynav.sim import SimulationSettings, simulate
+
+
+@pytest.fixture(scope="module")
+def drive():
+    """The paper's drive, 355 s at 20 Hz: six stops, turns of 90° and 180°."""
+    return simulate("paper", SimulationSettings(seed=3, sensor_seed=0))
+
+
+def _run(log, cuts, **kwargs) -> pd.DataFrame:
+    """The online rows of ``log`` fed in the pieces that ``cuts`` (sample indices) separate."""
+    est = OnlineEstimator(metadata=log.metadata, baseline=True, **kwargs)
+    edges = [0, *cuts, len(log)]
+    rows = [
+        est.update(log.t[a:b], log.acc[a:b], log.gyr[a:b], log.mag[a:b])
+        for a, b in itertools.pairwise(edges)
+    ]
+    return pd.concat([*rows, est.finish()], ignore_index=True)
+
+
+@pytest.fixture(scope="module")
+def whole(drive) -> pd.DataFrame:
+    return _run(drive.log, [])
+
+
+def _same(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    assert list(a.columns) == list(b.columns)
+    assert len(a) == len(b)
+    np.testing.assert_allclose(a.to_numpy(float), b.to_numpy(float), rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("size", [1, 7, 100, 10_000])
+def test_chunked_equals_whole(drive, whole, size):
+    log = drive.log
+    if size == 1:  # every sample on its own, over the first two stops and the drive between
+        log = log.between(log.t[0], log.t[0] + 120.0)
+        expected = _run(log, [])
+    else:
+        expected = whole
+    _same(_run(log, list(range(size, len(log), size))), expected)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.lists(st.integers(min_value=1, max_value=7095), max_size=12, unique=True))
+def test_random_splits_equal_whole(drive, whole, cuts):
+    _same(_run(drive.log, sorted(cuts)), whole)
+
+
+def test_rows_are_final_after_the_latency(drive, whole):
+    """After feeding m samples, the rows returned are those of samples 0..m-1-L, and they are
+    the whole run's: no row depends on samples more than L after it."""
+    log = drive.log
+    est = OnlineEstimator(metadata=log.metadata, baseline=True)
+    latency = round(est.latency_s * log.metadata.rate_hz)
+    assert est.latency_s == pytest.approx(8.0, abs=0.06)
+    got = 0
+    for m in (1, latency, latency + 1, 1000, 3333, 5000, len(log)):
+        rows = est.update(log.t[got:m], log.acc[got:m], log.gyr[got:m], log.mag[got:m])
+        done = max(m - latency, 0)
+        assert est.samples_seen == m
+        assert len(rows) == done - max(got - latency, 0)
+        _same(
+            rows.reset_index(drop=True),
+            whole.iloc[max(got - latency, 0) : done].reset_index(drop=True),
+        )
+        got = m
+
+
+def test_online_close_to_truth(drive, whole):
+    """Against the simulated truth: every stop found, none false, the fused heading and speed
+    far better than the gyro-only baseline (mt9 grade, no calibration: heading from the gyros)."""
+    truth = drive.truth
+    stopped = truth["moving"].to_numpy() == 0
+    agree = np.mean((whole["moving"].to_numpy() == 0) == stopped)
+    assert agree > 0.98
+    heading = np.degrees(np.angle(np.exp(1j * (whole["yaw"] - truth["yaw"]))))
+    baseline = np.degrees(np.angle(np.exp(1j * (whole["baseline_yaw"] - truth["yaw"]))))
+    # the initial heading is 0 here, the truth's is not: compare the change since the start
+    drift = heading - heading[0]
+    assert np.sqrt(np.mean(drift**2)) < 3.0
+    assert np.sqrt(np.mean((baseline - baseline[0]) ** 2)) > 10.0
+    speed = whole["speed"] - truth["speed"]
+    assert np.sqrt(np.mean(speed**2)) < 1.5
+    assert np.abs(np.degrees(whole["pitch"] - truth["pitch"])).max() < 3.0
+
+
+def test_stops_table(drive):
+    est = OnlineEstimator(metadata=drive.log.metadata)
+    est.update(drive.log.t, drive.log.acc, drive.log.gyr)
+    est.finish()
+    stops = est.stops
+    assert list(stops.columns[:5]) == ["t_start", "t_end", "duration", "rejected_because", "used"]
+    used = stops[stops["used"]]
+    assert len(used) == 6  # the paper drive's six stops
+    assert (used["duration"] > 5.0).all()
+    assert used["rate_used"].all()
+
+
+def test_estimate_online_mode(drive):
+    result = estimate(drive.log, mode="online")
+    assert list(result.estimates.columns) == list(ONLINE_COLUMNS)
+    assert len(result.estimates) == len(drive.log) == len(result.baseline)
+    assert any("online" in note for note in result.notes)
+    with pytest.raises(FuzzynavError, match="mode = 'later'"):
+        estimate(drive.log, mode="later")
+
+
+def test_frame_input_matches_arrays(drive, whole):
+    log = drive.log
+    est = OnlineEstimator(metadata=log.metadata, baseline=True)
+    rows = pd.concat([est.update(log.imu), est.finish()], ignore_index=True)
+    _same(rows, whole)
+
+
+@pytest.mark.parametrize(
+    ("feed", "message"),
+    [
+        (lambda e, t, a, g: e.update(t[::-1], a, g), "does not increase"),
+        (lambda e, t, a, g: e.update(np.r_[t[:5], t[4:9]], a[:10], g[:10]), "does not increase"),
+        (lambda e, t, a, g: e.update(t[:10], a[:9], g[:10]), r"acc has shape \(9, 3\)"),
+        (lambda e, t, a, g: e.update(t[:10], a[:10], None), "needs acc and gyr"),
+        (
+            lambda e, t, a, g: e.update(
+                t[:10], np.where(np.arange(10)[:, None] == 4, np.nan, a[:10]), g[:10]
+            ),
+            "acc at sample 4 is not finite",
+        ),
+        (lambda e, t, a, g: e.update(np.r_[t[:5], t[5:10] + 3.0], a[:10], g[:10]), "a gap of"),
+        (lambda e, t, a, g: e.update(pd.DataFrame({"t": t[:3]})), "lacks acc_x"),
+    ],
+)
+def test_bad_input_is_one_line(drive, feed, message):
+    log = drive.log
+    est = OnlineEstimator(metadata=log.metadata)
+    with pytest.raises(FuzzynavError, match=message) as error:
+        feed(est, log.t, log.acc, log.gyr)
+    assert "\n" not in str(error.value)
+
+
+def test_samples_must_follow_the_last_call(drive):
+    log = drive.log
+    est = OnlineEstimator(metadata=log.metadata)
+    est.update(log.t[:10], log.acc[:10], log.gyr[:10])
+    with pytest.raises(FuzzynavError, match="sample 10 does not increase"):
+        est.update(log.t[5:10], log.acc[5:10], log.gyr[5:10])
+
+
+def test_update_after_finish(drive):
+    est = OnlineEstimator(metadata=drive.log.metadata)
+    est.finish()
+    assert len(est.finish()) == 0
+    with pytest.raises(FuzzynavError, match="after finish"):
+        est.update(drive.log.t[:3], drive.log.acc[:3], drive.log.gyr[:3])
+
+
+def test_latency_must_hold_the_rules():
+    needed = required_latency_s(EstimatorSettings())
+    assert needed == pytest.approx(7.5)
+    short = EstimatorSettings(online=OnlineSettings(latency_s=5.0))
+    with pytest.raises(FuzzynavError, match=r"latency_s = 5: must be at least 7.5 s"):
+        OnlineEstimator(short, rate_hz=20.0)
+    with pytest.raises(FuzzynavError, match="rate_hz"):
+        OnlineEstimator(rate_hz=math.nan)
+    with pytest.raises(FuzzynavError, match="needs rate_hz"):
+        OnlineEstimator()
+
+
+def test_at_rate_windows():
+    at = EstimatorSettings().at_rate(100.0)
+    assert (at.latency, at.jerk_lag, at.window, at.forward_lag) == (800, 10, 100, 50)
+    assert at.latency_s == pytest.approx(8.0)
