@@ -7,6 +7,7 @@ Only the standard library is imported at start-up; each command imports what it 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -297,6 +298,14 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--calibration", type=Path, help="calibration TOML from 'fuzzynav calibrate'")
     run.add_argument("--config", type=Path, help="settings TOML (see 'fuzzynav settings --dump')")
     run.add_argument("--out", type=Path, required=True, help="output directory")
+    run.add_argument(
+        "--mode",
+        choices=("smoothed", "online"),
+        default="smoothed",
+        help="smoothed (default, the most accurate for a log on disk: closes each stretch on the "
+        "next stop) or online (causal: every estimate final 8 s after its sample, as 'fuzzynav "
+        "follow' gives it)",
+    )
     _add_overwrite_option(run)
     add_full_rate_option(run)
     run.set_defaults(handler=_cmd_run)
@@ -346,6 +355,25 @@ def _build_parser() -> argparse.ArgumentParser:
     st.add_argument("--dump", action="store_true", help="print the defaults (the only action)")
     st.add_argument("--paper", action="store_true", help="the paper's method exactly")
     st.set_defaults(handler=_cmd_settings)
+
+    fol = commands.add_parser(
+        "follow",
+        help="estimate a log as it is recorded: print each estimate row once it is final",
+        description="Read a canonical IMU CSV (t,acc_x..gyr_z[,mag_x..mag_z], SI units) that may "
+        "still be growing, or standard input ('-'), and print the online estimate's rows as CSV "
+        "the moment each becomes final (the declared latency after its sample, 8 s by default).",
+    )
+    fol.add_argument("log", help="the IMU CSV to follow, or - for standard input")
+    fol.add_argument("--rate", type=float, help="IMU rate in Hz (default: measured from the rows)")
+    fol.add_argument("--calibration", type=Path, help="calibration TOML from 'fuzzynav calibrate'")
+    fol.add_argument("--config", type=Path, help="settings TOML (see 'fuzzynav settings --dump')")
+    fol.add_argument(
+        "--idle",
+        type=float,
+        default=5.0,
+        help="a file that has not grown for this long (s) has ended (default 5)",
+    )
+    fol.set_defaults(handler=_cmd_follow)
 
     demo = commands.add_parser(
         "demo",
@@ -629,6 +657,37 @@ def _metrics_table(evaluation) -> list[str]:
     return lines
 
 
+def _cmd_follow(args: argparse.Namespace, console: Console) -> int:
+    from fuzzynav.errors import FuzzynavError
+    from fuzzynav.estimator import Calibration
+    from fuzzynav.follow import FollowSettings, follow
+
+    if args.rate is not None and not (args.rate > 0 and math.isfinite(args.rate)):
+        raise FuzzynavError(f"--rate {args.rate:g}: must be a positive number of Hz")
+    if not args.idle > 0:
+        raise FuzzynavError(f"--idle {args.idle:g}: must be above 0 s")
+    settings = _settings(args.config)
+    calibration = Calibration.load(args.calibration) if args.calibration else None
+    source = sys.stdin if args.log == "-" else Path(args.log)
+    if isinstance(source, Path) and not source.is_file():
+        raise FuzzynavError(f"{source}: no such file")
+
+    def write(text: str) -> None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+
+    console.progress(f"following {args.log}")
+    rows = follow(
+        source,
+        write,
+        settings=settings,
+        calibration=calibration,
+        follow_settings=FollowSettings(rate_hz=args.rate, idle_s=args.idle),
+    )
+    console.progress(f"{rows:,} rows written")
+    return 0
+
+
 def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import Calibration, estimate
     from fuzzynav.evaluation import evaluate
@@ -650,7 +709,7 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     console.progress(
         f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
     )
-    result = estimate(log, settings, calibration=calibration)
+    result = estimate(log, settings, calibration=calibration, mode=args.mode)
     for note in result.notes:
         console.result(f"note: {note}")
     rejected = int((result.stops["rejected_because"] != "").sum())

@@ -433,6 +433,30 @@ class OnlineEstimator:
         return frame
 
 
+#: What two ``quality`` bits mean online, where no stop is known ahead.
+ONLINE_QUALITY = {
+    256: "speed unaided: more than integrity.max_unaided_s since the last rest (eq. 7's error "
+    "grows without bound until the next)",
+    512: "speed corrected by the speed fixes of turns (f_y = V ω_z) since the last rest",
+}
+
+
+def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0) -> float:
+    """The yaw gyro's mean rate (rad/s) while the reference says the vehicle has not yet moved
+    (before its first fix at 0.5 m/s or more, less ``margin_s``), to carry the first course back
+    to the log's start; 0 without such a stretch of 2 s or more."""
+    ref = log.reference
+    if ref is None or "speed" not in ref:
+        return 0.0
+    moving = ref["t"][ref["speed"] >= 0.5]
+    if moving.empty:
+        return 0.0
+    still = log.t < float(moving.iloc[0]) - margin_s
+    if log.t[still].size < 2 or log.t[still][-1] - log.t[0] < 2.0:
+        return 0.0
+    return float(log.gyr[still, 2].mean())
+
+
 def estimate_online(
     log: SensorLog,
     settings: EstimatorSettings | None = None,
@@ -448,7 +472,7 @@ def estimate_online(
 
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)
-    course = start_course(log)
+    course = start_course(log, _initial_rest_bias(log))
     speed, speed_note = initial_speed(log, True)
     est = OnlineEstimator(
         settings,
@@ -478,7 +502,7 @@ def estimate_online(
     if not stops["rate_used"].any():
         notes.append("no stop gave an eq. 13 rate: gyro drift is not compensated")
     quality = frame["quality"].to_numpy()
-    for bit, text in QUALITY_BITS.items():
+    for bit, text in {**QUALITY_BITS, **ONLINE_QUALITY}.items():
         seconds = float((quality & bit > 0).sum() / rate)
         if seconds:
             notes.append(f"{text}: {seconds:.1f} s (quality bit {bit})")
