@@ -36,11 +36,17 @@ def _aggregate(y: float, alpha: np.ndarray, traps: np.ndarray) -> float:
 
 @numba.njit(cache=True, inline="always")
 def _centroid(
-    alpha: np.ndarray, traps: np.ndarray, static: np.ndarray, lo: float, hi: float
+    alpha: np.ndarray,
+    traps: np.ndarray,
+    static: np.ndarray,
+    lo: float,
+    hi: float,
+    points: np.ndarray,
 ) -> float:
+    """The centroid of the aggregated output; ``points`` is room for the breakpoints
+    (``static.size + 2 m²`` of them)."""
     m = traps.shape[0]
     s = static.shape[0]
-    points = np.empty(s + 2 * m * m)
     points[:s] = static
     count = s
     for k in range(m):
@@ -94,9 +100,11 @@ def rate_one(
     hi: float,
     rules: np.ndarray,
     sets: np.ndarray,
+    points: np.ndarray,
 ) -> float:
     """Rate one input row ``x`` (p,): the rating, with each rule's strength written to ``rules``
-    (r,) and each output set's to ``sets`` (m,); NaN throughout for a NaN input."""
+    (r,) and each output set's to ``sets`` (m,), ``points`` the centroid's room
+    (:func:`centroid_room`); NaN throughout for a NaN input."""
     p = x.shape[0]
     for q in range(p):
         if np.isnan(x[q]):
@@ -114,7 +122,13 @@ def rate_one(
         rules[rule] = strength
         k = rule_output[rule]
         sets[k] = max(sets[k], strength)
-    return _centroid(sets, output_traps, static, lo, hi)
+    return _centroid(sets, output_traps, static, lo, hi, points)
+
+
+@numba.njit(cache=True, inline="always")
+def centroid_room(static: np.ndarray, output_traps: np.ndarray) -> int:
+    """How many breakpoints :func:`_centroid` may need."""
+    return static.shape[0] + 2 * output_traps.shape[0] ** 2
 
 
 @numba.njit(cache=True, parallel=True)
@@ -151,7 +165,9 @@ def infer(
     rating = np.empty(n)
     rules = np.empty((n, r))
     sets = np.empty((n, m))
+    room = centroid_room(static, output_traps)
     for i in numba.prange(n):
+        points = np.empty(room)
         rating[i] = rate_one(
             inputs[i],
             input_traps,
@@ -163,6 +179,7 @@ def infer(
             hi,
             rules[i],
             sets[i],
+            points,
         )
     return rating, rules, sets
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from fuzzynav.estimator._kernels import _full_rates, rate_one
+from fuzzynav.estimator._kernels import centroid_room, rate_one
 
 
 def _layout(*names: str) -> tuple[int, ...]:
@@ -173,15 +173,16 @@ def _slide(f, at, value, old, has_old):
 
 
 @numba.njit(cache=True)
-def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, i):
+def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i):
     """The stages that need samples up to i alone: features, scatter, scale, rating, Table 2."""
     cap = ring.shape[0]
-    row = i % cap
+    mask = cap - 1
+    row = i & mask
     t = ring[row, T]
     rel = t - f[T0]  # times from the first sample keep the running sums small
     lag, window, fwd = ip[P_LAG], ip[P_WINDOW], ip[P_FWD_LAG]
     # lag means of the force and of t
-    old = (i - lag) % cap
+    old = (i - lag) & mask
     for c in range(3):
         _slide(f, S_LAG_F + c, ring[row, ACC + c], ring[old, ACC + c], i >= lag)
     _slide(f, S_LAG_T, rel, ring[old, T] - f[T0], i >= lag)
@@ -192,7 +193,7 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
     # jerk (eq. 10-12 over the time scale), and its term of the accumulated jerk
     first = 2 * lag - 1 if lag > 1 else 1
     valid = i >= first
-    back = (i - lag) % cap
+    back = (i - lag) & mask
     for c in range(3):
         if not valid:
             ring[row, JERK + c] = np.nan
@@ -202,15 +203,15 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
             ring[row, JERK + c] = (ring[row, MEAN_F + c] - ring[back, MEAN_F + c]) / (
                 ring[row, MEAN_T] - ring[back, MEAN_T]
             )
-        dt = t - ring[(i - 1) % cap, T] if i > 0 else 0.0
+        dt = t - ring[(i - 1) & mask, T] if i > 0 else 0.0
         ring[row, AJ_TERM + c] = abs(ring[row, JERK + c]) * dt if valid else 0.0
-    old = (i - window) % cap
+    old = (i - window) & mask
     count = min(i + 1 - first, window) if valid else 0
     for c in range(3):
         _slide(f, S_AJ + c, ring[row, AJ_TERM + c], ring[old, AJ_TERM + c], i >= window)
         ring[row, AJ + c] = f[S_AJ + c] * window / count if count > 0 else np.nan
     # rule 4's forward jerk
-    old = (i - fwd) % cap
+    old = (i - fwd) & mask
     _slide(f, S_FWD_F, ring[row, ACC], ring[old, ACC], i >= fwd)
     _slide(f, S_FWD_T, rel, ring[old, T] - f[T0], i >= fwd)
     n = min(i + 1, fwd)
@@ -218,20 +219,20 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
     ring[row, FWD_T] = f[S_FWD_T] / n
     ring[row, FWD_JERK] = 0.0
     if i >= 2 * fwd - 1:
-        back = (i - fwd) % cap
+        back = (i - fwd) & mask
         ring[row, FWD_JERK] = (ring[row, FWD_MEAN] - ring[back, FWD_MEAN]) / (
             ring[row, FWD_T] - ring[back, FWD_T]
         )
     # the 1-s scatter of the averaged gyro and force
     smooth, sw = ip[P_SMOOTH], ip[P_SCATTER_WINDOW]
-    old = (i - smooth) % cap
+    old = (i - smooth) & mask
     n = min(i + 1, smooth)
     for c in range(3):
         _slide(f, S_SMOOTH_G + c, ring[row, GYR + c], ring[old, GYR + c], i >= smooth)
         _slide(f, S_SMOOTH_F + c, ring[row, ACC + c], ring[old, ACC + c], i >= smooth)
         ring[row, SMOOTH_G + c] = f[S_SMOOTH_G + c] / n
         ring[row, SMOOTH_F + c] = f[S_SMOOTH_F + c] / n
-    old = (i - sw) % cap
+    old = (i - sw) & mask
     n = min(i + 1, sw)
     var_g = var_f = 0.0
     for c in range(3):
@@ -257,14 +258,12 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
         level = _median(hist[0])
         f[SCALE] = min(max(level / fp[P_HIGH_ONSET], fp[P_MIN_SCALE]), fp[P_MAX_SCALE])
     # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
-    x = np.empty(3)
+    x, rules, sets, points = work
     for c in range(3):
         x[c] = ring[row, AJ + c] / f[SCALE]
-    rules = np.empty(rule_terms.shape[0])
-    sets = np.empty(out_traps.shape[0])
     ring[row, RATING] = rate_one(
         x, traps, rule_terms, rule_output, out_traps, static, fp[P_OUT_LO], fp[P_OUT_HI], rules,
-        sets,
+        sets, points,
     )  # fmt: skip
     _table2(ring, f, s, fp, ip, i)
 
@@ -275,7 +274,8 @@ def _table2(ring, f, s, fp, ip, i):
     its rules take: an unconfirmed rule-4 start undone, a confirmed start backdated over the
     jerk that led to it, a stop's onset settled once its force at rest is known."""
     cap = ring.shape[0]
-    row = i % cap
+    mask = cap - 1
+    row = i & mask
     r, t = ring[row, RATING], ring[row, T]
     low = r <= fp[P_STOP_LEVEL]
     if not low:
@@ -301,14 +301,14 @@ def _table2(ring, f, s, fp, ip, i):
     elif low:
         stop = True
         if fired >= 0:
-            elapsed = t - ring[fired % cap, T]
+            elapsed = t - ring[fired & mask, T]
             confirmed = s[CONFIRMED] == 1
             settled = confirmed and elapsed >= fp[P_HOLD] and t - f[LOW_SINCE] >= fp[P_PERSIST]
             stop = settled or (not confirmed and elapsed >= fp[P_CONFIRM])
             if stop and not confirmed:  # a jolt, not a start: stopped all along
                 for k in range(max(fired, s[N_FINAL]), i):
-                    ring[k % cap, STATE] = 0
-                    ring[k % cap, RULE] = 2
+                    ring[k & mask, STATE] = 0
+                    ring[k & mask, RULE] = 2
             if stop:
                 s[FIRED] = -1
         if stop:
@@ -325,8 +325,8 @@ def _table2(ring, f, s, fp, ip, i):
     if s[DECIDED] < 0 and state >= 0:  # samples before the first decision take it
         s[DECIDED] = i
         for k in range(max(0, s[N_FINAL], i - cap + 1), i):
-            ring[k % cap, STATE] = state
-    previous = ring[(i - 1) % cap, STATE] if i > 0 else -1.0
+            ring[k & mask, STATE] = state
+    previous = ring[(i - 1) & mask, STATE] if i > 0 else -1.0
     if state == 0 and was != 0:
         if previous != 0:
             s[PROV_STOP_START] = i
@@ -348,15 +348,16 @@ def _backdate(ring, s, fp, ip, onset):
     if not ip[P_BACKDATE]:
         return
     cap = ring.shape[0]
+    mask = cap - 1
     first = max(s[PROV_STOP_START] + 1, onset - ip[P_MAX_BACKDATE], s[N_FINAL])
     j = first
     for k in range(onset - 1, first - 1, -1):
-        if abs(ring[k % cap, FWD_JERK]) <= fp[P_ONSET_JERK]:
+        if abs(ring[k & mask, FWD_JERK]) <= fp[P_ONSET_JERK]:
             j = k + 1
             break
     if j < onset:
         for k in range(max(first, j - ip[P_FWD_LAG]), onset):
-            ring[k % cap, STATE] = 1
+            ring[k & mask, STATE] = 1
 
 
 @numba.njit(cache=True)
@@ -365,18 +366,19 @@ def _settle(ring, s, fp, ip, onset):
     the window that begins ``max_settle_s`` after the onset (the batch's ``motion
     ._settle_stop_onsets``, which takes the median of the whole stop)."""
     cap = ring.shape[0]
+    mask = cap - 1
     window, longest = ip[P_SETTLE_WINDOW], ip[P_MAX_SETTLE]
     rest = 0.0
     for k in range(onset + longest, onset + longest + window):
-        rest += ring[k % cap, ACC]
+        rest += ring[k & mask, ACC]
     rest /= window
     for j in range(onset, onset + longest + 1):
         mean = 0.0
         for k in range(j, j + window):
-            mean += ring[k % cap, ACC]
+            mean += ring[k & mask, ACC]
         if abs(mean / window - rest) <= fp[P_SETTLE_TOL]:
             for k in range(max(onset, s[N_FINAL]), j):
-                ring[k % cap, STATE] = 1
+                ring[k & mask, STATE] = 1
             return
 
 
@@ -394,9 +396,10 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
     """The physical checks on the candidate that begins at k, over its samples up to ``last``
     (the latest arrived): the reason code (0 accepted). Sets the stop's tilt and gravity."""
     cap = ring.shape[0]
+    mask = cap - 1
     end = last
     for j in range(k + 1, last + 1):
-        if ring[j % cap, STATE] != 0:
+        if ring[j & mask, STATE] != 0:
             end = j - 1
             break
     n = end - k + 1
@@ -404,8 +407,8 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
     mean_g = np.zeros(3)
     for j in range(k, end + 1):
         for c in range(3):
-            mean_f[c] += ring[j % cap, ACC + c] / n
-            mean_g[c] += ring[j % cap, GYR + c] / n
+            mean_f[c] += ring[j & mask, ACC + c] / n
+            mean_g[c] += ring[j & mask, GYR + c] / n
     roll, pitch, g = _tilt(mean_f[0], mean_f[1], mean_f[2], fp[P_GRAVITY])
     f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY] = roll, pitch, g
     if n < ip[P_MIN_STOP] and end < last:
@@ -418,8 +421,8 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
     scatter_g = np.empty(n - skip)
     scatter_f = np.empty(n - skip)
     for j in range(k + skip, end + 1):
-        scatter_g[j - k - skip] = ring[j % cap, SCATTER_G]
-        scatter_f[j - k - skip] = ring[j % cap, SCATTER_F]
+        scatter_g[j - k - skip] = ring[j & mask, SCATTER_G]
+        scatter_f[j - k - skip] = ring[j & mask, SCATTER_F]
     sg = max(np.median(scatter_g), 1e-9)
     sf = max(np.median(scatter_f), 1e-9)
     if s[HAS_REF_G]:
@@ -444,7 +447,7 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
         if np.sqrt(sg / ref_g * sf / ref_f) > limit:
             return 5
     if k > 0:
-        since = ring[k % cap, T] - (f[LAST_REST_T] if np.isfinite(f[LAST_REST_T]) else f[T0])
+        since = ring[k & mask, T] - (f[LAST_REST_T] if np.isfinite(f[LAST_REST_T]) else f[T0])
         sigma_rate = fp[P_ARRIVAL_RATE] * since
         sigma = np.hypot(fp[P_ARRIVAL_ACCEL] * since, 0.5 * g * sigma_rate * since)
         if f[SPEED] > fp[P_MAX_ARRIVAL] + fp[P_ARRIVAL_SIGMAS] * sigma:
@@ -470,10 +473,11 @@ def _stop_heading(ring, f, fp, ip, k, end, roll, pitch):
     if not ip[P_USE_MAG]:
         return
     cap = ring.shape[0]
+    mask = cap - 1
     n = end - k + 1
     field = np.zeros((n, 3))
     for j in range(k, end + 1):
-        raw = ring[j % cap, MAG : MAG + 3] - fp[P_HARD_IRON : P_HARD_IRON + 3]
+        raw = ring[j & mask, MAG : MAG + 3] - fp[P_HARD_IRON : P_HARD_IRON + 3]
         for r in range(3):
             a = P_SOFT_IRON + 3 * r
             field[j - k, r] = fp[a] * raw[0] + fp[a + 1] * raw[1] + fp[a + 2] * raw[2]
@@ -504,11 +508,27 @@ def _stop_heading(ring, f, fp, ip, k, end, roll, pitch):
 
 
 @numba.njit(cache=True, inline="always")
-def _heun(att, g0, g1, rate, dt):
-    """One Heun step of the full eq. 1-3 less the drift ``rate`` (as ``integrate_full``)."""
-    r0 = _full_rates(att, g0) - rate
-    r1 = _full_rates(att + dt * r0, g1) - rate
-    return att + 0.5 * dt * (r0 + r1)
+def _rates(phi, theta, wx, wy, wz):
+    """The full eq. 1-3: Euler rates (rad/s) of body rates at roll φ and pitch θ (as
+    ``_kernels._full_rates``, on scalars)."""
+    sf, cf = np.sin(phi), np.cos(phi)
+    tt, ct = np.tan(theta), np.cos(theta)
+    return wx + sf * tt * wy + cf * tt * wz, cf * wy - sf * wz, (sf * wy + cf * wz) / ct
+
+
+@numba.njit(cache=True, inline="always")
+def _heun(f, at, ring, before, now, e0, e1, e2, dt):
+    """One Heun step of the full eq. 1-3 less the drift rates (e0, e1, e2) from the attitude
+    in f[at : at + 3], between ring rows ``before`` and ``now`` (as ``integrate_full``);
+    returns the new attitude without storing it."""
+    a0, a1, a2 = f[at], f[at + 1], f[at + 2]
+    r0, r1, r2 = _rates(a0, a1, ring[before, GYR], ring[before, GYR + 1], ring[before, GYR + 2])
+    r0, r1, r2 = r0 - e0, r1 - e1, r2 - e2
+    q0, q1, q2 = _rates(
+        a0 + dt * r0, a1 + dt * r1, ring[now, GYR], ring[now, GYR + 1], ring[now, GYR + 2]
+    )
+    q0, q1, q2 = q0 - e0, q1 - e1, q2 - e2
+    return a0 + 0.5 * dt * (r0 + q0), a1 + 0.5 * dt * (r1 + q1), a2 + 0.5 * dt * (r2 + q2)
 
 
 @numba.njit(cache=True)
@@ -517,25 +537,31 @@ def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
     Euler rates over the stop less its last ``trim_end`` samples, their σ from the 1-s blocks)
     screened, pooled across stops and put in force."""
     cap = ring.shape[0]
+    mask = cap - 1
     verdict = s[VERDICT]
     row = stops[n_stops]
     row[:] = np.nan
     row[0] = f[CAND_T]
-    row[1] = ring[(k - 1) % cap, T]
+    row[1] = ring[(k - 1) & mask, T]
     row[2] = verdict
     row[11] = 0.0
     if verdict == 0:
         row[3], row[4], row[5] = f[STOP_TILT], f[STOP_TILT + 1], f[STOP_HEADING]
         count = s[STOP_COUNT]
         used = count - ip[P_TRIM_END]
-        att = np.array([f[STOP_TILT], f[STOP_TILT + 1], f[ATT + 2]])
         rates = np.zeros(3)
         if used > 0:
             for c in range(3):
                 rates[c] = f[STOP_SUM + c]
                 f[REF_G + c] = f[STOP_GYRO + c] / count
             for j in range(k - ip[P_TRIM_END], k):
-                rates -= _full_rates(att, ring[j % cap, GYR : GYR + 3])
+                g = j & mask
+                r0, r1, r2 = _rates(
+                    f[STOP_TILT], f[STOP_TILT + 1], ring[g, GYR], ring[g, GYR + 1], ring[g, GYR + 2]
+                )
+                rates[0] -= r0
+                rates[1] -= r1
+                rates[2] -= r2
             rates /= used
             s[HAS_REF_G] = 1
         f[LAST_REST_T] = row[1]
@@ -597,7 +623,8 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     """Make sample k final, with the samples up to ``last`` known: its candidate judged (when it
     opens one), its attitude, speed, track, quality and baseline advanced and written."""
     cap = ring.shape[0]
-    row = k % cap
+    mask = cap - 1
+    row = k & mask
     t = ring[row, T]
     candidate = ring[row, STATE] == 0
     if not candidate and s[VERDICT] >= 0:
@@ -612,21 +639,19 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
             f[STOP_SUM + c] = f[STOP_GYRO + c] = f[BLOCK_SUM + c] = 0.0
             f[BLOCK_M + c] = f[BLOCK_M2 + c] = 0.0
     at_rest = candidate and s[VERDICT] == 0
-    gyro = ring[row, GYR : GYR + 3]
     quality = 0
+    before = (k - 1) & mask
     if k == 0:
         _start(ring, f, fp, ip, at_rest, last)
     else:
-        dt = t - ring[(k - 1) % cap, T]
-        before = ring[(k - 1) % cap, GYR : GYR + 3]
-        base = _heun(f[BASE : BASE + 3], before, gyro, np.zeros(3), dt)
-        f[BASE : BASE + 3] = base
-        accel = ring[row, ACC] - f[B_GRAVITY] * np.sin(base[1])
+        dt = t - ring[before, T]
+        f[BASE], f[BASE + 1], f[BASE + 2] = _heun(f, BASE, ring, before, row, 0.0, 0.0, 0.0, dt)
+        accel = ring[row, ACC] - f[B_GRAVITY] * np.sin(f[BASE + 1])
         speed = f[B_SPEED] + 0.5 * (f[B_ACCEL_PREV] + accel) * dt
         f[B_SPEED] = max(speed, 0.0) if ip[P_NON_NEGATIVE] else speed
         f[B_ACCEL_PREV] = accel
-        ground = f[B_SPEED] * np.cos(base[1])
-        north, east = ground * np.cos(base[2]), ground * np.sin(base[2])
+        ground = f[B_SPEED] * np.cos(f[BASE + 1])
+        north, east = ground * np.cos(f[BASE + 2]), ground * np.sin(f[BASE + 2])
         f[B_NORTH] += 0.5 * (f[B_GN_PREV] + north) * dt
         f[B_EAST] += 0.5 * (f[B_GE_PREV] + east) * dt
         f[B_GN_PREV], f[B_GE_PREV] = north, east
@@ -639,13 +664,13 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
                     f[ANCHOR_T] = t
             f[SPEED] = 0.0
         else:
-            att = f[ATT : ATT + 3].copy()
-            new = _heun(att, before, gyro, f[RATE_APPLIED : RATE_APPLIED + 3], dt)
-            if ip[P_INTEGRITY] and max(abs(new[0]), abs(new[1])) > fp[P_MAX_TILT]:
-                new[0], new[1] = att[0], att[1]  # a land vehicle's tilt is bounded: hold it
+            e = RATE_APPLIED
+            roll, pitch, yaw = _heun(f, ATT, ring, before, row, f[e], f[e + 1], f[e + 2], dt)
+            if ip[P_INTEGRITY] and max(abs(roll), abs(pitch)) > fp[P_MAX_TILT]:
+                roll, pitch = f[ATT], f[ATT + 1]  # a land vehicle's tilt is bounded: hold it
                 quality |= TILT_HELD
-            f[ATT : ATT + 3] = new
-            accel = ring[row, ACC] - f[GRAVITY] * np.sin(new[1]) - _correction(f, t)
+            f[ATT], f[ATT + 1], f[ATT + 2] = roll, pitch, yaw
+            accel = ring[row, ACC] - f[GRAVITY] * np.sin(pitch) - _correction(f, t)
             speed = f[SPEED] + 0.5 * (f[ACCEL_PREV] + accel) * dt
             if ip[P_NON_NEGATIVE] and speed <= 0.0:
                 speed = 0.0
@@ -668,17 +693,17 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         quality |= TURN_SPEED
     if at_rest:
         s[FIXED] = 0
-    att = f[ATT : ATT + 3]
-    f[ACCEL_PREV] = ring[row, ACC] - f[GRAVITY] * np.sin(att[1]) - _correction(f, t)
+    roll, pitch, yaw = f[ATT], f[ATT + 1], f[ATT + 2]
+    f[ACCEL_PREV] = ring[row, ACC] - f[GRAVITY] * np.sin(pitch) - _correction(f, t)
     if k > 0:
-        ground = f[SPEED] * np.cos(att[1])
-        north, east = ground * np.cos(att[2]), ground * np.sin(att[2])
-        dt = t - ring[(k - 1) % cap, T]
+        ground = f[SPEED] * np.cos(pitch)
+        north, east = ground * np.cos(yaw), ground * np.sin(yaw)
+        dt = t - ring[before, T]
         f[NORTH] += 0.5 * (f[GN_PREV] + north) * dt
         f[EAST] += 0.5 * (f[GE_PREV] + east) * dt
         f[GN_PREV], f[GE_PREV] = north, east
     if at_rest:
-        _accumulate_stop(f, s, ip, gyro)
+        _accumulate_stop(f, s, ip, ring, row)
     elif ip[P_INTEGRITY]:
         if s[RATED_STOPS] == 0:
             quality |= NO_DRIFT_RATE
@@ -686,7 +711,7 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         if t - rest > fp[P_MAX_UNAIDED]:
             quality |= SPEED_UNAIDED
     o = out[n_out]
-    o[0], o[1], o[2], o[3] = t, att[0], att[1], att[2]
+    o[0], o[1], o[2], o[3] = t, roll, pitch, yaw
     o[4], o[5], o[6] = f[SPEED], f[NORTH], f[EAST]
     o[7] = ring[row, RATING]
     o[8] = 0.0 if at_rest else 1.0
@@ -743,13 +768,14 @@ def _turn_fix(ring, f, fp, ip, k, last):
     of it moving, the least-squares V of f_y + g Δφ = V ω_z + L ω̇_z + c on the smoothed yaw rate
     and lateral force; NaN where the yaw rate does not vary enough or the fit is too loose."""
     cap = ring.shape[0]
+    mask = cap - 1
     length, sm = ip[P_FIX_LENGTH], ip[P_FIX_SMOOTH]
     first = k - length // 2
     end = first + length - 1
     if first < 1 or end + 1 > last or first - 1 - sm < last - cap + 1:
         return np.nan, np.nan
     for j in range(first, end + 1):
-        if (j <= k and ring[j % cap, AT_REST] != 0.0) or (j > k and ring[j % cap, STATE] == 0):
+        if (j <= k and ring[j & mask, AT_REST] != 0.0) or (j > k and ring[j & mask, STATE] == 0):
             return np.nan, np.nan
     n = length + 2
     w = np.empty(n)
@@ -759,8 +785,8 @@ def _turn_fix(ring, f, fp, ip, k, last):
         lo, hi = max(j - sm // 2, 0), min(j - sm // 2 + sm, last + 1)
         sw = sl = 0.0
         for q in range(lo, hi):
-            sw += ring[q % cap, GYR + 2]
-            sl += ring[q % cap, ACC + 1]
+            sw += ring[q & mask, GYR + 2]
+            sl += ring[q & mask, ACC + 1]
         w[m], lateral[m] = sw / (hi - lo), sl / (hi - lo)
     spread = np.std(w[1:-1])
     if spread < fp[P_FIX_SPREAD]:
@@ -771,11 +797,11 @@ def _turn_fix(ring, f, fp, ip, k, last):
     for m in range(length):
         j = first + m
         if m > 0:
-            dt = ring[j % cap, T] - ring[(j - 1) % cap, T]
-            rate0 = ring[(j - 1) % cap, GYR] - f[RATE_APPLIED]
-            rate1 = ring[j % cap, GYR] - f[RATE_APPLIED]
+            dt = ring[j & mask, T] - ring[(j - 1) & mask, T]
+            rate0 = ring[(j - 1) & mask, GYR] - f[RATE_APPLIED]
+            rate1 = ring[j & mask, GYR] - f[RATE_APPLIED]
             rolled += 0.5 * (rate0 + rate1) * dt
-        span = ring[(j + 1) % cap, T] - ring[(j - 1) % cap, T]
+        span = ring[(j + 1) & mask, T] - ring[(j - 1) & mask, T]
         design[m, 0] = w[m + 1]
         design[m, 1] = (w[m + 2] - w[m]) / span
         design[m, 2] = 1.0
@@ -795,6 +821,7 @@ def _start(ring, f, fp, ip, at_rest, last):
     """The first sample: the tilt of the stop the log begins in, or of its first second's
     averaged force (it starts moving); heading and speed as given."""
     cap = ring.shape[0]
+    mask = cap - 1
     if at_rest:
         roll, pitch, g = f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY]
         speed = 0.0
@@ -803,7 +830,7 @@ def _start(ring, f, fp, ip, at_rest, last):
         force = np.zeros(3)
         for j in range(n):
             for c in range(3):
-                force[c] += ring[j % cap, ACC + c] / n
+                force[c] += ring[j & mask, ACC + c] / n
         roll, pitch, g = _tilt(force[0], force[1], force[2], fp[P_GRAVITY])
         speed = f[INITIAL_SPEED]
     yaw = f[INITIAL_YAW]
@@ -821,15 +848,20 @@ def _start(ring, f, fp, ip, at_rest, last):
 
 
 @numba.njit(cache=True)
-def _accumulate_stop(f, s, ip, gyro):
+def _accumulate_stop(f, s, ip, ring, row):
     """A final stop sample's Euler rates (at the stop's attitude) into the stop's sums and its
     1-s blocks (eq. 13)."""
-    att = np.array([f[STOP_TILT], f[STOP_TILT + 1], f[ATT + 2]])
-    rates = _full_rates(att, gyro)
-    for c in range(3):
-        f[STOP_SUM + c] += rates[c]
-        f[STOP_GYRO + c] += gyro[c]
-        f[BLOCK_SUM + c] += rates[c]
+    gx, gy, gz = ring[row, GYR], ring[row, GYR + 1], ring[row, GYR + 2]
+    r0, r1, r2 = _rates(f[STOP_TILT], f[STOP_TILT + 1], gx, gy, gz)
+    f[STOP_SUM] += r0
+    f[STOP_SUM + 1] += r1
+    f[STOP_SUM + 2] += r2
+    f[STOP_GYRO] += gx
+    f[STOP_GYRO + 1] += gy
+    f[STOP_GYRO + 2] += gz
+    f[BLOCK_SUM] += r0
+    f[BLOCK_SUM + 1] += r1
+    f[BLOCK_SUM + 2] += r2
     s[STOP_COUNT] += 1
     s[BLOCK_COUNT] += 1
     if s[BLOCK_COUNT] == ip[P_RATE]:
@@ -865,19 +897,28 @@ def advance(
     ``finish``, end the log; rows of the samples now final go to ``out``, closed candidates to
     ``stops``. Returns how many of each were written."""
     cap = ring.shape[0]
+    mask = cap - 1
     latency = ip[P_LATENCY]
     n_out = n_stops = 0
+    work = (
+        np.empty(3),
+        np.empty(rule_terms.shape[0]),
+        np.empty(out_traps.shape[0]),
+        np.empty(centroid_room(static, out_traps)),
+    )
     for j in range(t_new.shape[0]):
         i = s[N_SEEN]
         if i == 0:
             f[T0] = t_new[j]
-        row = i % cap
+        row = i & mask
         ring[row, T] = t_new[j]
         for c in range(3):
             ring[row, ACC + c] = acc_new[j, c]
             ring[row, GYR + c] = gyr_new[j, c]
             ring[row, MAG + c] = mag_new[j, c]
-        _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, i)
+        _causal(
+            ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i
+        )
         s[N_SEEN] = i + 1
         if i - latency >= 0:
             n_out, n_stops = _finalize(

@@ -210,7 +210,8 @@ def _compile(
         ip[key] = int(value)
     fuzzy = (traps, terms, outputs, out_traps, static)
     fix = samples(aid.window_s, rate_hz, least=3) + 2 * samples(aid.smoothing_s, rate_hz)
-    capacity = at.latency + max(at.history, fix) + at.trim_end + 8
+    needed = at.latency + max(at.history, fix) + at.trim_end + 8
+    capacity = 1 << (needed - 1).bit_length()  # a power of two: ring indices are masks
     return _Compiled(fp, ip, fuzzy, capacity, at.latency)
 
 
@@ -409,7 +410,8 @@ class OnlineEstimator:
         self, t: NDArray, acc: NDArray, gyr: NDArray, mag: NDArray, *, finish: bool
     ) -> pd.DataFrame:
         c = self._compiled
-        room = t.size + c.latency + 2
+        waiting = int(self._s[core.N_SEEN] - self._s[core.N_FINAL])
+        room = t.size + waiting + 1  # every sample not yet final may become final now
         out = np.empty((room, len(core.OUT_COLUMNS)))
         stops = np.empty((room + 1, len(core.STOP_COLUMNS)))
         n_out, n_stops = core.advance(
@@ -420,17 +422,17 @@ class OnlineEstimator:
         return self._frame(out[:n_out])
 
     def _frame(self, rows: NDArray[np.float64]) -> pd.DataFrame:
-        columns = core.OUT_COLUMNS if self._baseline else ONLINE_COLUMNS
-        frame = pd.DataFrame(rows[:, : len(columns)], columns=list(columns))
+        names = core.OUT_COLUMNS if self._baseline else ONLINE_COLUMNS
+        columns = {name: rows[:, k] for k, name in enumerate(names)}
         if self.calibration is not None:
-            frame["roll"] -= self.calibration.level_roll
-            frame["pitch"] -= self.calibration.level_pitch
+            columns["roll"] = columns["roll"] - self.calibration.level_roll
+            columns["pitch"] = columns["pitch"] - self.calibration.level_pitch
         for name in ("yaw", "baseline_yaw"):
-            if name in frame:
-                frame[name] = wrap_angle(frame[name].to_numpy())
-        frame["moving"] = frame["moving"].astype(np.int8)
-        frame["quality"] = frame["quality"].astype(np.int16)
-        return frame
+            if name in columns:
+                columns[name] = wrap_angle(columns[name])
+        columns["moving"] = columns["moving"].astype(np.int8)
+        columns["quality"] = columns["quality"].astype(np.int16)
+        return pd.DataFrame(columns, copy=False)
 
 
 #: What two ``quality`` bits mean online, where no stop is known ahead.
