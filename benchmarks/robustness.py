@@ -12,7 +12,7 @@ A combination the vehicle cannot drive (the robot on a road drive, a car on the 
 listed as such, with the reason. ``static`` is not a drive (two hours parked) and is left out.
 
     python benchmarks/robustness.py [--seeds 5] [--first-seed 1] [--jobs 2] [--scenarios a,b]
-        [--vehicles a,b] [--grades a,b] [--rates compact=10,sedan=50]
+        [--vehicles a,b] [--grades a,b] [--rates compact=10,sedan=50] [--mode online]
 
 ``--first-seed`` and ``--rates`` check the thresholds on drives they were not chosen on (other
 seeds, other IMU rates).
@@ -46,6 +46,7 @@ class Case:
     grade: str
     seed: int
     rate_hz: float | None = None  # the vehicle's own from RATES when None
+    mode: str = "smoothed"
 
 
 def run_case(case: Case) -> Robustness | str:
@@ -60,7 +61,7 @@ def run_case(case: Case) -> Robustness | str:
         drive = simulate(case.scenario, settings)
     except ScenarioError as error:
         return str(error)
-    result = estimate(drive.log)
+    result = estimate(drive.log, mode=case.mode)
     return robustness(result.estimates, result.baseline, drive.truth)
 
 
@@ -72,6 +73,7 @@ def main() -> None:
         "--rates", default="", help="IMU rates to use instead, e.g. compact=10,sedan=50 (Hz)"
     )
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--mode", choices=("smoothed", "online"), default="smoothed")
     parser.add_argument("--scenarios", default=",".join(n for n in SCENARIOS if n != "static"))
     parser.add_argument("--vehicles", default=",".join(VEHICLES))
     parser.add_argument("--grades", default=",".join(GRADES))
@@ -87,7 +89,7 @@ def main() -> None:
         for v in args.vehicles.split(",")
         for g in args.grades.split(",")
     ]
-    cases = [Case(s, v, g, seed, rates[v]) for s, v, g in combos for seed in seeds]
+    cases = [Case(s, v, g, seed, rates[v], args.mode) for s, v, g in combos for seed in seeds]
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         results = dict(zip(cases, pool.map(run_case, cases, chunksize=1), strict=True))
@@ -95,7 +97,8 @@ def main() -> None:
 
     print(
         f"== robustness matrix: {len(combos)} scenario × vehicle × grade, seeds "
-        f"{seeds[0]}-{seeds[-1]}, default settings, no calibration ({elapsed:.0f} s); IMU rates "
+        f"{seeds[0]}-{seeds[-1]}, {args.mode}, default settings, no calibration ({elapsed:.0f} s); "
+        "IMU rates "
         + ", ".join(f"{v} {rates[v]:g} Hz" for v in dict.fromkeys(v for _, v, _ in combos))
     )
     print(
@@ -105,7 +108,7 @@ def main() -> None:
     failures: list[str] = []
     drives = 0
     for s, v, g in combos:
-        rows = [results[Case(s, v, g, seed, rates[v])] for seed in seeds]
+        rows = [results[Case(s, v, g, seed, rates[v], args.mode)] for seed in seeds]
         if isinstance(rows[0], str):
             print(f"{s:11s} {v:8s} {g:8s}  not drivable: {rows[0].split(': ', 1)[-1]}")
             continue

@@ -29,10 +29,11 @@ def _layout(*names: str) -> tuple[int, ...]:
 
 # ring columns, per sample
 (T, ACC, GYR, MAG, MEAN_F, MEAN_T, JERK, AJ_TERM, AJ, FWD_MEAN, FWD_T, FWD_JERK, SMOOTH_G, SMOOTH_F,
- SCATTER_G, SCATTER_F, RATING, STATE, RULE, AT_REST, COLUMNS) = _layout(
+ SCATTER_G, SCATTER_F, RATING, STATE, RULE, AT_REST, TRAIL_YAW, TRAIL_FY, TRAIL_WZ, TURNING,
+ COLUMNS) = _layout(
     "t", "acc*3", "gyr*3", "mag*3", "mean_f*3", "mean_t", "jerk*3", "aj_term*3", "aj*3", "fwd_mean",
     "fwd_t", "fwd_jerk", "smooth_g*3", "smooth_f*3", "scatter_g", "scatter_f", "rating", "state",
-    "rule", "at_rest",
+    "rule", "at_rest", "trail_yaw", "trail_fy", "trail_wz", "turning",
 )  # fmt: skip
 
 # float state
@@ -42,7 +43,7 @@ def _layout(*names: str) -> tuple[int, ...]:
  RATE_APPLIED, STOP_TILT, STOP_GRAVITY, STOP_SUM, STOP_GYRO, BLOCK_SUM, BLOCK_M, BLOCK_M2,
  POOL_W, POOL_WR, POOL_WRR, RATE_SIGMA, ARW, LAST_REST_T, LAST_RATE_T, REF_G, SHAKE_W, SHAKE_G,
  SHAKE_F, INITIAL_YAW, INITIAL_SPEED, CAND_T, STOP_HEADING, ANCHOR_T, KF_P, KF_T, CORR_A, CORR_J,
- CORR_T, F_SIZE) = _layout(
+ CORR_T, S_TRAIL_YAW, S_TRAIL_FY, S_TRAIL_WZ, SEG, STOP_FORCE, F_SIZE) = _layout(
     "s_lag_f*3", "s_lag_t", "s_aj*3", "s_fwd_f", "s_fwd_t", "s_smooth_g*3", "s_smooth_f*3",
     "s_sc_g*3", "s_sc_g2*3", "s_sc_f*3", "s_sc_f2*3", "t0", "scale", "stopped_since",
     "low_since", "att*3", "base*3", "speed", "north", "east", "accel_prev", "gn_prev", "ge_prev",
@@ -51,16 +52,18 @@ def _layout(*names: str) -> tuple[int, ...]:
     "block_sum*3", "block_m*3", "block_m2*3", "pool_w*3", "pool_wr*3", "pool_wrr*3", "rate_sigma",
     "arw", "last_rest_t", "last_rate_t", "ref_g*3", "shake_w", "shake_g", "shake_f",
     "initial_yaw", "initial_speed", "cand_t", "stop_heading", "anchor_t", "kf_p*9", "kf_t",
-    "corr_a", "corr_j", "corr_t",
+    "corr_a", "corr_j", "corr_t", "s_trail_yaw", "s_trail_fy", "s_trail_wz", "seg*3",
+    "stop_force",
 )  # fmt: skip
 
 # int state
 (N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
  VERDICT, CAND_START, STOP_COUNT, BLOCK_COUNT, BLOCKS, RATED_STOPS, HAS_REF_G, ACCEPTED,
- DECIDED, STOP_BY_STOP, FIXED, I_SIZE) = _layout(
+ DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, I_SIZE) = _layout(
     "n_seen", "n_final", "motion", "fired", "confirmed", "prov_stop_start", "settle_onset",
     "active_count", "verdict", "cand_start", "stop_count", "block_count", "blocks",
     "rated_stops", "has_ref_g", "accepted", "decided", "stop_by_stop*3", "fixed",
+    "turn_count", "gyro_yaw",
 )  # fmt: skip
 
 # float parameters
@@ -72,7 +75,7 @@ def _layout(*names: str) -> tuple[int, ...]:
  P_CONSTANCY, P_DRIFT_WALK, P_MAX_UNAIDED, P_GRAVITY, P_OUT_LO, P_OUT_HI, P_HARD_IRON,
  P_SOFT_IRON, P_HEADING_BIAS, P_HEADING_SCALE, P_DECLINATION, P_FIELD_REF, P_FIELD_TOL,
  P_FIELD_VARIATION, P_FIX_SPREAD, P_FIX_MAX_SIGMA, P_FIX_ACCEL, P_FIX_RATE, P_FIX_INDEPENDENT,
- P_INITIAL_SPEED_SIGMA, FP_SIZE) = _layout(
+ P_INITIAL_SPEED_SIGMA, P_TURN_RATE, P_TRIM_RATE, P_TRIM_FORCE, FP_SIZE) = _layout(
     "move_level", "stop_level", "jerk_criterion", "hold", "confirm", "confirm_level", "persist",
     "arm", "onset_jerk", "settle_tol", "active_std", "high_onset", "min_scale", "max_scale",
     "max_residual", "max_gyro_bias", "max_tilt_bias", "max_scatter", "max_relative",
@@ -81,18 +84,21 @@ def _layout(*names: str) -> tuple[int, ...]:
     "constancy", "drift_walk", "max_unaided", "gravity", "out_lo", "out_hi", "hard_iron*3",
     "soft_iron*9", "heading_bias", "heading_scale",
     "declination", "field_ref", "field_tol", "field_variation", "fix_spread", "fix_max_sigma",
-    "fix_accel", "fix_rate", "fix_independent", "initial_speed_sigma",
+    "fix_accel", "fix_rate", "fix_independent", "initial_speed_sigma", "turn_rate",
+    "trim_rate", "trim_force",
 )  # fmt: skip
 
 # int parameters
 (P_LATENCY, P_LAG, P_WINDOW, P_FWD_LAG, P_SMOOTH, P_SCATTER_WINDOW, P_TRIM_END, P_MIN_STOP,
  P_MIN_RATE_STOP, P_SETTLE_WINDOW, P_MAX_SETTLE, P_MAX_BACKDATE, P_ACTIVE, P_SHORT,
  P_MIN_RELATIVE, P_RATE, P_CHECKS, P_ADAPT, P_BACKDATE, P_SETTLE, P_INTEGRITY, P_NON_NEGATIVE,
- P_USE_MAG, P_CALIBRATED, P_FIX, P_FIX_LENGTH, P_FIX_SMOOTH, IP_SIZE) = _layout(
+ P_USE_MAG, P_CALIBRATED, P_FIX, P_FIX_LENGTH, P_FIX_SMOOTH, P_TURN_LEN, P_ROLL_LEN, P_TURN_MARGIN,
+ P_ACCEL_ROLL, P_ROLL_HOLD, P_CENTRIPETAL, P_GYRO_YAW, P_EXIT_PERSIST, IP_SIZE) = _layout(
     "latency", "lag", "window", "fwd_lag", "smooth", "scatter_window", "trim_end", "min_stop",
     "min_rate_stop", "settle_window", "max_settle", "max_backdate", "active", "short",
     "min_relative", "rate", "checks", "adapt", "backdate", "settle", "integrity", "non_negative",
-    "use_mag", "calibrated", "fix", "fix_length", "fix_smooth",
+    "use_mag", "calibrated", "fix", "fix_length", "fix_smooth", "turn_len", "roll_len",
+    "turn_margin", "accel_roll", "roll_hold", "centripetal", "gyro_yaw", "exit_persist",
 )  # fmt: skip
 
 #: Why a candidate was rejected (index: the reason code; 0 accepted).
@@ -106,7 +112,10 @@ REASONS = (
     "shaking more than the log's stops (stop_checks.max_relative_shake)",
     "the motion model cannot have come to rest (stop_checks.max_arrival_speed)",
     "its tilt is not where the gyros carried it (stop_checks.max_tilt_jump)",
+    "the vehicle moved: for stop_checks.trim_still_s its gyros scattered or turned, or its "
+    "forward force changed, as in motion (the stop it ended is the row before)",
 )
+MOVED = 8
 
 #: Columns of the final samples' rows.
 OUT_COLUMNS = (
@@ -247,6 +256,17 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
         var_f += max(f[S_SC_F2 + c] / n - ma * ma, 0.0)
     ring[row, SCATTER_G] = np.sqrt(var_g)
     ring[row, SCATTER_F] = np.sqrt(var_f)
+    # trailing means for the roll while moving: the yaw rate, f_y and ω_z for its centripetal part
+    turn_len, roll_len = ip[P_TURN_LEN], ip[P_ROLL_LEN]
+    old = (i - turn_len) & mask
+    _slide(f, S_TRAIL_YAW, ring[row, GYR + 2], ring[old, GYR + 2], i >= turn_len)
+    ring[row, TRAIL_YAW] = f[S_TRAIL_YAW] / min(i + 1, turn_len)
+    old = (i - roll_len) & mask
+    _slide(f, S_TRAIL_FY, ring[row, ACC + 1], ring[old, ACC + 1], i >= roll_len)
+    _slide(f, S_TRAIL_WZ, ring[row, GYR + 2], ring[old, GYR + 2], i >= roll_len)
+    n = min(i + 1, roll_len)
+    ring[row, TRAIL_FY] = f[S_TRAIL_FY] / n
+    ring[row, TRAIL_WZ] = f[S_TRAIL_WZ] / n
     # the certain motion so far, and the vibration scale from it (re-read once a second)
     total = ring[row, AJ] + ring[row, AJ + 1] + ring[row, AJ + 2]
     if i >= sw and ring[row, SCATTER_G] > fp[P_ACTIVE_STD] and np.isfinite(total):
@@ -411,6 +431,7 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
             mean_g[c] += ring[j & mask, GYR + c] / n
     roll, pitch, g = _tilt(mean_f[0], mean_f[1], mean_f[2], fp[P_GRAVITY])
     f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY] = roll, pitch, g
+    f[STOP_FORCE] = mean_f[0]
     if n < ip[P_MIN_STOP] and end < last:
         return 1
     if not ip[P_CHECKS]:
@@ -505,6 +526,39 @@ def _stop_heading(ring, f, fp, ip, k, end, roll, pitch):
         psi = np.mod(psi, 2.0 * np.pi)
         psi = psi + fp[P_HEADING_BIAS] + fp[P_HEADING_SCALE] * psi
     f[STOP_HEADING] = np.arctan2(np.sin(psi), np.cos(psi))
+
+
+@numba.njit(cache=True)
+def _centred(ring, column, source, length, j, last):
+    """The centred mean over ``length`` samples at j (as ``attitude.moving_average``: shorter
+    at the log's ends), from the trailing means in ``column`` (of ring column ``source``)."""
+    mask = ring.shape[0] - 1
+    end = j - length // 2 + length - 1
+    if end <= last:
+        return ring[end & mask, column]
+    lo = max(j - length // 2, 0)
+    total = 0.0
+    for q in range(lo, last + 1):
+        total += ring[q & mask, source]
+    return total / (last + 1 - lo)
+
+
+@numba.njit(cache=True)
+def _turning_ahead(ring, f, s, fp, ip, k, last):
+    """Whether sample k lies within ``turn_margin`` of a turn (the compensated yaw rate's
+    centred mean above ``turn_rate_threshold``): the turning flag of k + margin is taken now,
+    and a running count of the flags within the margin either side of k kept."""
+    mask = ring.shape[0] - 1
+    m = ip[P_TURN_MARGIN]
+    first = 0 if k == 0 else k + m
+    for j in range(first, min(k + m, last) + 1):
+        rate = _centred(ring, TRAIL_YAW, GYR + 2, ip[P_TURN_LEN], j, last)
+        flag = abs(rate - f[RATE_APPLIED + 2]) > fp[P_TURN_RATE]
+        ring[j & mask, TURNING] = 1.0 if flag else 0.0
+        s[TURN_COUNT] += 1 if flag else 0
+    if k - m - 1 >= 0:
+        s[TURN_COUNT] -= int(ring[(k - m - 1) & mask, TURNING])
+    return s[TURN_COUNT] > 0
 
 
 @numba.njit(cache=True, inline="always")
@@ -639,10 +693,15 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
             f[STOP_SUM + c] = f[STOP_GYRO + c] = f[BLOCK_SUM + c] = 0.0
             f[BLOCK_M + c] = f[BLOCK_M2 + c] = 0.0
     at_rest = candidate and s[VERDICT] == 0
+    if at_rest and ip[P_CHECKS] and k > s[CAND_START] and _moves(ring, f, s, fp, ip, k, last):
+        n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)  # the stop ended at k - 1
+        s[VERDICT], s[CAND_START], f[CAND_T] = MOVED, k, t  # the rest of the run moves
+        at_rest = False
     quality = 0
     before = (k - 1) & mask
+    turning = _turning_ahead(ring, f, s, fp, ip, k, last)
     if k == 0:
-        _start(ring, f, fp, ip, at_rest, last)
+        _start(ring, f, s, fp, ip, at_rest, last)
     else:
         dt = t - ring[before, T]
         f[BASE], f[BASE + 1], f[BASE + 2] = _heun(f, BASE, ring, before, row, 0.0, 0.0, 0.0, dt)
@@ -665,7 +724,18 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
             f[SPEED] = 0.0
         else:
             e = RATE_APPLIED
+            if ring[before, AT_REST] == 1.0:  # a segment begins: its gyro-only yaw from here
+                f[SEG], f[SEG + 1], f[SEG + 2] = f[ATT], f[ATT + 1], f[ATT + 2]
+                s[GYRO_YAW] = ip[P_GYRO_YAW] and f[e + 2] == 0.0
             roll, pitch, yaw = _heun(f, ATT, ring, before, row, f[e], f[e + 1], f[e + 2], dt)
+            if s[GYRO_YAW]:  # no yaw rate to apply: the yaw is the gyros' (eq. 1-3 in full)
+                seg = _heun(f, SEG, ring, before, row, f[e], f[e + 1], 0.0, dt)
+                f[SEG], f[SEG + 1], f[SEG + 2] = seg
+                yaw = seg[2]
+            if ip[P_ACCEL_ROLL] and not turning:  # eq. 4 on the averaged f_y while moving
+                roll = _accelerometer_roll(ring, f, ip, k, last, pitch)
+            elif ip[P_ACCEL_ROLL] and ip[P_ROLL_HOLD]:
+                roll = f[ATT]  # through a turn, the roll from before it
             if ip[P_INTEGRITY] and max(abs(roll), abs(pitch)) > fp[P_MAX_TILT]:
                 roll, pitch = f[ATT], f[ATT + 1]  # a land vehicle's tilt is bounded: hold it
                 quality |= TILT_HELD
@@ -721,6 +791,49 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     o[14], o[15], o[16] = f[B_SPEED], f[B_NORTH], f[B_EAST]
     s[N_FINAL] = k + 1
     return n_out + 1, n_stops
+
+
+@numba.njit(cache=True)
+def _accelerometer_roll(ring, f, ip, k, last, pitch):
+    """Eq. 4 while moving, with cos θ: φ = −asin(f̄_y / (g cos θ)), f̄_y the centred mean of the
+    lateral force over ``roll_smoothing_s`` less its centripetal part ω̄_z V (the compensated
+    yaw rate's mean over the same window, at the current speed)."""
+    length = ip[P_ROLL_LEN]
+    lateral = _centred(ring, TRAIL_FY, ACC + 1, length, k, last)
+    if ip[P_CENTRIPETAL]:
+        rate = _centred(ring, TRAIL_WZ, GYR + 2, length, k, last) - f[RATE_APPLIED + 2]
+        lateral -= rate * f[SPEED]
+    ratio = lateral / (f[GRAVITY] * np.cos(pitch))
+    return -np.arcsin(min(max(ratio, -1.0), 1.0))
+
+
+@numba.njit(cache=True)
+def _moves(ring, f, s, fp, ip, k, last):
+    """Whether a vehicle at rest until k has moved off at k, though Table 2 still reads a stop
+    (a quiet vehicle before its breakpoints have adapted): from k on, for ``trim_still_s``, its
+    gyros scatter as certain motion does (above ``active_rate_std``, times a rough vehicle's
+    vibration scale), or turn by more than ``trim_rate`` against the stop's bias, or push: the
+    forward force's 0.5-s mean departs from the stop's by more than ``trim_force``."""
+    mask = ring.shape[0] - 1
+    half = ip[P_SCATTER_WINDOW] // 2
+    end = k + ip[P_EXIT_PERSIST]
+    if end + half > last:
+        return False
+    level = fp[P_ACTIVE_STD] * max(1.0, f[SCALE])
+    bias = f[STOP_GYRO + 2] / max(s[STOP_COUNT], 1)
+    shaking = turning = pushing = True
+    for j in range(k, end + 1):
+        if ring[(j + half) & mask, SCATTER_G] <= level:
+            shaking = False
+        rate = _centred(ring, TRAIL_YAW, GYR + 2, ip[P_TURN_LEN], j, last)
+        if abs(rate - bias) <= fp[P_TRIM_RATE]:
+            turning = False
+        force = _centred(ring, FWD_MEAN, ACC, ip[P_FWD_LAG], j, last)
+        if abs(force - f[STOP_FORCE]) <= fp[P_TRIM_FORCE]:
+            pushing = False
+        if not (shaking or turning or pushing):
+            return False
+    return True
 
 
 @numba.njit(cache=True, inline="always")
@@ -817,7 +930,7 @@ def _turn_fix(ring, f, fp, ip, k, last):
 
 
 @numba.njit(cache=True)
-def _start(ring, f, fp, ip, at_rest, last):
+def _start(ring, f, s, fp, ip, at_rest, last):
     """The first sample: the tilt of the stop the log begins in, or of its first second's
     averaged force (it starts moving); heading and speed as given."""
     cap = ring.shape[0]
@@ -836,7 +949,8 @@ def _start(ring, f, fp, ip, at_rest, last):
     yaw = f[INITIAL_YAW]
     if at_rest and np.isfinite(f[STOP_HEADING]):
         yaw = f[STOP_HEADING]
-    for target in (ATT, BASE):
+    s[GYRO_YAW] = ip[P_GYRO_YAW] and not at_rest  # a log that starts moving: no rate yet
+    for target in (ATT, BASE, SEG):
         f[target], f[target + 1], f[target + 2] = roll, pitch, yaw
     f[GRAVITY] = f[B_GRAVITY] = g
     f[SPEED] = f[B_SPEED] = speed

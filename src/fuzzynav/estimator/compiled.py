@@ -46,9 +46,11 @@ def required_latency_s(settings: EstimatorSettings) -> float:
     if motion.backdate_onset:
         start += motion.max_backdate_s + motion.forward_jerk_timescale_s
     settle = motion.max_settle_s + motion.settle_window_s if motion.settle_stop_onset else 0.0
-    aid = settings.speed_aid
+    aid, attitude = settings.speed_aid, settings.attitude
     fix = 0.5 * (aid.window_s + aid.smoothing_s) if aid.enabled else 0.0
-    return max(start, settle, fix)
+    roll = attitude.roll_smoothing_s + attitude.turn_smoothing_s  # the turn margin and its mean
+    exit_ = settings.stop_checks.trim_still_s + 1.0  # a stop's exit: motion sustained that long
+    return max(start, settle, fix, roll, exit_)
 
 
 @dataclass(frozen=True)

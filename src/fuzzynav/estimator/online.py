@@ -126,7 +126,7 @@ def _compile(
     """The kernel's parameter arrays for ``settings`` at ``rate_hz``."""
     at = settings.at_rate(rate_hz)
     motion, checks, integrity = settings.motion, settings.stop_checks, settings.integrity
-    vibration, aid = settings.vibration, settings.speed_aid
+    vibration, aid, attitude = settings.vibration, settings.speed_aid, settings.attitude
     traps, terms, outputs, out_traps, static, lo, hi = FuzzyEngine(settings.fuzzy).arrays
     fp = np.zeros(core.FP_SIZE)
     values = {
@@ -172,6 +172,9 @@ def _compile(
         core.P_FIX_RATE: aid.rate_uncertainty,
         core.P_FIX_INDEPENDENT: max(aid.window_s / aid.smoothing_s - 2.0, 1.0),
         core.P_INITIAL_SPEED_SIGMA: INITIAL_SPEED_SIGMA,
+        core.P_TURN_RATE: attitude.turn_rate_threshold,
+        core.P_TRIM_RATE: checks.trim_rate,
+        core.P_TRIM_FORCE: checks.trim_force,
     }
     magnetometer, use_mag = _magnetometer(settings, calibration, metadata)
     for key, value in {**values, **magnetometer}.items():
@@ -205,6 +208,16 @@ def _compile(
         core.P_FIX: aid.enabled,
         core.P_FIX_LENGTH: samples(aid.window_s, rate_hz, least=3),
         core.P_FIX_SMOOTH: samples(aid.smoothing_s, rate_hz),
+        core.P_TURN_LEN: samples(attitude.turn_smoothing_s, rate_hz),
+        core.P_ROLL_LEN: samples(attitude.roll_smoothing_s, rate_hz),
+        core.P_TURN_MARGIN: samples(
+            0.5 * (attitude.roll_smoothing_s + attitude.turn_smoothing_s), rate_hz, least=0
+        ),
+        core.P_ACCEL_ROLL: not attitude.full_euler,
+        core.P_ROLL_HOLD: attitude.roll_during_turns == "hold",
+        core.P_CENTRIPETAL: attitude.centripetal_correction,
+        core.P_GYRO_YAW: attitude.full_yaw and integrity.enabled,
+        core.P_EXIT_PERSIST: samples(checks.trim_still_s, rate_hz),
     }
     for key, value in counts.items():
         ip[key] = int(value)
