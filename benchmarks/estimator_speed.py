@@ -1,9 +1,14 @@
-"""Benchmark: the batch estimator on a 1-hour 100 Hz log, and the fuzzy engine alone.
+"""Benchmark: the batch and online estimators on a 1-hour 100 Hz log, the fuzzy engine alone,
+and the peers' per-sample filters on the same samples.
 
 Issue 3's targets on a 2-core machine like CI's: the estimator (fused + baseline) on 360,000
-samples in under 1 s; the fuzzy engine at 2,000,000 samples/s or more. scikit-fuzzy's rate on the
-same inputs is measured in the same run for comparison. Compilation (numba, cached on disk after
-the first run) is excluded by a warm-up on a short log, and printed.
+samples in under 1 s; the fuzzy engine at 2,000,000 samples/s or more. Issue 10's, on one core:
+the online estimator (fused + baseline) at 10 M samples/s or more; ``update`` at 200 k samples/s
+with 100-sample chunks and 5 M/s with 10,000-sample chunks; the fuzzy engine at 10 M
+evaluations/s. scikit-fuzzy's rate on the same inputs, imufusion's per-sample loop (``Bias`` and
+``Ahrs.update_no_magnetometer``) and ahrs' Madgwick are measured in the same run; the peers come
+with ``pip install 'fuzzynav[peers]'``, and without it they are skipped with a note. Compilation
+(numba, cached on disk after the first run) is excluded by a warm-up on a short log, and printed.
 
     python benchmarks/estimator_speed.py
 """
@@ -13,6 +18,7 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
+import numba
 import numpy as np
 
 from fuzzynav.estimator import estimate
@@ -21,6 +27,78 @@ from fuzzynav.sim import SimulationSettings, named_scenario, simulate
 
 ESTIMATOR_TARGET_S = 1.0
 FUZZY_TARGET = 2_000_000
+ONLINE_TARGET = 10_000_000  # fused + baseline, one core (issue 10)
+UPDATE_TARGETS = {100: 200_000, 10_000: 5_000_000}
+FUZZY_ONE_CORE_TARGET = 10_000_000
+
+
+def status(rate: float, target: float) -> str:
+    return "met" if rate >= target else "MISSED"
+
+
+def online_rates(log) -> None:
+    """The online estimator on ``log``: one call, then 100- and 10,000-sample chunks."""
+    from fuzzynav.estimator.online import OnlineEstimator
+
+    t, acc, gyr, mag = log.t, log.acc, log.gyr, log.mag
+    n = t.size
+
+    def feed(chunk: int) -> None:
+        est = OnlineEstimator(metadata=log.metadata, baseline=True)
+        for a in range(0, n, chunk):
+            est.update(t[a : a + chunk], acc[a : a + chunk], gyr[a : a + chunk], mag[a : a + chunk])
+        est.finish()
+
+    feed(n)  # loads the compiled kernel
+    seconds = best_of(3, lambda: feed(n))
+    print(
+        f"online estimator (fused + baseline), one call, {n:,} samples: {seconds:.3f} s "
+        f"({n / seconds / 1e6:.2f} M samples/s; target >= {ONLINE_TARGET / 1e6:g} M/s: "
+        f"{status(n / seconds, ONLINE_TARGET)})"
+    )
+    for chunk, target in UPDATE_TARGETS.items():
+        seconds = best_of(1, lambda chunk=chunk: feed(chunk))
+        rate = n / seconds
+        print(
+            f"  update() in {chunk:,}-sample chunks: {rate / 1e6:.3f} M samples/s "
+            f"(target >= {target / 1e6:g} M/s: {status(rate, target)})"
+        )
+
+
+def peer_rates(log, limit: int = 200_000) -> None:
+    """imufusion's and ahrs' per-sample filters on the first ``limit`` samples of ``log``."""
+    t, acc, gyr = log.t[:limit], log.acc[:limit], log.gyr[:limit]
+    period = float(np.median(np.diff(t)))
+    try:
+        import imufusion
+    except ImportError:
+        print("imufusion: not installed (pip install 'fuzzynav[peers]') - skipped")
+    else:
+        gyr_deg, acc_g = np.degrees(gyr), -acc / 9.80665
+
+        def fusion() -> None:
+            settings = imufusion.BiasSettings()
+            settings.sample_rate = round(1.0 / period)
+            bias = imufusion.Bias()
+            bias.set_settings(settings)
+            ahrs = imufusion.Ahrs()
+            ahrs_settings = imufusion.AhrsSettings()
+            ahrs_settings.sample_rate = round(1.0 / period)
+            ahrs.set_settings(ahrs_settings)
+            for k in range(t.size):
+                ahrs.update_no_magnetometer(bias.update(gyr_deg[k]), acc_g[k])
+                ahrs.get_quaternion()
+
+        seconds = best_of(1, fusion)
+        print(f"imufusion Bias + Ahrs per sample: {t.size / seconds / 1e6:.2f} M samples/s")
+    try:
+        from ahrs.filters import Madgwick
+    except ImportError:
+        print("ahrs: not installed (pip install 'fuzzynav[peers]') - skipped")
+    else:
+        seconds = best_of(1, lambda: Madgwick(gyr=gyr, acc=-acc, frequency=1.0 / period))
+        rate = t.size / seconds / 1e6
+        print(f"ahrs Madgwick (its own loop over the arrays): {rate:.3f} M samples/s")
 
 
 def best_of(runs: int, work) -> float:
@@ -63,6 +141,9 @@ def main() -> None:
         f"({n / seconds / 1e6:.2f} M samples/s; target < {ESTIMATOR_TARGET_S:g} s: {verdict})"
     )
 
+    online_rates(drive.log)
+    peer_rates(drive.log)
+
     engine = FuzzyEngine()
     samples = np.random.default_rng(0).uniform(0.0, 5.0, (2_000_000, 3))
     engine.evaluate(samples[:100])
@@ -72,6 +153,14 @@ def main() -> None:
     print(
         f"fuzzy engine: {rate / 1e6:.2f} M samples/s on {samples.shape[0]:,} AJ triples "
         f"(target >= {FUZZY_TARGET / 1e6:g} M/s: {verdict})"
+    )
+    numba.set_num_threads(1)
+    seconds = best_of(3, lambda: engine.evaluate(samples))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    rate = samples.shape[0] / seconds
+    print(
+        f"  on one core: {rate / 1e6:.2f} M samples/s (target >= "
+        f"{FUZZY_ONE_CORE_TARGET / 1e6:g} M/s: {status(rate, FUZZY_ONE_CORE_TARGET)})"
     )
     reference = skfuzzy_rate(samples[:5000])
     if reference is None:
