@@ -21,6 +21,7 @@ _LAZY = {
     "write_log": "fuzzynav.tables",
     "simulate": "fuzzynav.sim",
     "estimate": "fuzzynav.estimator",
+    "OnlineEstimator": "fuzzynav.estimator.online",
     "EstimatorSettings": "fuzzynav.estimator",
     "Calibration": "fuzzynav.estimator",
     "calibrate": "fuzzynav.estimator",
