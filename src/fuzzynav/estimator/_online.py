@@ -59,11 +59,11 @@ def _layout(*names: str) -> tuple[int, ...]:
 # int state
 (N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
  VERDICT, CAND_START, STOP_COUNT, BLOCK_COUNT, BLOCKS, RATED_STOPS, HAS_REF_G, ACCEPTED,
- DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, I_SIZE) = _layout(
+ DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, REST_COUNT, I_SIZE) = _layout(
     "n_seen", "n_final", "motion", "fired", "confirmed", "prov_stop_start", "settle_onset",
     "active_count", "verdict", "cand_start", "stop_count", "block_count", "blocks",
     "rated_stops", "has_ref_g", "accepted", "decided", "stop_by_stop*3", "fixed",
-    "turn_count", "gyro_yaw",
+    "turn_count", "gyro_yaw", "rest_count",
 )  # fmt: skip
 
 # float parameters
@@ -75,7 +75,8 @@ def _layout(*names: str) -> tuple[int, ...]:
  P_CONSTANCY, P_DRIFT_WALK, P_MAX_UNAIDED, P_GRAVITY, P_OUT_LO, P_OUT_HI, P_HARD_IRON,
  P_SOFT_IRON, P_HEADING_BIAS, P_HEADING_SCALE, P_DECLINATION, P_FIELD_REF, P_FIELD_TOL,
  P_FIELD_VARIATION, P_FIX_SPREAD, P_FIX_MAX_SIGMA, P_FIX_ACCEL, P_FIX_RATE, P_FIX_INDEPENDENT,
- P_INITIAL_SPEED_SIGMA, P_TURN_RATE, P_TRIM_RATE, P_TRIM_FORCE, FP_SIZE) = _layout(
+ P_INITIAL_SPEED_SIGMA, P_TURN_RATE, P_TRIM_RATE, P_TRIM_FORCE, P_REST_QUANTILE, P_REST_HEADROOM,
+ P_LOW_ALONE, FP_SIZE) = _layout(
     "move_level", "stop_level", "jerk_criterion", "hold", "confirm", "confirm_level", "persist",
     "arm", "onset_jerk", "settle_tol", "active_std", "high_onset", "min_scale", "max_scale",
     "max_residual", "max_gyro_bias", "max_tilt_bias", "max_scatter", "max_relative",
@@ -85,7 +86,7 @@ def _layout(*names: str) -> tuple[int, ...]:
     "soft_iron*9", "heading_bias", "heading_scale",
     "declination", "field_ref", "field_tol", "field_variation", "fix_spread", "fix_max_sigma",
     "fix_accel", "fix_rate", "fix_independent", "initial_speed_sigma", "turn_rate",
-    "trim_rate", "trim_force",
+    "trim_rate", "trim_force", "rest_quantile", "rest_headroom", "low_alone*3",
 )  # fmt: skip
 
 # int parameters
@@ -93,12 +94,14 @@ def _layout(*names: str) -> tuple[int, ...]:
  P_MIN_RATE_STOP, P_SETTLE_WINDOW, P_MAX_SETTLE, P_MAX_BACKDATE, P_ACTIVE, P_SHORT,
  P_MIN_RELATIVE, P_RATE, P_CHECKS, P_ADAPT, P_BACKDATE, P_SETTLE, P_INTEGRITY, P_NON_NEGATIVE,
  P_USE_MAG, P_CALIBRATED, P_FIX, P_FIX_LENGTH, P_FIX_SMOOTH, P_TURN_LEN, P_ROLL_LEN, P_TURN_MARGIN,
- P_ACCEL_ROLL, P_ROLL_HOLD, P_CENTRIPETAL, P_GYRO_YAW, P_EXIT_PERSIST, IP_SIZE) = _layout(
+ P_ACCEL_ROLL, P_ROLL_HOLD, P_CENTRIPETAL, P_GYRO_YAW, P_EXIT_PERSIST, P_MIN_RELATIVE_REST,
+ IP_SIZE) = _layout(
     "latency", "lag", "window", "fwd_lag", "smooth", "scatter_window", "trim_end", "min_stop",
     "min_rate_stop", "settle_window", "max_settle", "max_backdate", "active", "short",
     "min_relative", "rate", "checks", "adapt", "backdate", "settle", "integrity", "non_negative",
     "use_mag", "calibrated", "fix", "fix_length", "fix_smooth", "turn_len", "roll_len",
     "turn_margin", "accel_roll", "roll_hold", "centripetal", "gyro_yaw", "exit_persist",
+    "min_relative_rest",
 )  # fmt: skip
 
 #: Why a candidate was rejected (index: the reason code; 0 accepted).
@@ -142,7 +145,8 @@ TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE, SPEED_UNAIDED, TURN_SPEE
 
 def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Fresh arrays for a pass: the ring of recent samples (capacity, COLUMNS), the float and
-    int state, and the histograms of the certain motion's ΣAJ, gyro and force scatter."""
+    int state, and the histograms of the certain motion's ΣAJ, gyro and force scatter and of the
+    accepted stops' AJx, AJy, AJz."""
     ring = np.zeros((capacity, COLUMNS))
     f = np.zeros(F_SIZE)
     f[STOPPED_SINCE] = -np.inf
@@ -152,7 +156,7 @@ def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     s = np.zeros(I_SIZE, np.int64)
     s[MOTION] = s[FIRED] = s[PROV_STOP_START] = s[SETTLE_ONSET] = -1
     s[VERDICT] = s[CAND_START] = s[DECIDED] = -1
-    return ring, f, s, np.zeros((3, HIST_BINS))
+    return ring, f, s, np.zeros((6, HIST_BINS))
 
 
 @numba.njit(cache=True, inline="always")
@@ -163,15 +167,20 @@ def _bin(value: float) -> int:
 
 
 @numba.njit(cache=True)
-def _median(hist: np.ndarray) -> float:
-    """The median of a histogram of :func:`_bin`, interpolated within its bin."""
-    half = 0.5 * hist.sum()
+def _quantile(hist: np.ndarray, q: float) -> float:
+    """The ``q`` quantile of a histogram of :func:`_bin`, interpolated within its bin."""
+    share = q * hist.sum()
     run = 0.0
     for k in range(hist.shape[0]):
-        if hist[k] > 0 and run + hist[k] >= half:
-            return 10.0 ** (HIST_LO + (k + (half - run) / hist[k]) / HIST_PER_DECADE)
+        if hist[k] > 0 and run + hist[k] >= share:
+            return 10.0 ** (HIST_LO + (k + (share - run) / hist[k]) / HIST_PER_DECADE)
         run += hist[k]
     return np.nan
+
+
+@numba.njit(cache=True)
+def _median(hist: np.ndarray) -> float:
+    return _quantile(hist, 0.5)
 
 
 @numba.njit(cache=True, inline="always")
@@ -274,9 +283,8 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
         hist[1, _bin(ring[row, SCATTER_G])] += 1.0
         hist[2, _bin(ring[row, SCATTER_F])] += 1.0
         s[ACTIVE_COUNT] += 1
-    if ip[P_ADAPT] and s[ACTIVE_COUNT] >= ip[P_ACTIVE] and i % ip[P_RATE] == 0:
-        level = _median(hist[0])
-        f[SCALE] = min(max(level / fp[P_HIGH_ONSET], fp[P_MIN_SCALE]), fp[P_MAX_SCALE])
+    if ip[P_ADAPT] and i % ip[P_RATE] == 0:
+        _adapt(f, s, hist, fp, ip)
     # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
     x, rules, sets, points = work
     for c in range(3):
@@ -286,6 +294,25 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
         sets, points,
     )  # fmt: skip
     _table2(ring, f, s, fp, ip, i)
+
+
+@numba.njit(cache=True)
+def _adapt(f, s, hist, fp, ip):
+    """Table 1's scale (``adaptation``): the certain motion's median ΣAJ over the start of High,
+    once ``min_active_s`` of it is seen; then raised, by at most ``rest_headroom``, until the
+    accepted stops' ``rest_quantile`` of each AJ lies where Low alone holds (``rest_scale``)."""
+    motion = 1.0
+    if s[ACTIVE_COUNT] >= ip[P_ACTIVE]:
+        level = _median(hist[0])
+        motion = min(max(level / fp[P_HIGH_ONSET], fp[P_MIN_SCALE]), fp[P_MAX_SCALE])
+    scale = motion
+    if s[REST_COUNT] >= ip[P_MIN_STOP]:
+        needed = 0.0
+        for c in range(3):
+            needed = max(needed, _quantile(hist[3 + c], fp[P_REST_QUANTILE]) / fp[P_LOW_ALONE + c])
+        if needed > motion:
+            scale = min(needed, motion * fp[P_REST_HEADROOM], fp[P_MAX_SCALE])
+    f[SCALE] = scale
 
 
 @numba.njit(cache=True)
@@ -461,7 +488,8 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
         motion = np.sqrt(sg / _median(hist[1]) * sf / _median(hist[2]))
         if motion > fp[P_MAX_MOTION_SHAKE]:
             return 4
-    if s[ACCEPTED] >= ip[P_MIN_RELATIVE]:  # shaking like the log's stops so far
+    enough = s[ACCEPTED] >= ip[P_MIN_RELATIVE] or f[SHAKE_W] >= ip[P_MIN_RELATIVE_REST]
+    if enough:  # shaking like the log's stops so far
         ref_g = np.exp(f[SHAKE_G] / f[SHAKE_W])
         ref_f = np.exp(f[SHAKE_F] / f[SHAKE_W])
         limit = fp[P_MAX_RELATIVE_SHORT] if n < ip[P_SHORT] else fp[P_MAX_RELATIVE]
@@ -478,9 +506,6 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
             return 7
     _stop_heading(ring, f, fp, ip, k, end, roll, pitch)
     s[ACCEPTED] += 1
-    f[SHAKE_W] += n
-    f[SHAKE_G] += n * np.log(sg)
-    f[SHAKE_F] += n * np.log(sf)
     return 0
 
 
@@ -774,6 +799,14 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         f[GN_PREV], f[GE_PREV] = north, east
     if at_rest:
         _accumulate_stop(f, s, ip, ring, row)
+        if np.isfinite(ring[row, AJ]):
+            for c in range(3):
+                hist[3 + c, _bin(ring[row, AJ + c])] += 1.0
+            s[REST_COUNT] += 1
+        if s[STOP_COUNT] > ip[P_SCATTER_WINDOW]:  # the stops' shake, once the arrival has left
+            f[SHAKE_W] += 1.0  # the trailing scatter window
+            f[SHAKE_G] += np.log(max(ring[row, SCATTER_G], 1e-9))
+            f[SHAKE_F] += np.log(max(ring[row, SCATTER_F], 1e-9))
     elif ip[P_INTEGRITY]:
         if s[RATED_STOPS] == 0:
             quality |= NO_DRIFT_RATE

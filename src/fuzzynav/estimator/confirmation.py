@@ -129,6 +129,12 @@ class StopCheckSettings:
         (a smooth sedan at 4 m/s sampled at 40 Hz, `cruise`) 0.55 and above.
     min_relative_candidates : int
         Fewest candidates whose median makes a reference for ``max_relative_shake``.
+    min_relative_rest_s : float
+        Online, the reference is the stops accepted so far (the geometric mean of their samples'
+        scatter): accepted stops that last this long together (s) are a reference too, before
+        ``min_relative_candidates`` of them (default 10 s: ten 1-s scatter windows; on `creep`
+        the compact's first crawl, 15 s after the log's first stop, was accepted as a stop on
+        every seed while the reference waited for three stops).
     min_yaw_spread : float
         The centripetal test applies where the yaw rate, averaged over ``yaw_smoothing_s``,
         scatters by at least this much (rad/s, std) during the candidate; default 0.5 °/s, five
@@ -169,6 +175,7 @@ class StopCheckSettings:
     short_candidate_s: float = 2.5
     max_relative_shake_short: float = 1.2
     min_relative_candidates: int = 3
+    min_relative_rest_s: float = 10.0
     max_motion_shake: float = 0.45
     min_yaw_spread: float = math.radians(0.5)
     yaw_smoothing_s: float = 0.5

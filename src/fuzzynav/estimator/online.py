@@ -175,7 +175,11 @@ def _compile(
         core.P_TURN_RATE: attitude.turn_rate_threshold,
         core.P_TRIM_RATE: checks.trim_rate,
         core.P_TRIM_FORCE: checks.trim_force,
+        core.P_REST_QUANTILE: vibration.rest_quantile,
+        core.P_REST_HEADROOM: vibration.rest_headroom,
     }
+    for c, variable in enumerate(settings.fuzzy.inputs):  # where Low alone holds (Medium's start)
+        values[core.P_LOW_ALONE + c] = variable.term("Medium").a
     magnetometer, use_mag = _magnetometer(settings, calibration, metadata)
     for key, value in {**values, **magnetometer}.items():
         fp[key] = value
@@ -218,6 +222,7 @@ def _compile(
         core.P_CENTRIPETAL: attitude.centripetal_correction,
         core.P_GYRO_YAW: attitude.full_yaw and integrity.enabled,
         core.P_EXIT_PERSIST: samples(checks.trim_still_s, rate_hz),
+        core.P_MIN_RELATIVE_REST: samples(checks.min_relative_rest_s, rate_hz),
     }
     for key, value in counts.items():
         ip[key] = int(value)
