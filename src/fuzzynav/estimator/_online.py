@@ -116,7 +116,8 @@ REASONS = (
     "the motion model cannot have come to rest (stop_checks.max_arrival_speed)",
     "its tilt is not where the gyros carried it (stop_checks.max_tilt_jump)",
     "the vehicle moved: for stop_checks.trim_still_s its gyros scattered or turned, or its "
-    "forward force changed, as in motion (the stop it ended is the row before)",
+    "forward force changed, as in motion (the stop it ended is the row before); until it was "
+    "still again for as long",
 )
 MOVED = 8
 
@@ -458,7 +459,10 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
             mean_g[c] += ring[j & mask, GYR + c] / n
     roll, pitch, g = _tilt(mean_f[0], mean_f[1], mean_f[2], fp[P_GRAVITY])
     f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY] = roll, pitch, g
-    f[STOP_FORCE] = mean_f[0]
+    forward = np.empty(n)
+    for j in range(k, end + 1):
+        forward[j - k] = ring[j & mask, ACC]
+    f[STOP_FORCE] = np.median(forward)  # at rest: the median is not moved by a braking tail
     if n < ip[P_MIN_STOP] and end < last:
         return 1
     if not ip[P_CHECKS]:
@@ -632,7 +636,6 @@ def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
         if used > 0:
             for c in range(3):
                 rates[c] = f[STOP_SUM + c]
-                f[REF_G + c] = f[STOP_GYRO + c] / count
             for j in range(k - ip[P_TRIM_END], k):
                 g = j & mask
                 r0, r1, r2 = _rates(
@@ -642,7 +645,6 @@ def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
                 rates[1] -= r1
                 rates[2] -= r2
             rates /= used
-            s[HAS_REF_G] = 1
         f[LAST_REST_T] = row[1]
         blocks = s[BLOCKS]
         if used >= ip[P_MIN_RATE_STOP] and blocks >= 3:
@@ -657,7 +659,10 @@ def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
                 for c in range(3):
                     if abs(rates[c]) > fp[P_MAX_DRIFT]:
                         plausible = False
-            if plausible:
+            if plausible:  # the bias the next candidates' rotation is judged against
+                for c in range(3):
+                    f[REF_G + c] = f[STOP_GYRO + c] / count
+                s[HAS_REF_G] = 1
                 row[11] = 1.0
                 _apply_rates(f, s, fp, ip, rates, sigma, row[1], used / ip[P_RATE])
                 row[10] = f[RATE_APPLIED + 2]
@@ -698,6 +703,19 @@ def _apply_rates(f, s, fp, ip, rates, sigma, t_end, duration):
 
 
 @numba.njit(cache=True)
+def _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops):
+    """A candidate stop opens at k: judged (:func:`_judge`), its sums reset."""
+    s[VERDICT] = _judge(ring, f, s, hist, fp, ip, k, last)
+    s[CAND_START] = k
+    f[CAND_T] = t
+    s[STOP_COUNT] = s[BLOCK_COUNT] = s[BLOCKS] = 0
+    for c in range(3):
+        f[STOP_SUM + c] = f[STOP_GYRO + c] = f[BLOCK_SUM + c] = 0.0
+        f[BLOCK_M + c] = f[BLOCK_M2 + c] = 0.0
+    return n_stops
+
+
+@numba.njit(cache=True)
 def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     """Make sample k final, with the samples up to ``last`` known: its candidate judged (when it
     opens one), its attitude, speed, track, quality and baseline advanced and written."""
@@ -710,18 +728,20 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
         s[VERDICT] = -1
     if candidate and s[VERDICT] < 0:
-        s[VERDICT] = _judge(ring, f, s, hist, fp, ip, k, last)
-        s[CAND_START] = k
-        f[CAND_T] = t
-        s[STOP_COUNT] = s[BLOCK_COUNT] = s[BLOCKS] = 0
-        for c in range(3):
-            f[STOP_SUM + c] = f[STOP_GYRO + c] = f[BLOCK_SUM + c] = 0.0
-            f[BLOCK_M + c] = f[BLOCK_M2 + c] = 0.0
+        n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
     at_rest = candidate and s[VERDICT] == 0
-    if at_rest and ip[P_CHECKS] and k > s[CAND_START] and _moves(ring, f, s, fp, ip, k, last):
-        n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)  # the stop ended at k - 1
-        s[VERDICT], s[CAND_START], f[CAND_T] = MOVED, k, t  # the rest of the run moves
-        at_rest = False
+    if candidate and ip[P_CHECKS] and (s[VERDICT] == MOVED or (
+        at_rest and s[STOP_COUNT] >= ip[P_EXIT_PERSIST]
+    )):  # fmt: skip
+        moving, still = _motion(ring, f, s, fp, ip, k, last)
+        if at_rest and moving:  # the vehicle moved off: the stop ended at k - 1
+            n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
+            s[VERDICT], s[CAND_START], f[CAND_T] = MOVED, k, t
+            at_rest = False
+        elif s[VERDICT] == MOVED and still:  # still again: a candidate for the checks
+            n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
+            n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
+            at_rest = s[VERDICT] == 0
     quality = 0
     before = (k - 1) & mask
     turning = _turning_ahead(ring, f, s, fp, ip, k, last)
@@ -841,32 +861,32 @@ def _accelerometer_roll(ring, f, ip, k, last, pitch):
 
 
 @numba.njit(cache=True)
-def _moves(ring, f, s, fp, ip, k, last):
-    """Whether a vehicle at rest until k has moved off at k, though Table 2 still reads a stop
-    (a quiet vehicle before its breakpoints have adapted): from k on, for ``trim_still_s``, its
-    gyros scatter as certain motion does (above ``active_rate_std``, times a rough vehicle's
-    vibration scale), or turn by more than ``trim_rate`` against the stop's bias, or push: the
-    forward force's 0.5-s mean departs from the stop's by more than ``trim_force``."""
+def _motion(ring, f, s, fp, ip, k, last):
+    """What the samples from k on show for ``trim_still_s``: (moving, still). Moving: all the
+    while the gyros scatter as certain motion does (above ``active_rate_std``, times a rough
+    vehicle's vibration scale), or turn by more than ``trim_rate`` against the stop's bias, or
+    push (the forward force's 0.5-s mean off the stop's by more than ``trim_force``). Still: none
+    of them all the while, the force back at the stop's. Neither where the log has not gone that
+    far yet."""
     mask = ring.shape[0] - 1
     half = ip[P_SCATTER_WINDOW] // 2
     end = k + ip[P_EXIT_PERSIST]
     if end + half > last:
-        return False
+        return False, False
     level = fp[P_ACTIVE_STD] * max(1.0, f[SCALE])
-    bias = f[STOP_GYRO + 2] / max(s[STOP_COUNT], 1)
-    shaking = turning = pushing = True
+    bias, rest = f[STOP_GYRO + 2] / max(s[STOP_COUNT], 1), f[STOP_FORCE]
+    shaking = turning = pushing = still = True
     for j in range(k, end + 1):
-        if ring[(j + half) & mask, SCATTER_G] <= level:
-            shaking = False
+        shakes = ring[(j + half) & mask, SCATTER_G] > level
         rate = _centred(ring, TRAIL_YAW, GYR + 2, ip[P_TURN_LEN], j, last)
-        if abs(rate - bias) <= fp[P_TRIM_RATE]:
-            turning = False
+        turns = abs(rate - bias) > fp[P_TRIM_RATE]
         force = _centred(ring, FWD_MEAN, ACC, ip[P_FWD_LAG], j, last)
-        if abs(force - f[STOP_FORCE]) <= fp[P_TRIM_FORCE]:
-            pushing = False
-        if not (shaking or turning or pushing):
-            return False
-    return True
+        shaking &= shakes
+        turning &= turns
+        pushes = abs(force - rest) > fp[P_TRIM_FORCE]
+        pushing &= pushes
+        still &= not (shakes or turns or pushes)
+    return shaking or turning or pushing, still
 
 
 @numba.njit(cache=True, inline="always")
