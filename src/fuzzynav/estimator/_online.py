@@ -43,7 +43,8 @@ def _layout(*names: str) -> tuple[int, ...]:
  RATE_APPLIED, STOP_TILT, STOP_GRAVITY, STOP_SUM, STOP_GYRO, BLOCK_SUM, BLOCK_M, BLOCK_M2,
  POOL_W, POOL_WR, POOL_WRR, RATE_SIGMA, ARW, LAST_REST_T, LAST_RATE_T, REF_G, SHAKE_W, SHAKE_G,
  SHAKE_F, INITIAL_YAW, INITIAL_SPEED, CAND_T, STOP_HEADING, ANCHOR_T, KF_P, KF_T, CORR_A, CORR_J,
- CORR_T, S_TRAIL_YAW, S_TRAIL_FY, S_TRAIL_WZ, SEG, STOP_FORCE, F_SIZE) = _layout(
+ CORR_T, S_TRAIL_YAW, S_TRAIL_FY, S_TRAIL_WZ, SEG, STOP_FORCE, LAST_AID_T, INITIAL_TILT,
+ F_SIZE) = _layout(
     "s_lag_f*3", "s_lag_t", "s_aj*3", "s_fwd_f", "s_fwd_t", "s_smooth_g*3", "s_smooth_f*3",
     "s_sc_g*3", "s_sc_g2*3", "s_sc_f*3", "s_sc_f2*3", "t0", "scale", "stopped_since",
     "low_since", "att*3", "base*3", "speed", "north", "east", "accel_prev", "gn_prev", "ge_prev",
@@ -53,7 +54,7 @@ def _layout(*names: str) -> tuple[int, ...]:
     "arw", "last_rest_t", "last_rate_t", "ref_g*3", "shake_w", "shake_g", "shake_f",
     "initial_yaw", "initial_speed", "cand_t", "stop_heading", "anchor_t", "kf_p*9", "kf_t",
     "corr_a", "corr_j", "corr_t", "s_trail_yaw", "s_trail_fy", "s_trail_wz", "seg*3",
-    "stop_force",
+    "stop_force", "last_aid_t", "initial_tilt*2",
 )  # fmt: skip
 
 # int state
@@ -154,6 +155,7 @@ def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     f[LOW_SINCE] = np.inf
     f[SCALE] = 1.0
     f[RATE_SIGMA] = f[ARW] = f[LAST_RATE_T] = f[LAST_REST_T] = f[STOP_HEADING] = np.nan
+    f[INITIAL_TILT] = f[INITIAL_TILT + 1] = np.nan
     s = np.zeros(I_SIZE, np.int64)
     s[MOTION] = s[FIRED] = s[PROV_STOP_START] = s[SETTLE_ONSET] = -1
     s[VERDICT] = s[CAND_START] = s[DECIDED] = -1
@@ -777,7 +779,11 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
                 seg = _heun(f, SEG, ring, before, row, f[e], f[e + 1], 0.0, dt)
                 f[SEG], f[SEG + 1], f[SEG + 2] = seg
                 yaw = seg[2]
-            if ip[P_ACCEL_ROLL] and not turning:  # eq. 4 on the averaged f_y while moving
+            # eq. 4 on the averaged f_y while moving, where its centripetal part is known: not
+            # turning, and a speed that a rest or a turn's fix bounds (no loop from a diverging
+            # speed through the roll back into the speed); else the gyros carry the roll
+            aided = not ip[P_CENTRIPETAL] or t - f[LAST_AID_T] <= fp[P_MAX_UNAIDED]
+            if ip[P_ACCEL_ROLL] and not turning and aided:
                 roll = _accelerometer_roll(ring, f, ip, k, last, pitch)
             elif ip[P_ACCEL_ROLL] and ip[P_ROLL_HOLD]:
                 roll = f[ATT]  # through a turn, the roll from before it
@@ -797,12 +803,14 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     ring[row, AT_REST] = 1.0 if at_rest else 0.0
     if at_rest:
         _rest_filter(f, fp, t, 0.0)
+        f[LAST_AID_T] = t
     elif k == 0:
         _rest_filter(f, fp, t, fp[P_INITIAL_SPEED_SIGMA])
     elif ip[P_FIX] and k % max(1, ip[P_FIX_LENGTH] // 2) == 0:
         fix, sigma = _turn_fix(ring, f, fp, ip, k, last)
         if np.isfinite(fix):
             _speed_update(f, t, fix, sigma)
+            f[LAST_AID_T] = t
             s[FIXED] = 1
     if s[FIXED] and not at_rest:
         quality |= TURN_SPEED
@@ -984,8 +992,8 @@ def _turn_fix(ring, f, fp, ip, k, last):
 
 @numba.njit(cache=True)
 def _start(ring, f, s, fp, ip, at_rest, last):
-    """The first sample: the tilt of the stop the log begins in, or of its first second's
-    averaged force (it starts moving); heading and speed as given."""
+    """The first sample: the tilt of the stop the log begins in, or (it starts moving) the tilt
+    given, else its first second's averaged force's; heading and speed as given."""
     cap = ring.shape[0]
     mask = cap - 1
     if at_rest:
@@ -998,6 +1006,8 @@ def _start(ring, f, s, fp, ip, at_rest, last):
             for c in range(3):
                 force[c] += ring[j & mask, ACC + c] / n
         roll, pitch, g = _tilt(force[0], force[1], force[2], fp[P_GRAVITY])
+        if np.isfinite(f[INITIAL_TILT]):  # given: the first second's force less the motion
+            roll, pitch = f[INITIAL_TILT], f[INITIAL_TILT + 1]
         speed = f[INITIAL_SPEED]
     yaw = f[INITIAL_YAW]
     if at_rest and np.isfinite(f[STOP_HEADING]):
@@ -1011,7 +1021,7 @@ def _start(ring, f, s, fp, ip, at_rest, last):
     ground = speed * np.cos(pitch)
     f[GN_PREV] = f[B_GN_PREV] = ground * np.cos(yaw)
     f[GE_PREV] = f[B_GE_PREV] = ground * np.sin(yaw)
-    f[ANCHOR_T] = ring[0, T]
+    f[ANCHOR_T] = f[LAST_AID_T] = ring[0, T]
 
 
 @numba.njit(cache=True)

@@ -252,6 +252,10 @@ class OnlineEstimator:
         Heading at the first sample (rad), e.g. from the reference course; default 0.
     initial_speed : float
         Speed at the first sample (m/s) if the log starts moving; default 0.
+    initial_tilt : (float, float), optional
+        Roll and pitch at the first sample (rad) if the log starts moving, e.g. the first
+        second's force less the vehicle's own acceleration from a reference; default: the first
+        second's averaged force alone (a vehicle accelerating at a reads a pitch a/g too high).
     baseline : bool
         Also return the gyro-only baseline's ``baseline_*`` columns.
 
@@ -271,6 +275,7 @@ class OnlineEstimator:
         *,
         initial_heading: float = 0.0,
         initial_speed: float = 0.0,
+        initial_tilt: tuple[float, float] | None = None,
         baseline: bool = False,
     ) -> None:
         self.settings = settings or EstimatorSettings()
@@ -288,6 +293,12 @@ class OnlineEstimator:
         self._ring, self._f, self._s, self._hist = core.new_state(self._compiled.capacity)
         self._f[core.INITIAL_YAW] = initial_heading
         self._f[core.INITIAL_SPEED] = initial_speed
+        if initial_tilt is not None:
+            if not all(math.isfinite(v) for v in initial_tilt):
+                raise FuzzynavError(
+                    f"OnlineEstimator: initial_tilt = {initial_tilt!r} must be finite"
+                )
+            self._f[core.INITIAL_TILT : core.INITIAL_TILT + 2] = initial_tilt
         self._baseline = baseline
         self._last_t = -math.inf
         self._finished = False
@@ -488,18 +499,20 @@ def estimate_online(
     heading and speed from the log's reference at its first sample."""
     from fuzzynav.estimator.estimate import STOP_COLUMNS, Result, check_estimable, estimates_frame
     from fuzzynav.estimator.integrity import QUALITY_BITS
-    from fuzzynav.estimator.startup import initial_speed, start_course
+    from fuzzynav.estimator.startup import initial_attitude, initial_speed, start_course
 
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)
     course = start_course(log, _initial_rest_bias(log))
     speed, speed_note = initial_speed(log, True)
+    (roll, pitch, _), _, _ = initial_attitude(log, None, calibration, 0.0, None, settings)
     est = OnlineEstimator(
         settings,
         calibration,
         metadata=log.metadata,
         initial_heading=0.0 if course is None else course[0],
         initial_speed=speed,
+        initial_tilt=(roll, pitch),  # used if the log starts moving
         baseline=True,
     )
     rows = est.update(log.t, log.acc, log.gyr, log.mag)
