@@ -135,6 +135,9 @@ STOP_COLUMNS = (
 )  # fmt: skip
 
 HIST_LO, HIST_PER_DECADE, HIST_BINS = -5.0, 40, 360  # log10 bins from 1e-5
+#: Largest |ω̄_z| (rad/s) at which an unbounded speed's centripetal force is left out of the
+#: roll: 0.5 °/s, where 20 m/s of speed error reads as 1° of roll.
+STRAIGHT = np.radians(0.5)
 TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE, SPEED_UNAIDED, TURN_SPEED = (
     2,
     4,
@@ -779,12 +782,14 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
                 seg = _heun(f, SEG, ring, before, row, f[e], f[e + 1], 0.0, dt)
                 f[SEG], f[SEG + 1], f[SEG + 2] = seg
                 yaw = seg[2]
-            # eq. 4 on the averaged f_y while moving, where its centripetal part is known: not
-            # turning, and a speed that a rest or a turn's fix bounds (no loop from a diverging
-            # speed through the roll back into the speed); else the gyros carry the roll
-            aided = not ip[P_CENTRIPETAL] or t - f[LAST_AID_T] <= fp[P_MAX_UNAIDED]
-            if ip[P_ACCEL_ROLL] and not turning and aided:
-                roll = _accelerometer_roll(ring, f, ip, k, last, pitch)
+            # eq. 4 on the averaged f_y while moving and not turning; its centripetal part ω̄_z V
+            # taken with a speed that a rest or a turn's fix bounds; without one, only where
+            # the road is straight enough that no speed matters (no loop from a diverging speed
+            # through the roll back into the speed); else the gyros carry the roll
+            aided = t - f[LAST_AID_T] <= fp[P_MAX_UNAIDED]
+            if ip[P_ACCEL_ROLL] and not turning:
+                lateral = _accelerometer_roll(ring, f, ip, k, last, pitch, aided)
+                roll = roll if np.isnan(lateral) else lateral
             elif ip[P_ACCEL_ROLL] and ip[P_ROLL_HOLD]:
                 roll = f[ATT]  # through a turn, the roll from before it
             if ip[P_INTEGRITY] and max(abs(roll), abs(pitch)) > fp[P_MAX_TILT]:
@@ -855,15 +860,20 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
 
 
 @numba.njit(cache=True)
-def _accelerometer_roll(ring, f, ip, k, last, pitch):
+def _accelerometer_roll(ring, f, ip, k, last, pitch, aided):
     """Eq. 4 while moving, with cos θ: φ = −asin(f̄_y / (g cos θ)), f̄_y the centred mean of the
     lateral force over ``roll_smoothing_s`` less its centripetal part ω̄_z V (the compensated
-    yaw rate's mean over the same window, at the current speed)."""
+    yaw rate's mean over the same window, at the current speed). With a speed nothing has
+    bounded for ``max_unaided_s`` (not ``aided``), only where ω̄_z is below ``STRAIGHT`` and the
+    centripetal part is left out; NaN elsewhere."""
     length = ip[P_ROLL_LEN]
     lateral = _centred(ring, TRAIL_FY, ACC + 1, length, k, last)
     if ip[P_CENTRIPETAL]:
         rate = _centred(ring, TRAIL_WZ, GYR + 2, length, k, last) - f[RATE_APPLIED + 2]
-        lateral -= rate * f[SPEED]
+        if aided:
+            lateral -= rate * f[SPEED]
+        elif abs(rate) > STRAIGHT:
+            return np.nan
     ratio = lateral / (f[GRAVITY] * np.cos(pitch))
     return -np.arcsin(min(max(ratio, -1.0), 1.0))
 
