@@ -12,6 +12,7 @@ the log is kept once it has been fed.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import time
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import IO
 
 import numpy as np
+from numpy.typing import NDArray
 
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, IMU_TIME, MAG_COLUMNS
 from fuzzynav.errors import LogFormatError
@@ -139,14 +141,17 @@ def _follow(
     lines = _Lines(stream, growing, follow_settings)
     header: list[str] | None = None
     line_no = 0
-    pending: list[list[float]] = []
+    pending: list[NDArray[np.float64]] = []
     estimator: OnlineEstimator | None = None
     written = 0
     columns: list[int] = []
     has_mag = False
     write(",".join(ONLINE_COLUMNS) + "\n")
     while not lines.ended:
-        for line in lines.batch():
+        batch = lines.batch()
+        data: list[str] = []
+        first = line_no + 1  # the file line of batch[0]
+        for line in batch:
             line_no += 1
             text = line.strip()
             if not text or text.startswith("#"):
@@ -155,20 +160,15 @@ def _follow(
                 header = [c.strip() for c in text.split(",")]
                 columns, has_mag = _columns(header, name)
                 continue
-            fields = text.split(",")
-            try:
-                pending.append([float(fields[k]) for k in columns])
-            except (ValueError, IndexError):
-                raise LogFormatError(
-                    f"{name}: line {line_no}: {text[:60]!r} is not {len(header)} numbers under "
-                    f"the header {','.join(header)}"
-                ) from None
-        probed = len(pending) > 1 and pending[-1][0] - pending[0][0] >= PROBE_S
-        if estimator is None and (probed or (lines.ended and pending)):
-            estimator = _start(pending, name, has_mag, settings, calibration, follow_settings,
+            data.append(text)
+        if data:
+            pending.append(_parse(data, batch, first, header, columns, name))
+        rows = np.concatenate(pending) if pending else np.empty((0, len(columns)))
+        probed = len(rows) > 1 and rows[-1, 0] - rows[0, 0] >= PROBE_S
+        if estimator is None and (probed or (lines.ended and len(rows))):
+            estimator = _start(rows, name, has_mag, settings, calibration, follow_settings,
                                initial_heading)  # fmt: skip
-        if estimator is not None and pending:
-            rows = np.array(pending)
+        if estimator is not None and len(rows):
             pending = []
             mag = rows[:, 7:10] if has_mag else None
             written += _emit(estimator.update(rows[:, 0], rows[:, 1:4], rows[:, 4:7], mag), write)
@@ -177,6 +177,34 @@ def _follow(
     if estimator is None:
         raise LogFormatError(f"{name}: no data rows after the header")
     return written + _emit(estimator.finish(), write)
+
+
+def _parse(
+    data: list[str], batch: list[str], first: int, header: list[str], columns: list[int], name: str
+) -> NDArray[np.float64]:
+    """The rows of ``data`` (the non-comment lines of ``batch``, whose first line is file line
+    ``first``) as numbers, in the order t, acc, gyr[, mag]."""
+    try:
+        table = np.array([line.split(",") for line in data], dtype=float)
+        if table.ndim == 2 and table.shape[1] == len(header):
+            return table[:, columns]
+    except ValueError:
+        pass
+    for offset, line in enumerate(batch):  # find the line that is not numbers, to name it
+        text = line.strip()
+        if not text or text.startswith("#") or text == ",".join(header):
+            continue
+        fields = text.split(",")
+        try:
+            if len(fields) != len(header):
+                raise ValueError
+            [float(v) for v in fields]
+        except ValueError:
+            raise LogFormatError(
+                f"{name}: line {first + offset}: {text[:60]!r} is not {len(header)} numbers "
+                f"under the header {','.join(header)}"
+            ) from None
+    raise LogFormatError(f"{name}: lines {first}-{first + len(batch) - 1} are not a table")
 
 
 def _required() -> tuple[str, ...]:
@@ -197,7 +225,7 @@ def _columns(header: list[str], name: str) -> tuple[list[int], bool]:
 
 
 def _start(
-    probe: list[list[float]],
+    rows: NDArray[np.float64],
     name: str,
     has_mag: bool,
     settings: EstimatorSettings | None,
@@ -206,7 +234,6 @@ def _start(
     initial_heading: float,
 ) -> OnlineEstimator:
     """The estimator, with the rate measured on the first rows and their units checked."""
-    rows = np.array(probe)
     t = rows[:, 0]
     rate = follow_settings.rate_hz
     if rate is None:
@@ -230,6 +257,11 @@ def _start(
 
 
 def _emit(frame, write: Callable[[str], None]) -> int:
+    """Write the rows of ``frame`` as CSV: 9 significant digits, whole numbers for the flags,
+    empty fields for NaN (as ``estimates.csv``)."""
     if len(frame):
-        write(frame.to_csv(header=False, index=False, float_format="%.9g", lineterminator="\n"))
+        buffer = io.StringIO()
+        formats = ["%d" if frame[c].dtype.kind in "iu" else "%.9g" for c in frame.columns]
+        np.savetxt(buffer, frame.to_numpy(float), fmt=formats, delimiter=",")
+        write(buffer.getvalue().replace("nan", ""))
     return len(frame)
