@@ -11,14 +11,15 @@ What the online pass does, stage by stage (docs/estimator.md, "Online"):
 * eq. 10-12 (jerk, accumulated jerk) and rule 4's forward jerk over trailing windows, as the
   batch estimator; the gyro and force scatter over trailing, not centred, windows;
 * Table 1 with its breakpoints scaled by the median ΣAJ of the certain motion seen so far
-  (Table 1's own until ``vibration.min_active_s`` of it);
+  (Table 1's own until ``vibration.min_active_s`` of it), raised for the accepted stops' rest;
 * Table 2, its rule-4 confirmation, the onset backdating and the stop-onset settling, all
   within the latency;
 * each candidate stop judged once, on its first L seconds, by the physical checks of
   :mod:`.confirmation` that need no hindsight (rotation against the last stop's bias, gyro
   scatter, quieter than the log's motion so far, shaking like the stops so far, the motion
   model's arrival speed and tilt); the centripetal check and the candidates' trimming are the
-  batch's alone;
+  batch's alone; an accepted stop ends where the vehicle moves off (gyro scatter, turning or
+  forward force sustained for ``stop_checks.trim_still_s``) though Table 2 still reads Stop;
 * at an accepted stop: eq. 4-5's tilt from its first L seconds, the heading held, the speed
   zero; at its end eq. 13's rates (the mean Euler rates over the stop), screened and pooled as
   :func:`.integrity.combine_drift_rates` does with the stops so far, in force until the next;
