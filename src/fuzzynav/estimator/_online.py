@@ -44,7 +44,7 @@ def _layout(*names: str) -> tuple[int, ...]:
  POOL_W, POOL_WR, POOL_WRR, RATE_SIGMA, ARW, LAST_REST_T, LAST_RATE_T, REF_G, SHAKE_W, SHAKE_G,
  SHAKE_F, INITIAL_YAW, INITIAL_SPEED, CAND_T, STOP_HEADING, ANCHOR_T, KF_P, KF_T, CORR_A, CORR_J,
  CORR_T, S_TRAIL_YAW, S_TRAIL_FY, S_TRAIL_WZ, SEG, STOP_FORCE, LAST_AID_T, INITIAL_TILT,
- F_SIZE) = _layout(
+ TURNED, KF_Q_ACCEL, F_SIZE) = _layout(
     "s_lag_f*3", "s_lag_t", "s_aj*3", "s_fwd_f", "s_fwd_t", "s_smooth_g*3", "s_smooth_f*3",
     "s_sc_g*3", "s_sc_g2*3", "s_sc_f*3", "s_sc_f2*3", "t0", "scale", "stopped_since",
     "low_since", "att*3", "base*3", "speed", "north", "east", "accel_prev", "gn_prev", "ge_prev",
@@ -54,7 +54,7 @@ def _layout(*names: str) -> tuple[int, ...]:
     "arw", "last_rest_t", "last_rate_t", "ref_g*3", "shake_w", "shake_g", "shake_f",
     "initial_yaw", "initial_speed", "cand_t", "stop_heading", "anchor_t", "kf_p*9", "kf_t",
     "corr_a", "corr_j", "corr_t", "s_trail_yaw", "s_trail_fy", "s_trail_wz", "seg*3",
-    "stop_force", "last_aid_t", "initial_tilt*2",
+    "stop_force", "last_aid_t", "initial_tilt*2", "turned", "kf_q_accel",
 )  # fmt: skip
 
 # int state
@@ -796,6 +796,7 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
                 roll, pitch = f[ATT], f[ATT + 1]  # a land vehicle's tilt is bounded: hold it
                 quality |= TILT_HELD
             f[ATT], f[ATT + 1], f[ATT + 2] = roll, pitch, yaw
+            f[TURNED] += abs(ring[row, GYR + 2] - f[e + 2]) * dt
             accel = ring[row, ACC] - f[GRAVITY] * np.sin(pitch) - _correction(f, t)
             speed = f[SPEED] + 0.5 * (f[ACCEL_PREV] + accel) * dt
             if ip[P_NON_NEGATIVE] and speed <= 0.0:
@@ -924,7 +925,8 @@ def _rest_filter(f, fp, t, speed_sigma):
     f[KF_P + 4] = fp[P_FIX_ACCEL] ** 2
     f[KF_P + 8] = (9.80665 * fp[P_FIX_RATE]) ** 2
     f[KF_T] = f[CORR_T] = t
-    f[CORR_A] = f[CORR_J] = 0.0
+    f[CORR_A] = f[CORR_J] = f[TURNED] = 0.0
+    f[KF_Q_ACCEL] = fp[P_FIX_ACCEL]
 
 
 @numba.njit(cache=True)
@@ -934,6 +936,10 @@ def _speed_update(f, t, fix, sigma):
     dt = t - f[KF_T]
     F = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     P = F @ f[KF_P : KF_P + 9].reshape(3, 3) @ F.T
+    # a tilt error fixed in the navigation frame turns with the vehicle: through Δψ of turning
+    # the bias-sized part of eq. 7's acceleration error changes by up to σ_a Δψ
+    P[1, 1] += (f[KF_Q_ACCEL] * f[TURNED]) ** 2
+    f[TURNED] = 0.0
     z = f[SPEED] - fix
     gain = P[:, 0] / (P[0, 0] + sigma * sigma)
     f[SPEED] = max(f[SPEED] - gain[0] * z, 0.0)
