@@ -60,11 +60,11 @@ def _layout(*names: str) -> tuple[int, ...]:
 # int state
 (N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
  VERDICT, CAND_START, STOP_COUNT, BLOCK_COUNT, BLOCKS, RATED_STOPS, HAS_REF_G, ACCEPTED,
- DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, REST_COUNT, I_SIZE) = _layout(
+ DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, REST_COUNT, INITIAL_REST, I_SIZE) = _layout(
     "n_seen", "n_final", "motion", "fired", "confirmed", "prov_stop_start", "settle_onset",
     "active_count", "verdict", "cand_start", "stop_count", "block_count", "blocks",
     "rated_stops", "has_ref_g", "accepted", "decided", "stop_by_stop*3", "fixed",
-    "turn_count", "gyro_yaw", "rest_count",
+    "turn_count", "gyro_yaw", "rest_count", "initial_rest",
 )  # fmt: skip
 
 # float parameters
@@ -96,13 +96,13 @@ def _layout(*names: str) -> tuple[int, ...]:
  P_MIN_RELATIVE, P_RATE, P_CHECKS, P_ADAPT, P_BACKDATE, P_SETTLE, P_INTEGRITY, P_NON_NEGATIVE,
  P_USE_MAG, P_CALIBRATED, P_FIX, P_FIX_LENGTH, P_FIX_SMOOTH, P_TURN_LEN, P_ROLL_LEN, P_TURN_MARGIN,
  P_ACCEL_ROLL, P_ROLL_HOLD, P_CENTRIPETAL, P_GYRO_YAW, P_EXIT_PERSIST, P_MIN_RELATIVE_REST,
- IP_SIZE) = _layout(
+ P_STARTS_AT_REST, IP_SIZE) = _layout(
     "latency", "lag", "window", "fwd_lag", "smooth", "scatter_window", "trim_end", "min_stop",
     "min_rate_stop", "settle_window", "max_settle", "max_backdate", "active", "short",
     "min_relative", "rate", "checks", "adapt", "backdate", "settle", "integrity", "non_negative",
     "use_mag", "calibrated", "fix", "fix_length", "fix_smooth", "turn_len", "roll_len",
     "turn_margin", "accel_roll", "roll_hold", "centripetal", "gyro_yaw", "exit_persist",
-    "min_relative_rest",
+    "min_relative_rest", "starts_at_rest",
 )  # fmt: skip
 
 #: Why a candidate was rejected (index: the reason code; 0 accepted).
@@ -452,7 +452,7 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
     mask = cap - 1
     end = last
     for j in range(k + 1, last + 1):
-        if ring[j & mask, STATE] != 0:
+        if ring[j & mask, STATE] != 0 and not s[INITIAL_REST]:  # the initial rest: all ahead
             end = j - 1
             break
     n = end - k + 1
@@ -729,6 +729,11 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     row = k & mask
     t = ring[row, T]
     candidate = ring[row, STATE] == 0
+    if k == 0:
+        s[INITIAL_REST] = ip[P_STARTS_AT_REST] and ip[P_CHECKS]
+    if s[INITIAL_REST]:  # a log known to start at rest: at rest until it moves, whatever the
+        candidate = s[VERDICT] != MOVED and (s[VERDICT] <= 0)  # rating (a rough idle)
+        s[INITIAL_REST] = candidate
     if not candidate and s[VERDICT] >= 0:
         n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
         s[VERDICT] = -1

@@ -123,6 +123,7 @@ def _compile(
     rate_hz: float,
     calibration: Calibration | None = None,
     metadata: LogMetadata | None = None,
+    starts_at_rest: bool = False,
 ) -> _Compiled:
     """The kernel's parameter arrays for ``settings`` at ``rate_hz``."""
     at = settings.at_rate(rate_hz)
@@ -224,6 +225,7 @@ def _compile(
         core.P_GYRO_YAW: attitude.full_yaw and integrity.enabled,
         core.P_EXIT_PERSIST: samples(checks.trim_still_s, rate_hz),
         core.P_MIN_RELATIVE_REST: samples(checks.min_relative_rest_s, rate_hz),
+        core.P_STARTS_AT_REST: starts_at_rest,
     }
     for key, value in counts.items():
         ip[key] = int(value)
@@ -257,6 +259,11 @@ class OnlineEstimator:
         Roll and pitch at the first sample (rad) if the log starts moving, e.g. the first
         second's force less the vehicle's own acceleration from a reference; default: the first
         second's averaged force alone (a vehicle accelerating at a reads a pitch a/g too high).
+    starts_at_rest : bool
+        The log is known to start at rest (a reference says so): its first samples are a
+        candidate stop until the vehicle moves off (gyro scatter, turning, forward force), whatever
+        Table 1 reads; a rough engine's idle reads Medium until the motion has scaled the
+        breakpoints. The candidate still has to pass the physical checks. Default False.
     baseline : bool
         Also return the gyro-only baseline's ``baseline_*`` columns.
 
@@ -277,6 +284,7 @@ class OnlineEstimator:
         initial_heading: float = 0.0,
         initial_speed: float = 0.0,
         initial_tilt: tuple[float, float] | None = None,
+        starts_at_rest: bool = False,
         baseline: bool = False,
     ) -> None:
         self.settings = settings or EstimatorSettings()
@@ -290,7 +298,9 @@ class OnlineEstimator:
         self.rate_hz = float(rate_hz)
         self.metadata = metadata
         self.calibration = calibration
-        self._compiled = _compile(self.settings, self.rate_hz, calibration, metadata)
+        self._compiled = _compile(
+            self.settings, self.rate_hz, calibration, metadata, starts_at_rest
+        )
         self._ring, self._f, self._s, self._hist = core.new_state(self._compiled.capacity)
         self._f[core.INITIAL_YAW] = initial_heading
         self._f[core.INITIAL_SPEED] = initial_speed
@@ -473,6 +483,16 @@ ONLINE_QUALITY = {
 }
 
 
+def _starts_at_rest(log: SensorLog, still: float = 0.3, within_s: float = 2.0) -> bool:
+    """Whether the log's reference says the vehicle is at rest at the first sample: its fixes
+    within ``within_s`` of it all below ``still`` (m/s)."""
+    ref = log.reference
+    if ref is None or "speed" not in ref:
+        return False
+    near = ref["speed"][(ref["t"] - log.t[0]).abs() <= within_s]
+    return bool(len(near)) and bool((near < still).all())
+
+
 def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0) -> float:
     """The yaw gyro's mean rate (rad/s) while the reference says the vehicle has not yet moved
     (before its first fix at 0.5 m/s or more, less ``margin_s``), to carry the first course back
@@ -514,6 +534,7 @@ def estimate_online(
         initial_heading=0.0 if course is None else course[0],
         initial_speed=speed,
         initial_tilt=(roll, pitch),  # used if the log starts moving
+        starts_at_rest=_starts_at_rest(log),
         baseline=True,
     )
     rows = est.update(log.t, log.acc, log.gyr, log.mag)
