@@ -445,6 +445,24 @@ def _tilt(fx, fy, fz, gravity):
 
 
 @numba.njit(cache=True)
+def _still_until(ring, fp, ip, k, end, last):
+    """The last sample of k..end before the yaw rate leaves the candidate's first value by more
+    than ``trim_rate`` for ``trim_still_s``: a robot that stops and then spins in place is judged
+    on its stop, not on the spin that follows (the batch trims the candidate's ends)."""
+    persist = ip[P_EXIT_PERSIST]
+    if end - k < 2 * persist:
+        return end
+    base = _centred(ring, TRAIL_YAW, GYR + 2, ip[P_TURN_LEN], k + persist // 2, last)
+    run = 0
+    for j in range(k, end + 1):
+        rate = _centred(ring, TRAIL_YAW, GYR + 2, ip[P_TURN_LEN], j, last)
+        run = run + 1 if abs(rate - base) > fp[P_TRIM_RATE] else 0
+        if run > persist:
+            return max(j - run, k)
+    return end
+
+
+@numba.njit(cache=True)
 def _judge(ring, f, s, hist, fp, ip, k, last):
     """The physical checks on the candidate that begins at k, over its samples up to ``last``
     (the latest arrived): the reason code (0 accepted). Sets the stop's tilt and gravity."""
@@ -455,6 +473,7 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
         if ring[j & mask, STATE] != 0 and not s[INITIAL_REST]:  # the initial rest: all ahead
             end = j - 1
             break
+    end = _still_until(ring, fp, ip, k, end, last)
     n = end - k + 1
     mean_f = np.zeros(3)
     mean_g = np.zeros(3)
