@@ -475,18 +475,17 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
             break
     end = _still_until(ring, fp, ip, k, end, last)
     n = end - k + 1
-    mean_f = np.zeros(3)
+    force = np.empty((3, n))
     mean_g = np.zeros(3)
     for j in range(k, end + 1):
         for c in range(3):
-            mean_f[c] += ring[j & mask, ACC + c] / n
+            force[c, j - k] = ring[j & mask, ACC + c]
             mean_g[c] += ring[j & mask, GYR + c] / n
-    roll, pitch, g = _tilt(mean_f[0], mean_f[1], mean_f[2], fp[P_GRAVITY])
+    # at rest the force is noise about one value; its median is not moved by a braking tail
+    fx, fy, fz = np.median(force[0]), np.median(force[1]), np.median(force[2])
+    roll, pitch, g = _tilt(fx, fy, fz, fp[P_GRAVITY])
     f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY] = roll, pitch, g
-    forward = np.empty(n)
-    for j in range(k, end + 1):
-        forward[j - k] = ring[j & mask, ACC]
-    f[STOP_FORCE] = np.median(forward)  # at rest: the median is not moved by a braking tail
+    f[STOP_FORCE] = fx
     if n < ip[P_MIN_STOP] and end < last:
         return 1
     if not ip[P_CHECKS]:
@@ -929,6 +928,11 @@ def _motion(ring, f, s, fp, ip, k, last):
         pushes = abs(force - rest) > fp[P_TRIM_FORCE]
         pushing &= pushes
         still &= not (shakes or turns or pushes)
+    if pushing and not (shaking or turning):  # a push moves off only a vehicle that was at rest:
+        for j in range(max(k - ip[P_EXIT_PERSIST], 0), k):  # not the tail of its braking
+            force = _centred(ring, FWD_MEAN, ACC, ip[P_FWD_LAG], j, last)
+            if abs(force - rest) > fp[P_TRIM_FORCE]:
+                return False, still
     return shaking or turning or pushing, still
 
 
