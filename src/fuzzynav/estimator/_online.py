@@ -60,11 +60,12 @@ def _layout(*names: str) -> tuple[int, ...]:
 # int state
 (N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
  VERDICT, CAND_START, STOP_COUNT, BLOCK_COUNT, BLOCKS, RATED_STOPS, HAS_REF_G, ACCEPTED,
- DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, REST_COUNT, INITIAL_REST, I_SIZE) = _layout(
+ DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, REST_COUNT, INITIAL_REST, SEEN_MOTION,
+ I_SIZE) = _layout(
     "n_seen", "n_final", "motion", "fired", "confirmed", "prov_stop_start", "settle_onset",
     "active_count", "verdict", "cand_start", "stop_count", "block_count", "blocks",
     "rated_stops", "has_ref_g", "accepted", "decided", "stop_by_stop*3", "fixed",
-    "turn_count", "gyro_yaw", "rest_count", "initial_rest",
+    "turn_count", "gyro_yaw", "rest_count", "initial_rest", "seen_motion",
 )  # fmt: skip
 
 # float parameters
@@ -118,7 +119,8 @@ REASONS = (
     "its tilt is not where the gyros carried it (stop_checks.max_tilt_jump)",
     "the vehicle moved: for stop_checks.trim_still_s its gyros scattered or turned, or its "
     "forward force changed, as in motion (the stop it ended is the row before); until it was "
-    "still again for as long",
+    "still again for as long",  # a rejected candidate, too, is judged anew once it has moved
+    # and is still again
 )
 MOVED = 8
 
@@ -729,6 +731,7 @@ def _apply_rates(f, s, fp, ip, rates, sigma, t_end, duration):
 def _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops):
     """A candidate stop opens at k: judged (:func:`_judge`), its sums reset."""
     s[VERDICT] = _judge(ring, f, s, hist, fp, ip, k, last)
+    s[SEEN_MOTION] = 0
     s[CAND_START] = k
     f[CAND_T] = t
     s[STOP_COUNT] = s[BLOCK_COUNT] = s[BLOCKS] = 0
@@ -758,15 +761,20 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     if candidate and s[VERDICT] < 0:
         n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
     at_rest = candidate and s[VERDICT] == 0
-    if candidate and ip[P_CHECKS] and (s[VERDICT] == MOVED or (
+    refused = s[VERDICT] >= 2  # moved off, or rejected by a check other than its length
+    if candidate and ip[P_CHECKS] and (refused or (
         at_rest and s[STOP_COUNT] >= ip[P_EXIT_PERSIST]
     )):  # fmt: skip
         moving, still = _motion(ring, f, s, fp, ip, k, last)
         if at_rest and moving:  # the vehicle moved off: the stop ended at k - 1
             n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
             s[VERDICT], s[CAND_START], f[CAND_T] = MOVED, k, t
+            s[SEEN_MOTION] = 1
             at_rest = False
-        elif s[VERDICT] == MOVED and still:  # still again: a candidate for the checks
+        elif refused and moving:
+            s[SEEN_MOTION] = 1
+        elif refused and still and (s[SEEN_MOTION] or k - s[CAND_START] >= ip[P_LATENCY]):
+            # still again after moving, or a window later: judged anew on what follows
             n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
             n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
             at_rest = s[VERDICT] == 0
@@ -907,9 +915,9 @@ def _motion(ring, f, s, fp, ip, k, last):
     """What the samples from k on show for ``trim_still_s``: (moving, still). Moving: all the
     while the gyros scatter as certain motion does (above ``active_rate_std``, times a rough
     vehicle's vibration scale), or turn by more than ``trim_rate`` against the stop's bias, or
-    push (the forward force's 0.5-s mean off the stop's by more than ``trim_force``). Still: none
-    of them all the while, the force back at the stop's. Neither where the log has not gone that
-    far yet."""
+    push (the forward force's 0.5-s mean off the stop's by more than ``trim_force``). Still: no
+    scatter and no turning all the while, and a steady forward force (within ``trim_force`` of
+    its value at k). Neither where the log has not gone that far yet."""
     mask = ring.shape[0] - 1
     half = ip[P_SCATTER_WINDOW] // 2
     end = k + ip[P_EXIT_PERSIST]
@@ -918,6 +926,7 @@ def _motion(ring, f, s, fp, ip, k, last):
     level = fp[P_ACTIVE_STD] * max(1.0, f[SCALE])
     bias, rest = f[STOP_GYRO + 2] / max(s[STOP_COUNT], 1), f[STOP_FORCE]
     shaking = turning = pushing = still = True
+    start = _centred(ring, FWD_MEAN, ACC, ip[P_FWD_LAG], k, last)
     for j in range(k, end + 1):
         shakes = ring[(j + half) & mask, SCATTER_G] > level
         rate = _centred(ring, TRAIL_YAW, GYR + 2, ip[P_TURN_LEN], j, last)
@@ -925,9 +934,9 @@ def _motion(ring, f, s, fp, ip, k, last):
         force = _centred(ring, FWD_MEAN, ACC, ip[P_FWD_LAG], j, last)
         shaking &= shakes
         turning &= turns
-        pushes = abs(force - rest) > fp[P_TRIM_FORCE]
-        pushing &= pushes
-        still &= not (shakes or turns or pushes)
+        pushing &= abs(force - rest) > fp[P_TRIM_FORCE]
+        steady = abs(force - start) <= fp[P_TRIM_FORCE]
+        still &= not (shakes or turns) and steady
     if pushing and not (shaking or turning):  # a push moves off only a vehicle that was at rest:
         for j in range(max(k - ip[P_EXIT_PERSIST], 0), k):  # not the tail of its braking
             force = _centred(ring, FWD_MEAN, ACC, ip[P_FWD_LAG], j, last)
