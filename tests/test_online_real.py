@@ -37,7 +37,7 @@ def test_cloudpose_online_finds_the_can_stops(cloudpose_dir: Path) -> None:
     detected = result.estimates["moving"].to_numpy() == 0
     stops = [(a, b) for a, b in intervals(can < 0.1) if t[b] - t[a] > 2.0]
     assert len(stops) == 3
-    for a, b in stops:  # measured: 91-98 % of each CAN stop
+    for a, b in stops:  # measured: 91-99 % of each CAN stop
         assert detected[a : b + 1].mean() >= 0.85
     assert can[detected].max() < 0.6  # no detected stop while the car moves
     scores = evaluate(result.estimates, log, baseline=result.baseline)
@@ -62,4 +62,4 @@ def test_nuance_online_keeps_tilt_and_speed_bounded() -> None:
     assert est["speed"].max() < 10.0  # truth up to 5.6 m/s
     scores = evaluate(est, log, baseline=result.baseline)
     assert scores.fused.heading_rms_deg <= scores.baseline.heading_rms_deg
-    assert scores.fused.speed_rms < 3.0  # measured 1.4 m/s
+    assert scores.fused.speed_rms < 3.0  # measured 1.8 m/s
