@@ -187,3 +187,42 @@ def test_at_rate_windows():
     at = EstimatorSettings().at_rate(100.0)
     assert (at.latency, at.jerk_lag, at.window, at.forward_lag) == (800, 10, 100, 50)
     assert at.latency_s == pytest.approx(8.0)
+
+
+def _online_stops(scenario: str, vehicle: str, grade: str, seed: int, rate: float, **kwargs):
+    drive = simulate(
+        scenario, SimulationSettings(seed=seed, vehicle=vehicle, grade=grade, rate_hz=rate)
+    )
+    result = estimate(drive.log, mode="online", **kwargs)
+    stopped = result.estimates["moving"].to_numpy() == 0
+    return drive, result, stopped
+
+
+def test_a_quiet_vehicle_moving_off_ends_its_stop():
+    """The sedan at 100 Hz is quiet: until its breakpoints adapt, Table 2 reads its first 24 s of
+    driving as the stop it began in. The stop ends where its forward force leaves the rest."""
+    drive, result, stopped = _online_stops("paper", "sedan", "mt9", 1, 100.0)
+    t, truth = drive.truth["t"].to_numpy(), drive.truth["moving"].to_numpy() == 0
+    first_move = t[np.argmax(~truth)]  # 30 s
+    assert stopped[t < first_move - 0.5].all()
+    assert not stopped[(t > first_move + 1.0) & (t < first_move + 40.0)].any()
+    assert "the vehicle moved" in result.stops["rejected_because"].iloc[1]
+
+
+def test_a_log_known_to_start_at_rest_finds_a_rough_idle():
+    """The van's idle reads Medium before any motion has scaled Table 1; its reference shows it
+    at rest at the first sample, so the log's first samples are a candidate anyway."""
+    drive, _, stopped = _online_stops("paper", "van", "tactical", 2, 50.0)
+    t, log = drive.truth["t"].to_numpy(), drive.log
+    assert stopped[(t > 0.5) & (t < 29.0)].mean() > 0.95
+    est = OnlineEstimator(metadata=log.metadata)  # not told it starts at rest
+    rows = pd.concat([est.update(log.t, log.acc, log.gyr), est.finish()])
+    assert (rows["moving"].to_numpy()[(t > 0.5) & (t < 29.0)] == 0).mean() < 0.5
+
+
+def test_a_stop_before_a_spin_in_place_is_judged_on_its_stillness():
+    """The robot stops for 3 s and then turns in place: the candidate is judged on the stop, not
+    on the spin after it (which read as 'rotating' for the whole candidate)."""
+    drive, _, stopped = _online_stops("robot", "robot", "tactical", 1, 100.0)
+    t = drive.truth["t"].to_numpy()
+    assert stopped[(t > 45.7) & (t < 47.7)].all()  # the true stop: 45.2-48.2 s
