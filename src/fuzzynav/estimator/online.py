@@ -6,34 +6,36 @@ W the longest trailing window) and a few hundred numbers. Each call runs the com
 :mod:`._online` over the new samples and returns the rows that became final, which never change
 afterwards; the rows do not depend on how the samples were split into calls.
 
-What the online pass does, stage by stage (docs/estimator.md, "Online"):
+What the online pass does, stage by stage (docs/estimator.md, "Online", compares each with the
+batch):
 
-* eq. 10-12 (jerk, accumulated jerk) and rule 4's forward jerk over trailing windows, as the
-  batch estimator; the gyro and force scatter over trailing, not centred, windows;
+* eq. 10-12 and rule 4's forward jerk as the batch; the gyro and force scatter over trailing
+  windows;
 * Table 1 with its breakpoints scaled by the median ΣAJ of the certain motion seen so far
   (Table 1's own until ``vibration.min_active_s`` of it), raised for the accepted stops' rest;
 * Table 2, its rule-4 confirmation, the onset backdating and the stop-onset settling, all
   within the latency;
-* each candidate stop judged once, on its first L seconds, by the physical checks of
-  :mod:`.confirmation` that need no hindsight (rotation against the last stop's bias, gyro
-  scatter, quieter than the log's motion so far, shaking like the stops so far, the motion
-  model's arrival speed and tilt); the centripetal check and the candidates' trimming are the
-  batch's alone; an accepted stop ends where the vehicle moves off (gyro scatter, turning or
-  forward force sustained for ``stop_checks.trim_still_s``) though Table 2 still reads Stop;
-* at an accepted stop: eq. 4-5's tilt from its first L seconds, the heading held, the speed
-  zero; at its end eq. 13's rates (the mean Euler rates over the stop), screened and pooled as
-  :func:`.integrity.combine_drift_rates` does with the stops so far, in force until the next;
-* while moving: the full eq. 1-3 (Heun) less the rates in force, a land vehicle's tilt bound,
-  eq. 7-9 with the non-negative and ``max_speed`` limits; the gyro-only baseline beside it;
-* the speed fixes of turns (:mod:`.speedaid`, f_y = V ω_z), one per half window, each weighed
-  against eq. 7's error model since the last rest by a three-state filter (speed error,
-  acceleration error and its trend), which also corrects the acceleration from then on. The
-  batch closes a segment on its next stop instead; online there is no next stop yet.
+* each candidate judged once, on the still part of its first L seconds, by the checks of
+  :mod:`.confirmation` that need no hindsight (rotation against the last rated stop's bias, gyro
+  scatter, quieter than the motion so far, shaking like the stops so far, the motion model's
+  arrival speed and tilt); an accepted stop ends where the vehicle moves off (gyro scatter,
+  turning, or a push after rest, for ``stop_checks.trim_still_s``) though Table 2 still reads
+  Stop; a refused candidate is judged anew once it has moved and is still again, or a window
+  later; a log known to start at rest (``starts_at_rest``) is a candidate from its first sample;
+* at an accepted stop: eq. 4-5's tilt and the rest force from the medians of its judged window,
+  the calibrated magnetometer's heading (eq. 6) where it is plausible, else the heading held,
+  the speed zero; at its end eq. 13's rates (the mean Euler rates over the stop), screened and
+  pooled per axis across the stops so far while they agree, in force until the next;
+* while moving: eq. 4's roll from the averaged lateral force where not turning, the full eq. 1-3
+  (Heun) less the rates in force, the gyros' own yaw where no yaw rate applies, a land
+  vehicle's tilt bound, eq. 7-9 with the non-negative and ``max_speed`` limits; the gyro-only
+  baseline beside it;
+* the turns' speed fixes (:mod:`.speedaid`, f_y = V ω_z), one per half window, weighed by a
+  three-state filter (speed error, acceleration error and its trend) against eq. 7's error model
+  since the last rest, which also corrects the acceleration from then on.
 
-* at an accepted stop with a calibrated magnetometer, the heading from its mean field (eq. 6),
-  as the batch's stops.
-
-The batch's closures, bracketing rates and levelling, which need the next stop, are not online.
+The batch's closures, bracketing rates and level-on-average trend need the next stop or the whole
+log and are not online.
 """
 
 from __future__ import annotations
