@@ -78,7 +78,7 @@ def _layout(*names: str) -> tuple[int, ...]:
  P_SOFT_IRON, P_HEADING_BIAS, P_HEADING_SCALE, P_DECLINATION, P_FIELD_REF, P_FIELD_TOL,
  P_FIELD_VARIATION, P_FIX_SPREAD, P_FIX_MAX_SIGMA, P_FIX_ACCEL, P_FIX_RATE, P_FIX_INDEPENDENT,
  P_INITIAL_SPEED_SIGMA, P_TURN_RATE, P_TRIM_RATE, P_TRIM_FORCE, P_REST_QUANTILE, P_REST_HEADROOM,
- P_LOW_ALONE, FP_SIZE) = _layout(
+ P_LOW_ALONE, P_LONE_WALK, FP_SIZE) = _layout(
     "move_level", "stop_level", "jerk_criterion", "hold", "confirm", "confirm_level", "persist",
     "arm", "onset_jerk", "settle_tol", "active_std", "high_onset", "min_scale", "max_scale",
     "max_residual", "max_gyro_bias", "max_tilt_bias", "max_scatter", "max_relative",
@@ -88,7 +88,7 @@ def _layout(*names: str) -> tuple[int, ...]:
     "soft_iron*9", "heading_bias", "heading_scale",
     "declination", "field_ref", "field_tol", "field_variation", "fix_spread", "fix_max_sigma",
     "fix_accel", "fix_rate", "fix_independent", "initial_speed_sigma", "turn_rate",
-    "trim_rate", "trim_force", "rest_quantile", "rest_headroom", "low_alone*3",
+    "trim_rate", "trim_force", "rest_quantile", "rest_headroom", "low_alone*3", "lone_walk",
 )  # fmt: skip
 
 # int parameters
@@ -727,6 +727,18 @@ def _apply_rates(f, s, fp, ip, rates, sigma, t_end, duration):
             f[RATE_SIGMA] = spread
 
 
+@numba.njit(cache=True, inline="always")
+def _lone_stop_wander(f, fp, t):
+    """A log's only rated stop cannot show how its bias wanders: its yaw rate stays in force only
+    while it is significant against ``integrity.lone_stop_walk`` over the time since (the batch
+    weighs it over the span it is applied to, which online is not known ahead)."""
+    since = max(t - f[LAST_RATE_T], 0.0)
+    spread = np.hypot(1.0 / np.sqrt(f[POOL_W + 2]), fp[P_LONE_WALK] * np.sqrt(since / 3.0))
+    if abs(f[RATE_APPLIED + 2]) <= fp[P_SIGNIFICANCE] * spread:
+        f[RATE_APPLIED + 2] = 0.0
+        f[RATE_SIGMA] = np.hypot(f[RATE_SIGMA], f[POOL_WR + 2] / f[POOL_W + 2])
+
+
 @numba.njit(cache=True)
 def _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops):
     """A candidate stop opens at k: judged (:func:`_judge`), its sums reset."""
@@ -805,6 +817,8 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
             f[SPEED] = 0.0
         else:
             e = RATE_APPLIED
+            if ip[P_INTEGRITY] and s[RATED_STOPS] == 1 and f[e + 2] != 0.0:
+                _lone_stop_wander(f, fp, t)
             if ring[before, AT_REST] == 1.0:  # a segment begins: its gyro-only yaw from here
                 f[SEG], f[SEG + 1], f[SEG + 2] = f[ATT], f[ATT + 1], f[ATT + 2]
                 s[GYRO_YAW] = ip[P_GYRO_YAW] and f[e + 2] == 0.0

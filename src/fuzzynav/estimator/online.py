@@ -181,6 +181,7 @@ def _compile(
         core.P_TRIM_FORCE: checks.trim_force,
         core.P_REST_QUANTILE: vibration.rest_quantile,
         core.P_REST_HEADROOM: vibration.rest_headroom,
+        core.P_LONE_WALK: integrity.lone_stop_walk,
     }
     for c, variable in enumerate(settings.fuzzy.inputs):  # where Low alone holds (Medium's start)
         values[core.P_LOW_ALONE + c] = variable.term("Medium").a
