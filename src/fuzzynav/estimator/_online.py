@@ -29,11 +29,11 @@ def _layout(*names: str) -> tuple[int, ...]:
 
 # ring columns, per sample
 (T, ACC, GYR, MAG, MEAN_F, MEAN_T, JERK, AJ_TERM, AJ, FWD_MEAN, FWD_T, FWD_JERK, SMOOTH_G, SMOOTH_F,
- SCATTER_G, SCATTER_F, RATING, STATE, RULE, AT_REST, TRAIL_YAW, TRAIL_FY, TRAIL_WZ, TURNING,
+ SCATTER_G, SCATTER_F, RATING, STATE, AT_REST, TRAIL_YAW, TRAIL_FY, TRAIL_WZ, TURNING,
  COLUMNS) = _layout(
     "t", "acc*3", "gyr*3", "mag*3", "mean_f*3", "mean_t", "jerk*3", "aj_term*3", "aj*3", "fwd_mean",
     "fwd_t", "fwd_jerk", "smooth_g*3", "smooth_f*3", "scatter_g", "scatter_f", "rating", "state",
-    "rule", "at_rest", "trail_yaw", "trail_fy", "trail_wz", "turning",
+    "at_rest", "trail_yaw", "trail_fy", "trail_wz", "turning",
 )  # fmt: skip
 
 # float state
@@ -44,7 +44,7 @@ def _layout(*names: str) -> tuple[int, ...]:
  POOL_W, POOL_WR, POOL_WRR, RATE_SIGMA, ARW, LAST_REST_T, LAST_RATE_T, REF_G, SHAKE_W, SHAKE_G,
  SHAKE_F, INITIAL_YAW, INITIAL_SPEED, CAND_T, STOP_HEADING, ANCHOR_T, KF_P, KF_T, CORR_A, CORR_J,
  CORR_T, S_TRAIL_YAW, S_TRAIL_FY, S_TRAIL_WZ, SEG, STOP_FORCE, LAST_AID_T, INITIAL_TILT,
- TURNED, KF_Q_ACCEL, F_SIZE) = _layout(
+ TURNED, F_SIZE) = _layout(
     "s_lag_f*3", "s_lag_t", "s_aj*3", "s_fwd_f", "s_fwd_t", "s_smooth_g*3", "s_smooth_f*3",
     "s_sc_g*3", "s_sc_g2*3", "s_sc_f*3", "s_sc_f2*3", "t0", "scale", "stopped_since",
     "low_since", "att*3", "base*3", "speed", "north", "east", "accel_prev", "gn_prev", "ge_prev",
@@ -54,7 +54,7 @@ def _layout(*names: str) -> tuple[int, ...]:
     "arw", "last_rest_t", "last_rate_t", "ref_g*3", "shake_w", "shake_g", "shake_f",
     "initial_yaw", "initial_speed", "cand_t", "stop_heading", "anchor_t", "kf_p*9", "kf_t",
     "corr_a", "corr_j", "corr_t", "s_trail_yaw", "s_trail_fy", "s_trail_wz", "seg*3",
-    "stop_force", "last_aid_t", "initial_tilt*2", "turned", "kf_q_accel",
+    "stop_force", "last_aid_t", "initial_tilt*2", "turned",
 )  # fmt: skip
 
 # int state
@@ -344,14 +344,13 @@ def _table2(ring, f, s, fp, ip, i):
     jolt = abs(ring[row, FWD_JERK]) > fp[P_JERK_CRITERION] and t - f[STOPPED_SINCE] >= fp[P_ARM]
     state = s[MOTION]
     was = state
-    rule = 0
     if state == 0 and jolt and not r >= fp[P_MOVE_LEVEL]:
-        state, rule = 1, 4
+        state = 1
         s[FIRED], s[CONFIRMED] = i, 0
     elif r >= fp[P_MOVE_LEVEL]:
         if state == 0:
             _backdate(ring, s, fp, ip, i)
-        state, rule = 1, 1
+        state = 1
         s[FIRED] = -1
     elif low:
         stop = True
@@ -363,19 +362,13 @@ def _table2(ring, f, s, fp, ip, i):
             if stop and not confirmed:  # a jolt, not a start: stopped all along
                 for k in range(max(fired, s[N_FINAL]), i):
                     ring[k & mask, STATE] = 0
-                    ring[k & mask, RULE] = 2
             if stop:
                 s[FIRED] = -1
         if stop:
             if state != 0:
                 f[STOPPED_SINCE] = t
-            state, rule = 0, 2
-        else:
-            rule = 3
-    elif state >= 0:
-        rule = 3
+            state = 0
     ring[row, STATE] = state
-    ring[row, RULE] = rule
     s[MOTION] = state
     if s[DECIDED] < 0 and state >= 0:  # samples before the first decision take it
         s[DECIDED] = i
@@ -860,7 +853,7 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     elif ip[P_FIX] and k % max(1, ip[P_FIX_LENGTH] // 2) == 0:
         fix, sigma = _turn_fix(ring, f, fp, ip, k, last)
         if np.isfinite(fix):
-            _speed_update(f, t, fix, sigma)
+            _speed_update(f, fp, t, fix, sigma)
             f[LAST_AID_T] = t
             s[FIXED] = 1
     if s[FIXED] and not at_rest:
@@ -977,11 +970,10 @@ def _rest_filter(f, fp, t, speed_sigma):
     f[KF_P + 8] = (9.80665 * fp[P_FIX_RATE]) ** 2
     f[KF_T] = f[CORR_T] = t
     f[CORR_A] = f[CORR_J] = f[TURNED] = 0.0
-    f[KF_Q_ACCEL] = fp[P_FIX_ACCEL]
 
 
 @numba.njit(cache=True)
-def _speed_update(f, t, fix, sigma):
+def _speed_update(f, fp, t, fix, sigma):
     """A speed fix (m/s, 1σ) at time t: the filter's covariance carried to t, the speed, and the
     acceleration error and its trend, corrected by their gains."""
     dt = t - f[KF_T]
@@ -989,7 +981,7 @@ def _speed_update(f, t, fix, sigma):
     P = F @ f[KF_P : KF_P + 9].reshape(3, 3) @ F.T
     # a tilt error fixed in the navigation frame turns with the vehicle: through Δψ of turning
     # the bias-sized part of eq. 7's acceleration error changes by up to σ_a Δψ
-    P[1, 1] += (f[KF_Q_ACCEL] * f[TURNED]) ** 2
+    P[1, 1] += (fp[P_FIX_ACCEL] * f[TURNED]) ** 2
     f[TURNED] = 0.0
     z = f[SPEED] - fix
     gain = P[:, 0] / (P[0, 0] + sigma * sigma)
