@@ -187,6 +187,9 @@ def test_at_rate_windows():
     at = EstimatorSettings().at_rate(100.0)
     assert (at.latency, at.jerk_lag, at.window, at.forward_lag) == (800, 10, 100, 50)
     assert at.latency_s == pytest.approx(8.0)
+    assert at.ring & (at.ring - 1) == 0  # a power of two: its indices are masks
+    assert at.ring >= at.latency + at.fix_window + 2 * at.fix_smoothing + at.trim_end
+    assert at.ring >= at.latency + at.turn_margin + 2 + at.trim_end
 
 
 def _online_stops(scenario: str, vehicle: str, grade: str, seed: int, rate: float, **kwargs):

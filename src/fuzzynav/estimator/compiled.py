@@ -79,8 +79,22 @@ class RateSettings:
         Certain motion a log needs before its breakpoints are scaled (``vibration.min_active_s``).
     short_candidate : int
         Candidates shorter than this are held to ``max_relative_shake_short``.
+    second : int
+        One second: the 1-s blocks of eq. 13's noise, the scale's re-reading, the first second.
+    fix_window, fix_smoothing : int
+        A turn's speed fit and the averaging before it (``speed_aid``).
+    turn_smoothing, roll_smoothing, turn_margin : int
+        The yaw rate's averaging for turning, f_y's for eq. 4, and how far either side of a turn
+        its centripetal force reaches the averaged f_y.
+    exit_persist : int
+        How long the signs of motion must last to end a stop (``stop_checks.trim_still_s``).
+    min_relative_rest : int
+        The accepted stops' samples that make a reference for the relative shake.
     history : int
         The longest trailing window any stage reads.
+    ring : int
+        Rows of the online ring: a power of two (its indices are masks) that holds the latency
+        and every window read behind the sample being made final.
     """
 
     rate_hz: float
@@ -98,7 +112,16 @@ class RateSettings:
     max_backdate: int
     active: int
     short_candidate: int
+    second: int
+    fix_window: int
+    fix_smoothing: int
+    turn_smoothing: int
+    roll_smoothing: int
+    turn_margin: int
+    exit_persist: int
+    min_relative_rest: int
     history: int
+    ring: int
 
     @property
     def latency_s(self) -> float:
@@ -126,7 +149,12 @@ def at_rate(settings: EstimatorSettings, rate_hz: float) -> RateSettings:
             "stop-onset settling (max_settle_s + settle_window_s) and of the turns' speed fixes "
             "(speed_aid.window_s / 2)"
         )
-    motion, vibration = settings.motion, settings.vibration
+    motion, vibration, aid, attitude = (
+        settings.motion,
+        settings.vibration,
+        settings.speed_aid,
+        settings.attitude,
+    )
     windows = {
         "jerk_lag": settings.features.jerk_lag(rate_hz),
         "window": settings.features.window_length(rate_hz),
@@ -143,9 +171,27 @@ def at_rate(settings: EstimatorSettings, rate_hz: float) -> RateSettings:
         windows["trim_end"],
         samples(1.0, rate_hz),
     )
+    turns = {
+        "fix_window": samples(aid.window_s, rate_hz, least=3),
+        "fix_smoothing": samples(aid.smoothing_s, rate_hz),
+        "turn_smoothing": samples(attitude.turn_smoothing_s, rate_hz),
+        "roll_smoothing": samples(attitude.roll_smoothing_s, rate_hz),
+        "turn_margin": samples(
+            0.5 * (attitude.roll_smoothing_s + attitude.turn_smoothing_s), rate_hz, least=0
+        ),
+    }
+    latency = samples(settings.online.latency_s, rate_hz)
+    # behind the sample made final: a turn fit's first half and its averaging, the turning
+    # flags one margin back, a stop's trimmed end, besides the trailing windows
+    behind = max(
+        history + 2,
+        turns["fix_window"] + 2 * turns["fix_smoothing"],
+        turns["turn_margin"] + 2,
+    )
+    needed = latency + behind + windows["trim_end"] + 8
     return RateSettings(
         rate_hz=float(rate_hz),
-        latency=samples(settings.online.latency_s, rate_hz),
+        latency=latency,
         min_stop=samples(settings.static.min_stop_s, rate_hz),
         min_rate_stop=samples(settings.static.min_rate_stop_s, rate_hz),
         settle_window=samples(motion.settle_window_s, rate_hz),
@@ -153,6 +199,11 @@ def at_rate(settings: EstimatorSettings, rate_hz: float) -> RateSettings:
         max_backdate=samples(motion.max_backdate_s, rate_hz, least=0),
         active=samples(vibration.min_active_s, rate_hz),
         short_candidate=samples(settings.stop_checks.short_candidate_s, rate_hz),
+        second=samples(1.0, rate_hz),
+        exit_persist=samples(settings.stop_checks.trim_still_s, rate_hz),
+        min_relative_rest=samples(settings.stop_checks.min_relative_rest_s, rate_hz),
         history=history + 2,
+        ring=1 << (needed - 1).bit_length(),
         **windows,
+        **turns,
     )

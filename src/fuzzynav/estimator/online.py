@@ -56,7 +56,6 @@ from fuzzynav.estimator.calibration import Calibration
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.rotations import wrap_angle
-from fuzzynav.runs import samples
 from fuzzynav.sensorlog import LogMetadata, SensorLog
 
 if TYPE_CHECKING:
@@ -205,7 +204,7 @@ def _compile(
         core.P_ACTIVE: at.active,
         core.P_SHORT: at.short_candidate,
         core.P_MIN_RELATIVE: checks.min_relative_candidates,
-        core.P_RATE: samples(1.0, rate_hz),
+        core.P_RATE: at.second,
         core.P_CHECKS: checks.enabled,
         core.P_ADAPT: vibration.enabled,
         core.P_BACKDATE: motion.backdate_onset,
@@ -215,28 +214,23 @@ def _compile(
         core.P_USE_MAG: use_mag,
         core.P_CALIBRATED: calibration is not None,
         core.P_FIX: aid.enabled,
-        core.P_FIX_LENGTH: samples(aid.window_s, rate_hz, least=3),
-        core.P_FIX_SMOOTH: samples(aid.smoothing_s, rate_hz),
-        core.P_TURN_LEN: samples(attitude.turn_smoothing_s, rate_hz),
-        core.P_ROLL_LEN: samples(attitude.roll_smoothing_s, rate_hz),
-        core.P_TURN_MARGIN: samples(
-            0.5 * (attitude.roll_smoothing_s + attitude.turn_smoothing_s), rate_hz, least=0
-        ),
+        core.P_FIX_LENGTH: at.fix_window,
+        core.P_FIX_SMOOTH: at.fix_smoothing,
+        core.P_TURN_LEN: at.turn_smoothing,
+        core.P_ROLL_LEN: at.roll_smoothing,
+        core.P_TURN_MARGIN: at.turn_margin,
         core.P_ACCEL_ROLL: not attitude.full_euler,
         core.P_ROLL_HOLD: attitude.roll_during_turns == "hold",
         core.P_CENTRIPETAL: attitude.centripetal_correction,
         core.P_GYRO_YAW: attitude.full_yaw and integrity.enabled,
-        core.P_EXIT_PERSIST: samples(checks.trim_still_s, rate_hz),
-        core.P_MIN_RELATIVE_REST: samples(checks.min_relative_rest_s, rate_hz),
+        core.P_EXIT_PERSIST: at.exit_persist,
+        core.P_MIN_RELATIVE_REST: at.min_relative_rest,
         core.P_STARTS_AT_REST: starts_at_rest,
     }
     for key, value in counts.items():
         ip[key] = int(value)
     fuzzy = (traps, terms, outputs, out_traps, static)
-    fix = samples(aid.window_s, rate_hz, least=3) + 2 * samples(aid.smoothing_s, rate_hz)
-    needed = at.latency + max(at.history, fix) + at.trim_end + 8
-    capacity = 1 << (needed - 1).bit_length()  # a power of two: ring indices are masks
-    return _Compiled(fp, ip, fuzzy, capacity, at.latency)
+    return _Compiled(fp, ip, fuzzy, at.ring, at.latency)
 
 
 class OnlineEstimator:
