@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 import stat
 
@@ -110,16 +111,31 @@ def test_overwrite_never_replaces_a_directory_fuzzynav_did_not_write(tmp_path, c
     assert (mine / "thesis.tex").read_text() == "precious"
 
 
-def test_a_run_stopped_half_way_leaves_the_previous_outputs(epoch_log, tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    ("mode", "where"),
+    [("smoothed", "fuzzynav.pipeline.draw_report"), ("online", "fuzzynav.streaming.split_online")],
+)
+def test_a_run_stopped_half_way_leaves_the_previous_outputs(
+    epoch_log, tmp_path, monkeypatch, mode, where
+):
+    """Stopped while drawing the report, or (online, read in parts) while the tables are being
+    written: the previous run's outputs stay as they were, and nothing half-written is left."""
     out = tmp_path / "run"
-    assert main(["-q", "run", str(epoch_log), "--out", str(out)]) == 0
+    assert main(["-q", "run", str(epoch_log), "--out", str(out), "--mode", mode]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    module, name = where.rsplit(".", 1)
+    real = getattr(importlib.import_module(module), name)
+    calls = []
 
     def interrupted(*args, **kwargs):
-        raise KeyboardInterrupt
+        calls.append(1)
+        if len(calls) > 1 or mode == "smoothed":
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
 
-    monkeypatch.setattr(cli, "_report", interrupted)
-    assert main(["-q", "run", str(epoch_log), "--out", str(out), "--overwrite"]) == 130
+    monkeypatch.setattr(where, interrupted)
+    argv = ["-q", "run", str(epoch_log), "--out", str(out), "--overwrite", "--mode", mode]
+    assert main(argv) == 130
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 

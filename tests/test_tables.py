@@ -9,7 +9,7 @@ import pytest
 from fuzzynav import read_log, write_log
 from fuzzynav.atomic import atomic_path
 from fuzzynav.sim import simulate
-from fuzzynav.tables import write_table
+from fuzzynav.tables import TableWriter, write_table
 
 
 @pytest.fixture(scope="module")
@@ -52,9 +52,9 @@ def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch) -> None:
     write_table(pd.DataFrame({"a": [1.0]}), target)
     before = target.read_bytes()
 
-    def crash_half_way(path, *args, **kwargs):
-        with open(path, "w") as handle:
-            handle.write("a\n2.0\n3.")
+    def crash_half_way(handle, *args, **kwargs):
+        handle.write("a\n2.0\n3.")
+        handle.flush()
         raise OSError("no space left on device")
 
     monkeypatch.setattr(np, "savetxt", crash_half_way)
@@ -62,6 +62,34 @@ def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch) -> None:
         write_table(pd.DataFrame({"a": [2.0, 3.0]}), target)
     assert target.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_a_table_written_in_parts_equals_it_written_whole(tmp_path, suffix) -> None:
+    if suffix == ".parquet":
+        pytest.importorskip("pyarrow")
+    rng = np.random.default_rng(3)
+    frame = pd.DataFrame(
+        {"t": np.arange(10) * 0.01 + 1.7e9, "x": rng.normal(size=10), "n": np.arange(10)}
+    )
+    whole = write_table(frame, tmp_path / f"whole{suffix}")
+    with TableWriter(tmp_path / f"parts{suffix}") as out:
+        for part in (frame[:3], frame[3:3], frame[3:]):
+            out.write(part)
+        assert not (tmp_path / f"parts{suffix}").exists()  # only once the block ends
+    assert out.rows == 10
+    if suffix == ".csv":
+        assert (tmp_path / "parts.csv").read_bytes() == whole.read_bytes()
+    else:
+        back = pd.read_parquet(tmp_path / "parts.parquet")
+        pd.testing.assert_frame_equal(back, pd.read_parquet(whole))
+
+
+def test_a_table_written_in_parts_is_not_left_half_written(tmp_path) -> None:
+    with pytest.raises(RuntimeError), TableWriter(tmp_path / "t.csv") as out:
+        out.write(pd.DataFrame({"a": [1.0]}))
+        raise RuntimeError("the run failed")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_csv_is_written_with_enough_digits(tmp_path) -> None:

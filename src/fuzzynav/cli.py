@@ -33,6 +33,7 @@ class Console:
         self._start = time.perf_counter()
         self._total = 0
         self._done = 0
+        self._last_samples = -math.inf
 
     def expect(self, stages: int) -> None:
         """Announce how many :meth:`progress` stages are coming."""
@@ -52,6 +53,28 @@ class Console:
 
     def result(self, text: str) -> None:
         print(text, flush=True)
+
+    # the fuzzynav.pipeline.Progress a run reports to
+    def stage(self, text: str) -> None:
+        self.progress(text)
+
+    def note(self, text: str) -> None:
+        self.result(f"note: {text}")
+
+    def samples(self, done: int, total: int, per_second: float) -> None:
+        """Samples estimated so far: a line every few seconds, overwritten on a terminal."""
+        now = time.perf_counter()
+        if self.quiet or (now - self._last_samples < 2.0 and done < total):
+            return
+        self._last_samples = now
+        share = min(1.0, done / total) if total else 1.0
+        filled = round(self.BAR * share)
+        print(
+            f"  [{'#' * filled}{'.' * (self.BAR - filled)}] {100 * share:3.0f} %  {done:,} "
+            f"samples, {per_second / 1e3:,.0f} k samples/s",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def _angles(text: str) -> tuple[float, float, float]:
@@ -304,7 +327,11 @@ def _build_parser() -> argparse.ArgumentParser:
         default="smoothed",
         help="smoothed (default, the most accurate for a log on disk: closes each stretch on the "
         "next stop) or online (causal: every estimate final 8 s after its sample, as 'fuzzynav "
-        "follow' gives it)",
+        "follow' gives it); an online run of a canonical log is read in parts, in memory that "
+        "does not grow with the log",
+    )
+    run.add_argument(
+        "--online", dest="mode", action="store_const", const="online", help="--mode online"
     )
     _add_overwrite_option(run)
     add_full_rate_option(run)
@@ -481,6 +508,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import calibrate, estimate
     from fuzzynav.evaluation import evaluate
     from fuzzynav.outdir import check_output_directory, final_paths, output_directory
+    from fuzzynav.pipeline import draw_report, write_metrics
     from fuzzynav.scoring import score, stop_scores
     from fuzzynav.sim import SimulationSettings, simulate
 
@@ -505,19 +533,18 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
             simulated.write(out / name)
         calibration.save(out / "calibration.toml")
         result.write(out / "paper" / "estimates")
-        report = _report(
+        scores = (fused, base, _at(args.full_rate, drive.log))
+        report = draw_report(
             out,
             drive.log,
             result,
             evaluation,
             drive.truth,
             "fuzzynav demo: the paper's drive, simulated (mt9 grade)",
+            scores,
             console,
-            (fused, base, _at(args.full_rate, drive.log)),
         )
-        _write_metrics(
-            out, evaluation, fused, base, _at(args.full_rate, drive.log), result.integrity
-        )
+        write_metrics(out, evaluation, scores, result.integrity)
         report = final_paths(out, args.out, report)
     t = drive.truth["t"].to_numpy()
     stops = stop_scores(
@@ -556,29 +583,24 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     return 0
 
 
-def _read(args: argparse.Namespace, console: Console):
-    """Read the log; ``--mounting auto`` estimates the mounting from the drive and applies it.
+def _read_options(args: argparse.Namespace):
+    """The input options of ``add_log_options`` as :class:`fuzzynav.pipeline.ReadOptions`."""
+    from fuzzynav.pipeline import ReadOptions
+    from fuzzynav.readers import Topics
 
-    Returns the log and the estimated ``C_bs`` (None unless ``auto``).
-    """
-    from fuzzynav.readers import Topics, read
-
-    auto = args.mounting == "auto"
-    topics = Topics(
-        imu=args.imu_topic,
-        mag=args.mag_topic,
-        fix=args.fix_topic,
-        odom=args.odom_topic,
-        twist=args.twist_topic,
-    )
-    log = read(
-        args.log,
+    return ReadOptions(
         fmt=args.fmt,
         reference=args.reference,
         can=args.can,
         mapping=args.mapping,
-        mounting=None if auto else args.mounting,
-        topics=topics,
+        mounting=args.mounting,
+        topics=Topics(
+            imu=args.imu_topic,
+            mag=args.mag_topic,
+            fix=args.fix_topic,
+            odom=args.odom_topic,
+            twist=args.twist_topic,
+        ),
         units={
             "t": args.time_unit,
             "acc": args.acc_unit,
@@ -590,20 +612,22 @@ def _read(args: argparse.Namespace, console: Console):
         trim=args.trim,
         ranges=_ranges(args),
         bridge_spikes=args.bridge_spikes,
-        check_axes=not auto,
     )
-    if auto:
-        from fuzzynav.mounting import apply_mounting, auto_mounting
 
-        console.progress("estimating the mounting")
-        from fuzzynav.readers.generic import check_axes_agree
 
-        m = auto_mounting(log, _settings(getattr(args, "config", None)))
-        console.result(m.describe())
-        mounted = apply_mounting(log, m.c_bs)
-        check_axes_agree(mounted, str(args.log))
-        return mounted, m.c_bs
-    return log, None
+def _read(args: argparse.Namespace, console: Console):
+    """Read the log; ``--mounting auto`` estimates the mounting from the drive and applies it.
+
+    Returns the log and the estimated ``C_bs`` (None unless ``auto``).
+    """
+    from fuzzynav.pipeline import read_mounted
+
+    log, c_bs, notes = read_mounted(
+        args.log, _read_options(args), _settings(getattr(args, "config", None)), console
+    )
+    for note in notes:
+        console.result(note)
+    return log, c_bs
 
 
 def _ranges(args: argparse.Namespace):
@@ -689,144 +713,69 @@ def _cmd_follow(args: argparse.Namespace, console: Console) -> int:
 
 
 def _cmd_run(args: argparse.Namespace, console: Console) -> int:
-    from fuzzynav.estimator import Calibration, estimate
-    from fuzzynav.evaluation import evaluate
+    from fuzzynav.estimator import Calibration
     from fuzzynav.outdir import check_output_directory, final_paths, output_directory
+    from fuzzynav.pipeline import run, streams
 
     check_output_directory(args.out, args.overwrite)
-    console.expect(3 + (args.mounting == "auto"))
-    console.progress(f"reading {args.log}")
-    log, _ = _read(args, console)
-    if log.metadata.description:
-        console.result(f"read: {log.metadata.description}")
+    options = _read_options(args)
+    in_parts = streams(args.log, options, args.mode, args.full_rate)
+    console.expect(2 if in_parts else 3 + (args.mounting == "auto"))
     settings = _settings(args.config)
     calibration = Calibration.load(args.calibration) if args.calibration else None
-    if calibration is not None and calibration.mounting is not None and args.mounting is None:
-        from fuzzynav.mounting import apply_mounting
-
-        log = apply_mounting(log, calibration.mounting)
-        console.result("note: mounting from the calibration applied")
-    console.progress(
-        f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
-    )
-    result = estimate(log, settings, calibration=calibration, mode=args.mode)
-    for note in result.notes:
-        console.result(f"note: {note}")
-    rejected = int((result.stops["rejected_because"] != "").sum())
-    console.result(
-        f"{len(result.stops) - rejected} stops detected ({rejected} candidates rejected), "
-        f"{int((result.estimates['moving'] == 0).sum() / log.metadata.rate_hz)} s stopped"
-    )
-    evaluation = None
-    if log.reference is not None:
-        evaluation = evaluate(result.estimates, log, baseline=result.baseline)
-        for line in _metrics_table(evaluation):
-            console.result(line)
-    truth = _truth_beside(args.log)
-    if truth is not None and len(truth) != len(result.estimates):
-        console.result(
-            f"note: truth.csv beside the log ignored: {len(truth)} rows for "
-            f"{len(result.estimates)} samples"
+    with output_directory(args.out, overwrite=args.overwrite, command="run") as out:
+        done = run(
+            args.log,
+            options=options,
+            settings=settings,
+            calibration=calibration,
+            mode=args.mode,
+            full_rate=args.full_rate,
+            stream_to=out,
+            progress=console,
         )
-        truth = None
-    if truth is not None:
-        from fuzzynav.scoring import score
+        _print_run(done, console)
+        files = final_paths(out, args.out, done.write(out, progress=console))
+    console.result("wrote " + ", ".join(str(f) for f in files))
+    return 0
 
-        rate = None if args.full_rate else 1.0
-        fused = score(result.estimates, truth, rate_hz=rate)
-        base = score(result.baseline, truth, rate_hz=rate)
+
+def _print_run(done, console: Console) -> None:
+    """What ``fuzzynav run`` prints: notes, stops, the metrics against the reference and truth."""
+    log, result = done.log, done.result
+    if log.metadata.description:
+        console.result(f"read: {log.metadata.description}")
+    if done.streamed:
         console.result(
-            f"against truth.csv (simulated, {_at(args.full_rate, log)}): "
+            f"read in parts: {done.samples:,} samples; the figures draw 1 sample in "
+            f"{max(1, round(done.samples / max(1, len(log.imu))))}"
+        )
+    for note in (*done.notes, *result.notes):
+        console.result(f"note: {note}")
+    stops = result.stops
+    rejected = int((stops["rejected_because"] != "").sum())
+    stopped = float(stops.loc[stops["rejected_because"] == "", "duration"].sum())
+    console.result(
+        f"{len(stops) - rejected} stops detected ({rejected} candidates rejected), "
+        f"{stopped:.0f} s stopped"
+    )
+    if done.evaluation is not None:
+        for line in _metrics_table(done.evaluation):
+            console.result(line)
+    if done.truth_scores is not None:
+        fused, base = done.truth_scores
+        console.result(
+            f"against truth.csv (simulated, {done.compared}): "
             f"pitch error std {fused.pitch_std_deg:.3f} deg "
             f"(gyro only {base.pitch_std_deg:.3f}), roll error std {fused.roll_std_deg:.3f} deg "
             f"(gyro only {base.roll_std_deg:.3f}), heading error std {fused.heading_std_deg:.3f} "
             f"deg, speed error std {fused.speed_std:.3f} m/s"
         )
-    else:
-        fused = base = None
-    scores = None if fused is None else (fused, base, _at(args.full_rate, log))
-    title = f"fuzzynav run: {args.log}"
-    with output_directory(args.out, overwrite=args.overwrite, command="run") as out:
-        files = result.write(out)
-        if "lat" in result.placed:
-            from fuzzynav.trackexport import write_geojson, write_gpx
-
-            name = Path(args.log).name
-            files.append(write_geojson(result.placed, out / "track.geojson", name))
-            files.append(write_gpx(result.placed, out / "track.gpx", name))
-        files += _write_metrics(
-            out, evaluation, fused, base, _at(args.full_rate, log), result.integrity
-        )
-        files += _report(out, log, result, evaluation, truth, title, console, scores)
-        files = final_paths(out, args.out, files)
-    console.result("wrote " + ", ".join(str(f) for f in files))
-    return 0
-
-
-def _write_metrics(
-    out: Path, evaluation, fused, base, compared: str, integrity: dict | None = None
-) -> list[Path]:
-    """metrics.json (against the reference and, with scores, the simulated truth, and what the
-    integrity checks found) and errors.csv (the errors at each reference fix); the files
-    written."""
-    import json
-
-    from fuzzynav.atomic import write_text_atomic
-    from fuzzynav.tables import write_table
-
-    metrics, files = {}, []
-    if evaluation is not None:
-        metrics = evaluation.to_dict()
-        files.append(write_table(evaluation.errors_table(), out / "errors.csv"))
-    if fused is not None:
-        metrics["truth"] = {
-            "compared": compared,
-            "fused": fused.as_dict(),
-            "baseline": base.as_dict(),
-            "units": "deg for *_deg, m/s for speed_*, m for final_position and distance",
-        }
-    if integrity:
-        metrics["integrity"] = {**integrity, "units": "s for flagged_s, deg for *_deg"}
-    if metrics:
-        write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2))
-        files.append(out / "metrics.json")
-    return files
 
 
 def _at(full_rate: bool, log) -> str:
     """Where errors against truth are taken, for a person to read."""
     return f"at every sample ({log.metadata.rate_hz:g} Hz)" if full_rate else "at 1 Hz"
-
-
-def _truth_beside(path: Path):
-    """The simulator's truth.csv next to a canonical log, if there is one."""
-    import pandas as pd
-
-    directory = path if path.is_dir() else path.parent
-    candidate = directory / "truth.csv"
-    return pd.read_csv(candidate) if candidate.is_file() else None
-
-
-def _report(out, log, result, evaluation, truth, title, console, truth_scores=None) -> list:
-    """The HTML report and figures, or a note saying how to get them."""
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        console.result("note: no report (matplotlib missing): pip install 'fuzzynav[plot]'")
-        return []
-    from fuzzynav.report import write_report
-
-    console.progress("drawing the report")
-    paths = write_report(
-        out,
-        log,
-        result,
-        evaluation=evaluation,
-        truth=truth,
-        title=title,
-        truth_scores=truth_scores,
-    )
-    return [paths[-1]]
 
 
 def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:
@@ -947,9 +896,10 @@ def _print_evaluation(args: argparse.Namespace, console: Console, evaluation) ->
         console.result(line)
     if args.out is not None:
         from fuzzynav.outdir import final_paths, output_directory
+        from fuzzynav.pipeline import write_metrics
 
         with output_directory(args.out, overwrite=args.overwrite, command="evaluate") as out:
-            files = final_paths(out, args.out, _write_metrics(out, evaluation, None, None, ""))
+            files = final_paths(out, args.out, write_metrics(out, evaluation))
         console.result("wrote " + ", ".join(str(f) for f in files))
     return 0
 

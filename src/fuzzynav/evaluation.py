@@ -217,14 +217,42 @@ def _metrics(
     )
 
 
+def stop_reference(
+    log: SensorLog, settings: EvaluationSettings | None = None
+) -> tuple[str, NDArray[np.float64], NDArray[np.float64], float]:
+    """The speed the true stops are read from: its source (``"speed reference"`` or
+    ``"GNSS speed"``), times (s), speeds (m/s), and the speed (m/s) below which it counts the
+    vehicle stopped.
+
+    Raises
+    ------
+    FuzzynavError
+        Neither a speed reference nor a reference with speed.
+    """
+    settings = settings or EvaluationSettings()
+    if log.speed_reference is not None:
+        t, v = log.speed_reference["t"], log.speed_reference["speed"]
+        return "speed reference", t.to_numpy(), v.to_numpy(), settings.measured_stop_speed
+    if log.reference is not None and "speed" in log.reference:
+        t, v = log.reference["t"], log.reference["speed"]
+        return "GNSS speed", t.to_numpy(), v.to_numpy(), settings.stop_speed
+    raise FuzzynavError(f"{log.metadata.source}: the reference has no speed")
+
+
 def evaluate(
     estimates: pd.DataFrame,
     log: SensorLog,
     *,
     baseline: pd.DataFrame | None = None,
     settings: EvaluationSettings | None = None,
+    weights: NDArray[np.float64] | None = None,
 ) -> Evaluation:
     """Score ``estimates`` (and ``baseline``) against ``log``'s reference (and speed reference).
+
+    ``weights`` (default 1) is the number of samples each row of ``estimates`` stands for, for
+    a run that keeps only some rows (:mod:`fuzzynav.streaming`): the first and last, both
+    samples around each reference epoch, and those where the vehicle stops or moves off by
+    either account; the scores are then those of every sample.
 
     Raises
     ------
@@ -254,16 +282,7 @@ def evaluate(
         top = float(np.percentile(ref["speed"], 95))
         moving_speed = min(moving_speed, settings.slow_fraction * top) if top > 0 else moving_speed
     heading_ref = reference_heading(ref, moving_speed)[inside.to_numpy()]
-    if log.speed_reference is not None:
-        source, speed_t, speed_v = (
-            "speed reference",
-            log.speed_reference["t"],
-            log.speed_reference["speed"],
-        )
-    elif "speed" in ref:
-        source, speed_t, speed_v = "GNSS speed", ref["t"], ref["speed"]
-    else:
-        raise FuzzynavError(f"{log.metadata.source}: the reference has no speed")
+    source, speed_t, speed_v, threshold = stop_reference(log, settings)
     speed_ref = np.interp(epochs, speed_t, speed_v)
     distance = float(np.hypot(*np.diff(position_ref, axis=0).T).sum())
     fused = _metrics(estimates, epochs, heading_ref, speed_ref, position_ref, distance)
@@ -273,14 +292,12 @@ def evaluate(
         else None
     )
     # stops at the estimates' rate against the reference speed
-    speed_at_t = np.interp(t, speed_t, speed_v)
-    threshold = settings.stop_speed if source == "GNSS speed" else settings.measured_stop_speed
-    slow = speed_at_t < threshold
+    slow = np.interp(t, speed_t, speed_v) < threshold
     true_stopped = np.zeros_like(slow)
     for a, b in intervals(slow):
         if t[b] - t[a] >= settings.min_stop_s:
             true_stopped[a : b + 1] = True
-    stops = stop_scores(t, true_stopped, estimates["moving"].to_numpy() == 0)
+    stops = stop_scores(t, true_stopped, estimates["moving"].to_numpy() == 0, weights)
     series = pd.DataFrame(
         {
             "t": epochs,

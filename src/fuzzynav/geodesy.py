@@ -12,13 +12,17 @@ def has_geodetic_origin(reference: pd.DataFrame | None) -> bool:
     return reference is not None and {"lat", "lon"} <= set(reference.columns)
 
 
+#: The track is placed exactly at every this many samples and by the local derivative between.
+ANCHOR_EVERY = 50
+
+
 def geodetic_track(
     reference: pd.DataFrame,
     t0: float,
     north: NDArray[np.float64],
     east: NDArray[np.float64],
     *,
-    anchor_every: int = 50,
+    anchor_every: int = ANCHOR_EVERY,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Latitude and longitude (deg) of a track that starts at (0, 0) at ``t0``, placed where the
     reference is at ``t0`` (its positions interpolated there), on the tangent plane of the

@@ -1,5 +1,6 @@
 """Runs of a boolean series: the stops, turns and gaps of a drive as index intervals; the
-whole-second blocks of a time series; and durations as sample counts, with one rounding rule."""
+whole-second blocks of a time series; durations as sample counts, with one rounding rule; and a
+series' nominal rate, measured one way."""
 
 from __future__ import annotations
 
@@ -11,6 +12,12 @@ def samples(seconds: float, rate_hz: float, least: int = 1) -> int:
     """The number of samples ``seconds`` (s) spans at ``rate_hz`` (Hz), rounded to the nearest,
     and at least ``least`` (a window of one sample is no average, of zero no window)."""
     return max(least, round(seconds * rate_hz))
+
+
+def nominal_rate(t: ArrayLike) -> float:
+    """The nominal rate (Hz) of samples at times ``t`` (s): the inverse of the median step, to
+    10 significant digits, so that a log and any long part of it (read in parts) agree."""
+    return float(f"{1.0 / float(np.median(np.diff(np.asarray(t, float)))):.10g}")
 
 
 def intervals(mask: ArrayLike) -> list[tuple[int, int]]:

@@ -50,9 +50,18 @@ class StopScores:
 
 
 def stop_scores(
-    t: NDArray[np.float64], true_stopped: NDArray[np.bool_], detected: NDArray[np.bool_]
+    t: NDArray[np.float64],
+    true_stopped: NDArray[np.bool_],
+    detected: NDArray[np.bool_],
+    weights: NDArray[np.float64] | None = None,
 ) -> StopScores:
-    """Per-stop hits and misses, false stops, sample-level F1 and latencies."""
+    """Per-stop hits and misses, false stops, sample-level F1 and latencies.
+
+    ``weights`` (default 1) is the number of samples each row stands for: a run that keeps only
+    the rows where either mask changes (and the first and last) weighs each by the samples up
+    to the next kept one, and gets the same scores as from every sample.
+    """
+    w = np.ones(len(t)) if weights is None else np.asarray(weights, float)
     truth_runs, found_runs = intervals(true_stopped), intervals(detected)
 
     def overlaps(run: tuple[int, int], others: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -60,9 +69,9 @@ def stop_scores(
 
     missed = sum(not overlaps(r, found_runs) for r in truth_runs)
     false = sum(not overlaps(r, truth_runs) for r in found_runs)
-    tp = float(np.sum(true_stopped & detected))
-    precision = tp / max(1.0, float(detected.sum()))
-    recall = tp / max(1.0, float(true_stopped.sum()))
+    tp = float(np.sum(w[true_stopped & detected]))
+    precision = tp / max(1.0, float(w[detected].sum()))
+    recall = tp / max(1.0, float(w[true_stopped].sum()))
     f1 = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
     onset, stop = [], []
     per_stop = tuple(
@@ -70,7 +79,7 @@ def stop_scores(
             float(t[a]),
             float(t[b]),
             bool(overlaps((a, b), found_runs)),
-            float(np.mean(detected[a : b + 1])),
+            float(np.average(detected[a : b + 1], weights=w[a : b + 1])),
         )
         for a, b in truth_runs
     )
@@ -135,13 +144,23 @@ def aligned_heading_rms(estimates: pd.DataFrame, truth: pd.DataFrame) -> float:
     return float(np.degrees(np.sqrt(np.mean(wrap_angle(error - error[0]) ** 2))))
 
 
-def score(estimates: pd.DataFrame, truth: pd.DataFrame, *, rate_hz: float | None = 1.0) -> Scores:
+def score(
+    estimates: pd.DataFrame,
+    truth: pd.DataFrame,
+    *,
+    rate_hz: float | None = 1.0,
+    epochs: NDArray[np.intp] | None = None,
+    distance: float | None = None,
+) -> Scores:
     """Errors of ``estimates`` against ``truth`` (both with DESIGN.md's columns, same clock).
 
     ``rate_hz`` = 1 compares at whole seconds as the paper did with its 1 Hz DGPS; None compares
-    every sample. Heading errors are wrapped to (-180°, 180°].
+    every sample. Heading errors are wrapped to (-180°, 180°]. The final position is the last
+    rows'. A run that keeps only some rows (a log read in parts, :mod:`fuzzynav.streaming`)
+    gives the rows to compare, ``epochs``, in place of ``rate_hz``, and the truth's path length
+    ``distance`` (m), which its rows alone would shorten.
     """
-    index = _epochs(truth["t"].to_numpy(), rate_hz)
+    index = _epochs(truth["t"].to_numpy(), rate_hz) if epochs is None else epochs
     est = estimates.iloc[index]
     tru = truth.iloc[index]
     heading = np.degrees(wrap_angle(est["yaw"].to_numpy() - tru["yaw"].to_numpy()))
@@ -154,7 +173,8 @@ def score(estimates: pd.DataFrame, truth: pd.DataFrame, *, rate_hz: float | None
             estimates["north"].iloc[-1] - end["north"], estimates["east"].iloc[-1] - end["east"]
         )
     )
-    steps = np.hypot(np.diff(truth["north"]), np.diff(truth["east"]))
+    if distance is None:
+        distance = float(np.hypot(np.diff(truth["north"]), np.diff(truth["east"])).sum())
     return Scores(
         heading_mean_deg=float(heading.mean()),
         heading_std_deg=float(heading.std()),
@@ -169,7 +189,7 @@ def score(estimates: pd.DataFrame, truth: pd.DataFrame, *, rate_hz: float | None
         speed_std=float(speed.std()),
         speed_rms=float(np.sqrt(np.mean(speed**2))),
         final_position=final,
-        distance=float(steps.sum()),
+        distance=distance,
     )
 
 

@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from fuzzynav.conventions import ACC_COLUMNS, GYR_COLUMNS, MAG_COLUMNS
 from fuzzynav.errors import LogFormatError
+from fuzzynav.runs import nominal_rate
 from fuzzynav.validation import (
     DEFAULT_MAX_GAP_PERIODS,
     Origin,
@@ -172,7 +173,7 @@ class SensorLog:
             speed_origin = speed_origin or Origin("SensorLog.speed_reference")
             speed_reference = validate_speed_frame(speed_reference, speed_origin)
             require_overlap(speed_reference["t"].to_numpy(), t, speed_origin)
-        rate = 1.0 / float(np.median(np.diff(imu["t"].to_numpy())))
+        rate = nominal_rate(imu["t"].to_numpy())
         metadata = replace(metadata or LogMetadata(rate_hz=rate), rate_hz=rate)
         if bridged:
             text = "; ".join(filter(None, [metadata.description, bridged]))

@@ -10,7 +10,7 @@ from __future__ import annotations
 import datetime as _dt
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -56,40 +56,62 @@ def is_time_column(name: object) -> bool:
     return str(name) == "t" or str(name).startswith("t_")
 
 
-_METADATA_FILE = "log.toml"
+METADATA_FILE = "log.toml"
 
 
 def read_table(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, Origin]:
     """Read a CSV or Parquet table; return it with its :class:`Origin` for messages."""
-    path = Path(path)
+    return next(_read_table(Path(path), None))
+
+
+def read_table_parts(
+    path: str | os.PathLike[str], rows: int
+) -> Iterator[tuple[pd.DataFrame, Origin]]:
+    """Read a CSV or Parquet table ``rows`` rows at a time; each part comes with the
+    :class:`Origin` of its first row in the file, so messages name the file's line or row."""
+    return _read_table(Path(path), rows)
+
+
+def _read_table(path: Path, rows: int | None) -> Iterator[tuple[pd.DataFrame, Origin]]:
     if not path.is_file():
         raise LogFormatError(f"{path}: no such file")
     if path.suffix.lower() == ".parquet":
         pq = _parquet(path, "reading")
         try:
-            return pq.read_table(path).to_pandas(), Origin(str(path))
+            if rows is None:
+                yield pq.read_table(path).to_pandas(), Origin(str(path))
+                return
+            done = 0
+            for batch in pq.ParquetFile(path).iter_batches(batch_size=rows):
+                yield batch.to_pandas(), Origin(str(path), first_row=done)
+                done += batch.num_rows
         except Exception as exc:  # pyarrow raises several types for corrupt files
             raise LogFormatError(f"{path}: not a readable Parquet file ({exc})") from None
+        return
     if path.stat().st_size == 0:
         raise LogFormatError(f"{path}: the file is empty; expected a CSV header line and samples")
     layout = sniff_csv(path)
     try:
-        frame = pd.read_csv(
+        parts = pd.read_csv(
             path,
             sep=layout.sep,
             skiprows=layout.skip,
             header=None if layout.names else 0,
             names=layout.names,
             skipinitialspace=True,
+            chunksize=rows,
         )
+        done = 0
+        for frame in [parts] if rows is None else parts:
+            frame.columns = [str(c).strip() for c in frame.columns]
+            yield frame, Origin(str(path), first_line=layout.first_line, first_row=done)
+            done += len(frame)
     except pd.errors.EmptyDataError:
         raise LogFormatError(
             f"{path}: the file has no CSV content; expected a header line and samples"
         ) from None
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
         raise LogFormatError(f"{path}: not a readable CSV file ({first_line(exc)})") from None
-    frame.columns = [str(c).strip() for c in frame.columns]
-    return frame, Origin(str(path), first_line=layout.first_line)
 
 
 @dataclass(frozen=True)
@@ -177,21 +199,72 @@ def _parquet(path: Path, verb: str) -> Any:
 
 def write_table(frame: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     """Write ``frame`` atomically as CSV or, for a ``.parquet`` path, Parquet."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        if path.suffix.lower() == ".parquet":
-            pq = _parquet(path, "writing")
-            import pyarrow as pa
+    with TableWriter(path) as writer:
+        writer.write(frame)
+    return Path(path)
 
-            pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), tmp)
+
+class TableWriter:
+    """A table written in parts, atomically: CSV, or Parquet for a ``.parquet`` path.
+
+    Each :meth:`write` appends rows (the first also writes the header and fixes the columns);
+    the file appears under its name only when the ``with`` block ends without an error, so a run
+    that fails half-way leaves no half-written table. Times are written with
+    :data:`CSV_TIME_FORMAT`, other numbers with :data:`CSV_FLOAT_FORMAT`.
+
+    Examples
+    --------
+    >>> with TableWriter(directory / "estimates.csv") as out:  # doctest: +SKIP
+    ...     for rows in chunks:
+    ...         out.write(rows)
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self.rows = 0
+        self._columns: list[str] | None = None
+        self._parquet = self.path.suffix.lower() == ".parquet"
+        self._atomic: Any = None
+        self._file: Any = None
+
+    def __enter__(self) -> TableWriter:
+        if self._parquet:
+            _parquet(self.path, "writing")  # fail before anything is written
+        self._atomic = atomic_path(self.path)
+        tmp = self._atomic.__enter__()
+        self._file = tmp if self._parquet else open(tmp, "w", encoding="utf-8", newline="")
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        try:
+            if self._parquet:
+                if isinstance(self._file, Path):  # nothing written: an empty table
+                    self._write_parquet(pd.DataFrame(columns=self._columns or []))
+                self._file.close()
+            else:
+                self._file.close()
+        finally:
+            self._atomic.__exit__(kind, value, traceback)
+
+    def write(self, frame: pd.DataFrame) -> None:
+        """Append ``frame``'s rows (its columns must be the first part's)."""
+        columns = [str(c) for c in frame.columns]
+        first = self._columns is None
+        if first:
+            self._columns = columns
+        elif columns != self._columns:
+            raise ValueError(f"{self.path}: columns {columns} after {self._columns}")
+        self.rows += len(frame)
+        if self._parquet:
+            self._write_parquet(frame)
         elif all(pd.api.types.is_numeric_dtype(dtype) for dtype in frame.dtypes):
             # numpy formats numeric tables about 3x faster than pandas' float_format
             np.savetxt(
-                tmp,
+                self._file,
                 frame.to_numpy(dtype=float),
                 fmt=[CSV_TIME_FORMAT if is_time_column(c) else CSV_FLOAT_FORMAT for c in frame],
                 delimiter=",",
-                header=",".join(map(str, frame.columns)),
+                header=",".join(columns) if first else "",
                 comments="",
             )
         else:
@@ -201,8 +274,22 @@ def write_table(frame: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
                     frame[column] = [
                         "" if v != v else CSV_TIME_FORMAT % v for v in frame[column].to_numpy()
                     ]
-            frame.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
-    return path
+            frame.to_csv(
+                self._file,
+                index=False,
+                header=first,
+                float_format=CSV_FLOAT_FORMAT,
+                lineterminator="\n",
+            )
+
+    def _write_parquet(self, frame: pd.DataFrame) -> None:
+        import pyarrow as pa
+
+        pq = _parquet(self.path, "writing")
+        table = pa.Table.from_pandas(frame, preserve_index=False)
+        if isinstance(self._file, Path):
+            self._file = pq.ParquetWriter(self._file, table.schema)
+        self._file.write_table(table.cast(self._file.schema))
 
 
 def convert_units(
@@ -231,7 +318,8 @@ def convert_units(
     return out
 
 
-def _find(directory: Path, stem: str) -> Path | None:
+def find_table(directory: Path, stem: str) -> Path | None:
+    """``stem.csv`` or ``stem.parquet`` in ``directory``, if there is one."""
     for suffix in (".csv", ".parquet"):
         candidate = directory / f"{stem}{suffix}"
         if candidate.is_file():
@@ -279,15 +367,15 @@ def read_log(
     """
     path = Path(path)
     if path.is_dir():
-        imu_path = _find(path, "imu")
+        imu_path = find_table(path, "imu")
         if imu_path is None:
             raise LogFormatError(f"{path}: no imu.csv or imu.parquet in this directory")
     else:
         imu_path = path
     directory = imu_path.parent
-    ref_path = Path(reference) if reference is not None else _find(directory, "reference")
+    ref_path = Path(reference) if reference is not None else find_table(directory, "reference")
     frame, origin = read_table(imu_path)
-    metadata, file_units = read_metadata(directory / _METADATA_FILE, default_source=str(imu_path))
+    metadata, file_units = read_metadata(directory / METADATA_FILE, default_source=str(imu_path))
     given = {"acc": acc_unit, "gyr": gyr_unit, "mag": mag_unit}
     units = {k: given[k] or file_units.get(k, SI_UNITS[k]) for k in SI_UNITS}
     frame = convert_units(
@@ -329,7 +417,7 @@ def write_log(log: SensorLog, directory: str | os.PathLike[str], *, fmt: str = "
     written = [write_table(log.imu, directory / f"imu.{fmt}")]
     if log.reference is not None:
         written.append(write_table(log.reference, directory / f"reference.{fmt}"))
-    written.append(write_metadata(log.metadata, directory / _METADATA_FILE))
+    written.append(write_metadata(log.metadata, directory / METADATA_FILE))
     return written
 
 

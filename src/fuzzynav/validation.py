@@ -41,16 +41,20 @@ class Origin:
     first_line : int or None
         File line number of the first data row (2 for a CSV with one header line); ``None`` for
         tables without lines (Parquet, in-memory), which are then addressed by 0-based row.
+    first_row : int
+        The 0-based row of the table's first row in the whole file (a chunk of a file read in
+        parts starts further on).
     """
 
     name: str
     first_line: int | None = None
+    first_row: int = 0
 
     def at(self, row: int) -> str:
-        """Human-readable location of data row ``row`` (0-based)."""
+        """Human-readable location of data row ``row`` (0-based, within the table)."""
         if self.first_line is None:
-            return f"row {row}"
-        return f"line {self.first_line + row}"
+            return f"row {self.first_row + row}"
+        return f"line {self.first_line + self.first_row + row}"
 
 
 def require_columns(

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 from numpy.typing import NDArray
-from scipy.integrate import cumulative_trapezoid
 
 from fuzzynav.atomic import write_text_atomic
+from fuzzynav.calculus import cumulative_trapezoid
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.euler import magnetic_heading, tilt_from_specific_force
 from fuzzynav.rotations import dcm_from_euler, wrap_angle
@@ -344,7 +344,7 @@ def _require_heading_diversity(log: SensorLog, stopped: NDArray[np.bool_] | None
     rate_z = log.gyr[:, 2]
     bias = float(rate_z[stopped].mean()) if stopped is not None and stopped.any() else 0.0
     t = log.t
-    yaw = cumulative_trapezoid(rate_z - bias, t, initial=0.0)
+    yaw = cumulative_trapezoid(rate_z - bias, t)
     coverage = heading_coverage_deg(yaw)
     if coverage < MIN_HEADING_COVERAGE_DEG:
         raise FuzzynavError(

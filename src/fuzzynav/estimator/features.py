@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError
-from fuzzynav.runs import samples
+from fuzzynav.runs import nominal_rate, samples
 
 
 @dataclass(frozen=True)
@@ -136,7 +136,7 @@ def compute_features(
     t: NDArray[np.float64], acc: NDArray[np.float64], settings: FeatureSettings
 ) -> Features:
     """Jerk and accumulated jerk of a log's specific force ``acc`` (n, 3) at times ``t`` (s)."""
-    rate = 1.0 / float(np.median(np.diff(t)))
+    rate = nominal_rate(t)
     window, lag = settings.window_length(rate), settings.jerk_lag(rate)
     if t.size < 2 * lag + 1:
         raise FuzzynavError(

@@ -35,8 +35,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import cumulative_trapezoid
 
+from fuzzynav.calculus import cumulative_trapezoid
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.static import StopSolution
 from fuzzynav.runs import intervals, samples, second_means
@@ -340,7 +340,7 @@ def heading_disagreement(
     plus the sum of those moves.
     """
     gap = np.abs(np.remainder(fused_yaw - gyro_yaw + math.pi, 2.0 * math.pi) - math.pi)
-    applied = cumulative_trapezoid(applied_rate, t, initial=0.0)
+    applied = cumulative_trapezoid(applied_rate, t)
     moved = total = 0.0
     for k, heading in headings:
         jump = math.remainder(heading - (gyro_yaw[k] - applied[k] + moved), 2.0 * math.pi)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzynav.runs import intervals, samples
+from fuzzynav.runs import intervals, nominal_rate, samples
 
 
 @dataclass(frozen=True)
@@ -174,7 +174,7 @@ def _backdate(
     lags the motion by that much: the onset is put one time scale before the first sample of the
     run of |jerk| above ``onset_jerk_level`` that leads to the detection.
     """
-    rate = 1.0 / float(np.median(np.diff(t)))
+    rate = nominal_rate(t)
     lag = samples(settings.forward_jerk_timescale_s, rate, least=0)
     quiet = jerk <= settings.onset_jerk_level
     for stop_start, stop_end in intervals(state == 0):
@@ -195,7 +195,7 @@ def _settle_stop_onsets(
     settings: MotionSettings,
 ) -> None:
     """Move each moving → stopped transition forward to where f_x has settled (in place)."""
-    rate = 1.0 / float(np.median(np.diff(t)))
+    rate = nominal_rate(t)
     window = samples(settings.settle_window_s, rate)
     longest = samples(settings.max_settle_s, rate, least=0)
     cumulative = np.concatenate([[0.0], np.cumsum(force_x)])

@@ -506,58 +506,117 @@ def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0) -> float:
     return float(log.gyr[still, 2].mean())
 
 
-def estimate_online(
-    log: SensorLog,
+def start_online(
+    head: SensorLog,
     settings: EstimatorSettings | None = None,
-    *,
     calibration: Calibration | None = None,
-) -> Result:
-    """:func:`fuzzynav.estimate` with ``mode="online"``: the whole log through one
-    :class:`OnlineEstimator` (one chunk, then :meth:`~OnlineEstimator.finish`), the initial
-    heading and speed from the log's reference at its first sample."""
-    from fuzzynav.estimator.estimate import STOP_COLUMNS, Result, check_estimable, estimates_frame
-    from fuzzynav.estimator.integrity import QUALITY_BITS
+) -> tuple[OnlineEstimator, tuple[str, ...], str | None]:
+    """The estimator for a log, started from its first samples and its reference (start-up,
+    part 7): the initial heading from the reference course carried back, the speed and tilt of
+    a log that starts moving, and whether the reference says it starts at rest. ``head`` needs
+    only the log's start: its first seconds and up to its first moving reference fix (a log
+    read in parts passes those). Returns the estimator (with the gyro-only baseline), what was
+    chosen, as notes, and the note on the initial speed, which holds only if the log's first
+    row is moving (:class:`OnlineSummary` keeps it then)."""
     from fuzzynav.estimator.startup import initial_attitude, initial_speed, start_course
 
     settings = settings or EstimatorSettings()
-    check_estimable(log, settings)
-    course = start_course(log, _initial_rest_bias(log))
-    speed, speed_note = initial_speed(log, True)
-    (roll, pitch, _), _, _ = initial_attitude(log, None, calibration, 0.0, None, settings)
+    course = start_course(head, _initial_rest_bias(head))
+    speed, speed_note = initial_speed(head, True)
+    (roll, pitch, _), _, _ = initial_attitude(head, None, calibration, 0.0, None, settings)
     est = OnlineEstimator(
         settings,
         calibration,
-        metadata=log.metadata,
+        metadata=head.metadata,
         initial_heading=0.0 if course is None else course[0],
         initial_speed=speed,
         initial_tilt=(roll, pitch),  # used if the log starts moving
-        starts_at_rest=_starts_at_rest(log),
+        starts_at_rest=_starts_at_rest(head),
         baseline=True,
     )
-    rows = est.update(log.t, log.acc, log.gyr, log.mag)
-    frame = pd.concat([rows, est.finish()], ignore_index=True)
-    rate = log.metadata.rate_hz
     notes = [
         f"online: every estimate final {est.latency_s:g} s after its sample (no closure on the "
         "next stop)",
         "initial heading from " + ("zero (no reference course)" if course is None else course[1]),
     ]
-    if speed_note and frame["moving"].iloc[0]:
-        notes.append(speed_note)
-    stops = est.stops
-    rejected = int((~stops["used"]).sum())
-    if rejected:
-        notes.append(
-            f"{rejected} of {len(stops)} candidate stops rejected by the physical checks "
-            "(stops.csv says why); their samples count as moving"
-        )
-    if not stops["rate_used"].any():
-        notes.append("no stop gave an eq. 13 rate: gyro drift is not compensated")
-    quality = frame["quality"].to_numpy()
-    for bit, text in {**QUALITY_BITS, **ONLINE_QUALITY}.items():
-        seconds = float((quality & bit > 0).sum() / rate)
-        if seconds:
-            notes.append(f"{text}: {seconds:.1f} s (quality bit {bit})")
+    return est, tuple(notes), speed_note
+
+
+class OnlineSummary:
+    """What an online run's notes and integrity record, counted over its rows as they come.
+
+    Feed every frame :meth:`OnlineEstimator.update` and :meth:`~OnlineEstimator.finish` return
+    (with the baseline) to :meth:`add`; :meth:`finish` gives the notes, the stops table and the
+    integrity record :class:`~fuzzynav.estimator.estimate.Result` holds. Memory is O(1).
+    """
+
+    def __init__(
+        self, rate_hz: float, start_notes: tuple[str, ...], moving_note: str | None = None
+    ) -> None:
+        from fuzzynav.estimator.integrity import QUALITY_BITS
+
+        self.rate_hz = rate_hz
+        self.start_notes = start_notes
+        self.moving_note = moving_note
+        self.bits = {**QUALITY_BITS, **ONLINE_QUALITY}
+        self.flagged = dict.fromkeys(self.bits, 0)
+        self.max_gap = 0.0
+        self.starts_moving: bool | None = None
+        self.rows = 0
+
+    def add(self, frame: pd.DataFrame) -> None:
+        """Count one frame of rows (with the ``baseline_*`` columns)."""
+        if not len(frame):
+            return
+        if self.starts_moving is None:
+            self.starts_moving = bool(frame["moving"].iloc[0])
+        self.rows += len(frame)
+        quality = frame["quality"].to_numpy()
+        for bit in self.bits:
+            self.flagged[bit] += int(np.count_nonzero(quality & bit))
+        gap = np.remainder(frame["yaw"] - frame["baseline_yaw"] + np.pi, 2 * np.pi) - np.pi
+        self.max_gap = max(self.max_gap, float(np.abs(gap).max()))
+
+    def finish(self, stops: pd.DataFrame) -> tuple[tuple[str, ...], pd.DataFrame, dict]:
+        """The notes, the ``stops.csv`` table and the integrity record, from ``stops``
+        (:attr:`OnlineEstimator.stops` once finished)."""
+        from fuzzynav.estimator.estimate import STOP_COLUMNS
+        from fuzzynav.estimator.integrity import QUALITY_BITS
+
+        notes = list(self.start_notes)
+        if self.moving_note and self.starts_moving:
+            notes.append(self.moving_note)
+        rejected = int((~stops["used"]).sum())
+        if rejected:
+            notes.append(
+                f"{rejected} of {len(stops)} candidate stops rejected by the physical checks "
+                "(stops.csv says why); their samples count as moving"
+            )
+        if not stops["rate_used"].any():
+            notes.append("no stop gave an eq. 13 rate: gyro drift is not compensated")
+        seconds = {bit: count / self.rate_hz for bit, count in self.flagged.items()}
+        notes += [
+            f"{text}: {seconds[bit]:.1f} s (quality bit {bit})"
+            for bit, text in self.bits.items()
+            if seconds[bit]
+        ]
+        table = stops.reindex(columns=list(STOP_COLUMNS))
+        table["heading_source"] = np.where(np.isfinite(table["heading"]), "magnetometer", "gyros")
+        table["rate_model"] = "online"
+        integrity = {
+            "rejected_stops": rejected,
+            "rejected_drift_rates": int((stops["used"] & ~stops["rate_used"]).sum()),
+            "flagged_s": {text: float(seconds[bit]) for bit, text in QUALITY_BITS.items()},
+            "heading_disagreement": {"max_heading_gap_deg": math.degrees(self.max_gap)},
+        }
+        return tuple(notes), table, integrity
+
+
+def split_online(frame: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, NDArray]]:
+    """An online frame with the baseline as ``estimates.csv``'s rows, ``baseline.csv``'s and
+    the diagnostics' columns."""
+    from fuzzynav.estimator.estimate import estimates_frame
+
     estimates = frame[list(ONLINE_COLUMNS)]
     baseline = estimates_frame(
         frame["t"],
@@ -566,28 +625,36 @@ def estimate_online(
         np.nan,
         np.ones(len(frame)),
     )
-    table = stops.reindex(columns=list(STOP_COLUMNS))
-    table["heading_source"] = np.where(np.isfinite(table["heading"]), "magnetometer", "gyros")
-    table["rate_model"] = "online"
-    gap = np.abs(np.remainder(frame["yaw"] - frame["baseline_yaw"] + np.pi, 2 * np.pi) - np.pi)
-    integrity = {
-        "rejected_stops": rejected,
-        "rejected_drift_rates": int((stops["used"] & ~stops["rate_used"]).sum()),
-        "flagged_s": {
-            text: float((quality & bit > 0).sum() / rate) for bit, text in QUALITY_BITS.items()
-        },
-        "heading_disagreement": {"max_heading_gap_deg": float(np.degrees(gap.max()))},
-    }
+    diagnostics = {name: frame[name].to_numpy() for name in ("t", "rating", "moving")}
+    return estimates, baseline, diagnostics
+
+
+def estimate_online(
+    log: SensorLog,
+    settings: EstimatorSettings | None = None,
+    *,
+    calibration: Calibration | None = None,
+) -> Result:
+    """:func:`fuzzynav.estimate` with ``mode="online"``: the whole log through one
+    :class:`OnlineEstimator` (one chunk, then :meth:`~OnlineEstimator.finish`), started by
+    :func:`start_online`."""
+    from fuzzynav.estimator.estimate import Result, check_estimable
+
+    settings = settings or EstimatorSettings()
+    check_estimable(log, settings)
+    est, start_notes, speed_note = start_online(log, settings, calibration)
+    frame = pd.concat([est.update(log.t, log.acc, log.gyr, log.mag), est.finish()])
+    frame = frame.reset_index(drop=True)
+    summary = OnlineSummary(log.metadata.rate_hz, start_notes, speed_note)
+    summary.add(frame)
+    notes, stops, integrity = summary.finish(est.stops)
+    estimates, baseline, diagnostics = split_online(frame)
     return Result(
         estimates=estimates,
         baseline=baseline,
-        stops=table,
-        diagnostic_columns={
-            "t": frame["t"].to_numpy(),
-            "rating": frame["rating"].to_numpy(),
-            "moving": frame["moving"].to_numpy(),
-        },
-        notes=tuple(notes),
+        stops=stops,
+        diagnostic_columns=diagnostics,
+        notes=notes,
         settings=settings,
         integrity=integrity,
         reference=log.reference,

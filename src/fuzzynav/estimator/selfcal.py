@@ -20,8 +20,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import cumulative_trapezoid
 
+from fuzzynav.calculus import cumulative_trapezoid
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.calibration import Calibration, calibrate
 from fuzzynav.estimator.static import StopSolution, field_heading
@@ -113,7 +113,7 @@ def _gyro_error(
     the range (rad) of that fitted error less its constant over the stops."""
     bias = float(np.median([s.compensation[2] for s in used]))
     rate = np.where(stopped, 0.0, log.gyr[:, 2] - bias)
-    yaw = cumulative_trapezoid(rate, log.t, initial=0.0)
+    yaw = cumulative_trapezoid(rate, log.t)
     times, turned, differences = [], [], []
     for stop in used:
         field = calibration.apply(log.mag[stop.start : stop.end + 1]).mean(axis=0)

@@ -35,8 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import cumulative_trapezoid
 
+from fuzzynav.calculus import cumulative_trapezoid
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.estimator.attitude import moving_average
 from fuzzynav.estimator.euler import tilt_from_specific_force
@@ -116,7 +116,7 @@ def turn_speed_fixes(
     yaw_rate = moving_average(gyr[:, 2], smoothing)
     lateral = moving_average(acc[:, 1], smoothing)
     turn_accel = np.gradient(yaw_rate, t)
-    rolled = cumulative_trapezoid(gyr[:, 0], t, initial=0.0)
+    rolled = cumulative_trapezoid(gyr[:, 0], t)
     independent = max(settings.window_s / settings.smoothing_s - 2.0, 1.0)
     times, speeds, sigmas = [], [], []
     for a, b in intervals(moving):

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import cumulative_trapezoid
 
+from fuzzynav.calculus import cumulative_trapezoid
 from fuzzynav.estimator.calibration import Calibration
 from fuzzynav.estimator.euler import tilt_from_specific_force
 from fuzzynav.estimator.settings import EstimatorSettings
@@ -49,7 +49,7 @@ def start_course(
     speed = ref["speed"].to_numpy() if "speed" in ref else np.full(len(ref), np.inf)
     times, courses = ref["t"].to_numpy(), ref["course"].to_numpy()
     rate = log.gyr[:, 2] - yaw_bias
-    turned = cumulative_trapezoid(rate, log.t, initial=0.0)
+    turned = cumulative_trapezoid(rate, log.t)
 
     def yaw_at(when: float) -> float:
         return float(np.interp(when, log.t, turned))

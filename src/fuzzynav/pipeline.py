@@ -1,0 +1,442 @@
+"""One run of a log, as ``fuzzynav run`` does it: read → mount → estimate → evaluate and score →
+write → report.
+
+:func:`run` returns a :class:`Run`; :meth:`Run.write` writes its tables, metrics, track and
+report. The command line is a thin face over the two. An online run of a canonical log (CSV or
+Parquet) is read in parts and its tables written as they come (:mod:`fuzzynav.streaming`), so
+its memory does not grow with the log; every other run reads the log whole.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fuzzynav.errors import FuzzynavError
+from fuzzynav.estimator.calibration import Calibration
+from fuzzynav.estimator.estimate import Result
+from fuzzynav.estimator.settings import EstimatorSettings
+from fuzzynav.evaluation import Evaluation
+from fuzzynav.readers.rosbag import Topics
+from fuzzynav.scoring import Scores
+from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
+from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
+
+MODES = ("smoothed", "online")
+
+
+@dataclass(frozen=True)
+class ReadOptions:
+    """How a log is read: the input options every command that reads one shares
+    (docs/formats.md; :func:`fuzzynav.readers.read` has each one's meaning).
+
+    ``mounting`` is a mounting text (``"x=-z,y=y,z=x"`` or ``"roll,pitch,yaw"`` in degrees), or
+    ``"auto"`` to estimate it from the drive (:func:`fuzzynav.mounting.auto_mounting`).
+    ``units`` maps ``t``, ``acc``, ``gyr``, ``mag`` to the file's units.
+    """
+
+    fmt: str = "auto"
+    reference: Path | None = None
+    can: Path | None = None
+    mapping: Path | None = None
+    mounting: str | None = None
+    topics: Topics | None = None
+    units: dict[str, str | None] = field(default_factory=dict)
+    max_gap_periods: float | None = DEFAULT_MAX_GAP_PERIODS
+    magnetometer: bool = True
+    trim: tuple[float, float] | None = None
+    ranges: SensorRanges = field(default_factory=SensorRanges)
+    bridge_spikes: bool = False
+
+    @property
+    def checks(self) -> InputChecks:
+        return InputChecks(
+            max_gap_periods=self.max_gap_periods,
+            magnetometer=self.magnetometer,
+            ranges=self.ranges,
+            bridge_spikes=self.bridge_spikes,
+        )
+
+
+class Progress:
+    """What a run reports as it goes; the default says nothing. The command line draws a bar."""
+
+    def stage(self, text: str) -> None:
+        """A stage starts."""
+
+    def samples(self, done: int, total: int, per_second: float) -> None:
+        """Samples estimated so far, of about ``total``, at ``per_second``."""
+
+    def note(self, text: str) -> None:
+        """Something a person should read (a choice made, a file not written)."""
+
+
+def read_mounted(
+    path: str | os.PathLike[str],
+    options: ReadOptions | None = None,
+    settings: EstimatorSettings | None = None,
+    progress: Progress | None = None,
+) -> tuple[SensorLog, np.ndarray | None, tuple[str, ...]]:
+    """Read a log with its mounting applied; ``mounting="auto"`` estimates it from the drive.
+
+    Returns the log, the estimated ``C_bs`` (None unless ``auto``) and what was done, as notes.
+    """
+    from fuzzynav.readers import read
+
+    options = options or ReadOptions()
+    auto = options.mounting == "auto"
+    log = read(
+        path,
+        fmt=options.fmt,
+        reference=options.reference,
+        can=options.can,
+        mapping=options.mapping,
+        mounting=None if auto else options.mounting,
+        topics=options.topics,
+        units=dict(options.units),
+        max_gap_periods=options.max_gap_periods,
+        magnetometer=options.magnetometer,
+        trim=options.trim,
+        ranges=options.ranges,
+        bridge_spikes=options.bridge_spikes,
+        check_axes=not auto,
+    )
+    if not auto:
+        return log, None, ()
+    from fuzzynav.mounting import apply_mounting, auto_mounting
+    from fuzzynav.readers.generic import check_axes_agree
+
+    (progress or Progress()).stage("estimating the mounting")
+    found = auto_mounting(log, settings or EstimatorSettings())
+    mounted = apply_mounting(log, found.c_bs)
+    check_axes_agree(mounted, str(path))
+    return mounted, found.c_bs, (found.describe(),)
+
+
+def streams(path: str | os.PathLike[str], options: ReadOptions, mode: str, full_rate: bool) -> bool:
+    """Whether :func:`run` reads this log in parts: an online run of a canonical log that needs
+    nothing of the whole log first (no ``auto`` mounting, trim or spike bridging, and truth
+    compared at 1 Hz)."""
+    from fuzzynav.readers import detect_format
+
+    if mode != "online" or full_rate or options.mounting == "auto" or options.trim is not None:
+        return False
+    if options.bridge_spikes or options.mapping is not None or options.can is not None:
+        return False
+    fmt = options.fmt if options.fmt != "auto" else detect_format(Path(path))
+    return fmt == "canonical"
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """One log estimated, evaluated and scored (:func:`run`).
+
+    Attributes
+    ----------
+    source : Path
+        The log.
+    log : SensorLog
+        The log as estimated; a run read in parts keeps only every stride-th IMU row (for the
+        figures) with the reference and metadata.
+    result : Result
+        The estimate; a run read in parts holds the rows its evaluation, scores and figures
+        need (:class:`fuzzynav.streaming.RowKeeper`), its tables are on disk already.
+    evaluation : Evaluation or None
+        Against the log's reference.
+    truth : pandas.DataFrame or None
+        The simulator's ``truth.csv`` beside a canonical log, when it has one row per sample.
+    truth_scores : (Scores, Scores) or None
+        Fused and gyro-only against it, ``compared`` as said.
+    compared : str
+        Where truth is compared, for a person to read ("at 1 Hz").
+    notes : tuple of str
+        What the run did besides the estimate's own notes (mounting applied, truth ignored).
+    written : tuple of Path
+        Tables already written (a run read in parts), in :meth:`write`'s directory.
+    samples : int
+    """
+
+    source: Path
+    log: SensorLog
+    result: Result
+    evaluation: Evaluation | None
+    truth: pd.DataFrame | None
+    truth_scores: tuple[Scores, Scores] | None
+    compared: str
+    notes: tuple[str, ...]
+    written: tuple[Path, ...] = ()
+    samples: int = 0
+
+    @property
+    def streamed(self) -> bool:
+        return bool(self.written)
+
+    def write(
+        self,
+        directory: str | os.PathLike[str],
+        *,
+        report: bool = True,
+        progress: Progress | None = None,
+    ) -> list[Path]:
+        """Write ``estimates.csv``, ``baseline.csv``, ``stops.csv``, ``diagnostics.csv`` (unless
+        already written there), ``track.geojson`` and ``track.gpx`` (a geodetic reference),
+        ``metrics.json`` and ``errors.csv`` (a reference or truth) and, with matplotlib, the
+        report; each atomically. Returns the files."""
+        directory = Path(directory)
+        progress = progress or Progress()
+        if self.written:
+            files = list(self.written)
+            if files[0].parent.resolve() != directory.resolve():
+                import shutil
+
+                directory.mkdir(parents=True, exist_ok=True)
+                files = [Path(shutil.copy2(f, directory / f.name)) for f in files]
+        else:
+            files = self.result.write(directory)
+        placed = self.result.placed
+        if "lat" in placed:
+            from fuzzynav.trackexport import write_geojson, write_gpx
+
+            name = self.source.name
+            files.append(write_geojson(placed, directory / "track.geojson", name))
+            files.append(write_gpx(placed, directory / "track.gpx", name))
+        scores = None if self.truth_scores is None else (*self.truth_scores, self.compared)
+        files += write_metrics(directory, self.evaluation, scores, self.result.integrity)
+        if report:
+            files += draw_report(
+                directory,
+                self.log,
+                self.result,
+                self.evaluation,
+                self.truth,
+                f"fuzzynav run: {self.source}",
+                scores,
+                progress,
+            )
+        return files
+
+
+def run(
+    path: str | os.PathLike[str],
+    *,
+    options: ReadOptions | None = None,
+    settings: EstimatorSettings | None = None,
+    calibration: Calibration | None = None,
+    mode: str = "smoothed",
+    full_rate: bool = False,
+    stream_to: str | os.PathLike[str] | None = None,
+    progress: Progress | None = None,
+) -> Run:
+    """Read, mount, estimate, evaluate against the reference and score against the simulated
+    truth beside the log.
+
+    Parameters
+    ----------
+    path : path-like
+        The log, in any format of docs/formats.md.
+    options : ReadOptions, optional
+    settings : EstimatorSettings, optional
+    calibration : Calibration, optional
+        Its mounting is applied unless ``options.mounting`` is given.
+    mode : {"smoothed", "online"}
+        See :func:`fuzzynav.estimate`.
+    full_rate : bool
+        Compare with truth at every sample rather than at 1 Hz.
+    stream_to : path-like, optional
+        A directory: an online run of a canonical log is then read in parts and its tables
+        written there as they come (:func:`streams`); :meth:`Run.write` to the same directory
+        adds the rest.
+    progress : Progress, optional
+
+    Raises
+    ------
+    FuzzynavError
+        What reading, the estimator or the evaluation refuses, in one line.
+    """
+    if mode not in MODES:
+        raise FuzzynavError(f"mode {mode!r}: use one of {', '.join(MODES)}")
+    path = Path(path)
+    options = options or ReadOptions()
+    settings = settings or EstimatorSettings()
+    progress = progress or Progress()
+    if stream_to is not None and streams(path, options, mode, full_rate):
+        return _run_in_parts(path, Path(stream_to), options, settings, calibration, progress)
+    progress.stage(f"reading {path}")
+    log, _, notes = read_mounted(path, options, settings, progress)
+    notes = list(notes)
+    if calibration is not None and calibration.mounting is not None and options.mounting is None:
+        from fuzzynav.mounting import apply_mounting
+
+        log = apply_mounting(log, np.asarray(calibration.mounting))
+        notes.append("mounting from the calibration applied")
+    progress.stage(
+        f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
+    )
+    from fuzzynav.estimator import estimate
+
+    result = estimate(log, settings, calibration=calibration, mode=mode)
+    evaluation = None
+    if log.reference is not None:
+        from fuzzynav.evaluation import evaluate
+
+        evaluation = evaluate(result.estimates, log, baseline=result.baseline)
+    truth = _truth_beside(path)
+    scores = None
+    if truth is not None and len(truth) != len(result.estimates):
+        notes.append(
+            f"truth.csv beside the log ignored: {len(truth)} rows for "
+            f"{len(result.estimates)} samples"
+        )
+        truth = None
+    if truth is not None:
+        from fuzzynav.scoring import score
+
+        rate = None if full_rate else 1.0
+        scores = (
+            score(result.estimates, truth, rate_hz=rate),
+            score(result.baseline, truth, rate_hz=rate),
+        )
+    compared = f"at every sample ({log.metadata.rate_hz:g} Hz)" if full_rate else "at 1 Hz"
+    return Run(path, log, result, evaluation, truth, scores, compared, tuple(notes), (), len(log))
+
+
+def _run_in_parts(
+    path: Path,
+    out: Path,
+    options: ReadOptions,
+    settings: EstimatorSettings,
+    calibration: Calibration | None,
+    progress: Progress,
+) -> Run:
+    from fuzzynav.mounting import apply_mounting, parse_mounting
+    from fuzzynav.readers.canonical import PART_ROWS, open_parts
+    from fuzzynav.streaming import run_streamed
+
+    units = {k: v for k, v in options.units.items() if v is not None}
+    if "t" in units:
+        raise FuzzynavError(
+            f"{path}: --time-unit applies to generic logs (a canonical log's t is in seconds)"
+        )
+    parts = open_parts(path, reference=options.reference, units=units, checks=options.checks)
+    notes = []
+    c_bs = None
+    if options.mounting is not None:
+        c_bs = parse_mounting(options.mounting)
+    elif calibration is not None and calibration.mounting is not None:
+        c_bs = np.asarray(calibration.mounting)
+        notes.append("mounting from the calibration applied")
+
+    def mounting(part: SensorLog) -> SensorLog:
+        return apply_mounting(part, c_bs)
+
+    truth_path = _truth_path(path)
+    progress.stage(f"estimating {path} online, read in parts of {PART_ROWS:,} samples")
+    streamed = run_streamed(
+        parts,
+        out,
+        settings=settings,
+        calibration=calibration,
+        mounting=None if c_bs is None else mounting,
+        truth_path=truth_path,
+        progress=progress.samples,
+    )
+    if truth_path is not None and streamed.truth_scores is None:
+        notes.append("truth.csv beside the log ignored: not one row for each sample")
+    return Run(
+        path,
+        streamed.log,
+        streamed.result,
+        streamed.evaluation,
+        streamed.truth,
+        streamed.truth_scores,
+        "at 1 Hz",
+        tuple(notes),
+        tuple(streamed.files),
+        streamed.samples,
+    )
+
+
+def _truth_path(path: Path) -> Path | None:
+    """The simulator's truth.csv next to a canonical log, if there is one."""
+    directory = path if path.is_dir() else path.parent
+    candidate = directory / "truth.csv"
+    return candidate if candidate.is_file() else None
+
+
+def _truth_beside(path: Path) -> pd.DataFrame | None:
+    found = _truth_path(path)
+    return pd.read_csv(found) if found is not None else None
+
+
+def write_metrics(
+    out: Path,
+    evaluation: Evaluation | None,
+    truth_scores: tuple[Scores, Scores, str] | None = None,
+    integrity: dict | None = None,
+) -> list[Path]:
+    """``metrics.json`` (against the reference and, with ``truth_scores`` (fused, gyro-only,
+    where compared), the simulated truth, and what the integrity checks found) and
+    ``errors.csv`` (the errors at each reference fix); the files written."""
+    from fuzzynav.atomic import write_text_atomic
+    from fuzzynav.tables import write_table
+
+    metrics, files = {}, []
+    if evaluation is not None:
+        metrics = evaluation.to_dict()
+        files.append(write_table(evaluation.errors_table(), out / "errors.csv"))
+    if truth_scores is not None:
+        fused, base, compared = truth_scores
+        metrics["truth"] = {
+            "compared": compared,
+            "fused": fused.as_dict(),
+            "baseline": base.as_dict(),
+            "units": "deg for *_deg, m/s for speed_*, m for final_position and distance",
+        }
+    if integrity:
+        metrics["integrity"] = {**integrity, "units": "s for flagged_s, deg for *_deg"}
+    if metrics:
+        write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2))
+        files.append(out / "metrics.json")
+    return files
+
+
+def draw_report(
+    out: Path,
+    log: SensorLog,
+    result: Result,
+    evaluation: Evaluation | None,
+    truth: pd.DataFrame | None,
+    title: str,
+    truth_scores: tuple[Scores, Scores, str] | None = None,
+    progress: Progress | None = None,
+) -> list[Path]:
+    """The HTML report and its figures (the page's path), or, without matplotlib, nothing and
+    a note saying how to get them."""
+    progress = progress or Progress()
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        progress.note("no report (matplotlib missing): pip install 'fuzzynav[plot]'")
+        return []
+    from fuzzynav.report import write_report
+
+    progress.stage("drawing the report")
+
+    paths = write_report(
+        out,
+        log,
+        result,
+        evaluation=evaluation,
+        truth=truth,
+        title=title,
+        truth_scores=truth_scores,
+    )
+    return [paths[-1]]
+
+
+__all__ = ["MODES", "Progress", "ReadOptions", "Run", "read_mounted", "run", "streams"]
