@@ -217,6 +217,7 @@ class Run:
                 f"fuzzynav run: {self.source}",
                 scores,
                 progress,
+                apart=self.streamed,
             )
         return files
 
@@ -414,20 +415,21 @@ def draw_report(
     title: str,
     truth_scores: tuple[Scores, Scores, str] | None = None,
     progress: Progress | None = None,
+    apart: bool = False,
 ) -> list[Path]:
     """The HTML report and its figures (the page's path), or, without matplotlib, nothing and
-    a note saying how to get them."""
+    a note saying how to get them. ``apart`` draws them in a child process, whose memory is
+    not added to this one's (a run read in parts)."""
     progress = progress or Progress()
     try:
         import matplotlib  # noqa: F401
     except ImportError:
         progress.note("no report (matplotlib missing): pip install 'fuzzynav[plot]'")
         return []
-    from fuzzynav.report import write_report
+    from fuzzynav.report import write_report, write_report_apart
 
-    progress.stage("drawing the report")
-
-    paths = write_report(
+    progress.stage("drawing the report" + (" (in a child process)" if apart else ""))
+    paths = (write_report_apart if apart else write_report)(
         out,
         log,
         result,

@@ -430,3 +430,50 @@ def _integrity_section(result) -> str:
     )
     text += f"<ul>{items}</ul>" if items else "<p>No sample flagged (quality 0 throughout).</p>"
     return text
+
+
+def write_report_apart(directory: str | os.PathLike[str], *args, **kwargs) -> list[Path]:
+    """:func:`write_report` in a child process: its figures' memory (matplotlib keeps some
+    100 MB) is then not added to the run's, whose estimator holds its own (a log read in parts
+    promises a bounded peak). The arguments go over in a pickle beside the report, removed
+    after.
+
+    Raises
+    ------
+    FuzzynavError
+        The child failed; its last line says why.
+    """
+    import pickle
+    import subprocess
+    import sys
+    import tempfile
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=".report.", suffix=".pickle", dir=directory)
+    path = Path(name)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            pickle.dump((directory, args, kwargs), handle, protocol=pickle.HIGHEST_PROTOCOL)
+        done = subprocess.run(
+            [sys.executable, "-m", "fuzzynav.report", str(path)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if done.returncode != 0:
+            last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+            raise FuzzynavError(f"the report could not be drawn: {last}")
+        return [Path(line) for line in done.stdout.splitlines() if line]
+    finally:
+        path.unlink(missing_ok=True)
+
+
+if __name__ == "__main__":  # write_report_apart's child
+    import pickle
+    import sys
+
+    with open(sys.argv[1], "rb") as _handle:
+        _directory, _args, _kwargs = pickle.load(_handle)
+    for _path in write_report(_directory, *_args, **_kwargs):
+        print(_path)
