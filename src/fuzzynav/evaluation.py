@@ -10,7 +10,7 @@ speed reference (a CAN bus) when the log has one, else the GNSS speed; stops are
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -189,15 +189,7 @@ def _errors(
     ]
 
 
-def _metrics(
-    estimates: pd.DataFrame,
-    epochs: NDArray,
-    heading_ref: NDArray,
-    speed_ref: NDArray,
-    position_ref: NDArray,
-    distance: float,
-) -> Metrics:
-    errors = dict(_errors(estimates, epochs, heading_ref, speed_ref, position_ref))
+def _metrics(errors: dict[str, NDArray], heading_ref: NDArray, distance: float) -> Metrics:
     ok = np.isfinite(heading_ref)
     heading = np.degrees(errors["heading_error"][ok])
     speed = errors["speed_error"]
@@ -213,7 +205,7 @@ def _metrics(
         speed_rms=float(np.sqrt(np.mean(speed**2))),
         final_position=final,
         final_position_percent=100.0 * final / distance if distance > 0 else nan,
-        epochs=int(epochs.size),
+        epochs=int(speed.size),
     )
 
 
@@ -239,97 +231,160 @@ def stop_reference(
     raise FuzzynavError(f"{log.metadata.source}: the reference has no speed")
 
 
+class Evaluator:
+    """The evaluation of an estimate whose rows come in parts (a log read in parts), against
+    ``log``'s reference: :meth:`add` each part's rows, then :meth:`finish`. Only the errors at
+    the reference's epochs are kept. :func:`evaluate` is the one-part case.
+
+    Parameters
+    ----------
+    log : SensorLog
+        The reference (and speed reference) and metadata; its IMU table is not used.
+    t0 : float
+        The estimate's first sample (s), where its track starts at (0, 0).
+    settings : EvaluationSettings, optional
+
+    Raises
+    ------
+    FuzzynavError
+        The log has no reference, or one without speed.
+    """
+
+    def __init__(self, log: SensorLog, t0: float, settings: EvaluationSettings | None = None):
+        self.settings = settings = settings or EvaluationSettings()
+        self.log = log
+        ref = log.reference
+        if ref is None:
+            raise FuzzynavError(f"{log.metadata.source}: no reference to evaluate against")
+        self.t0 = t0
+        self.epochs = ref["t"].to_numpy()
+        positions = reference_positions(ref)
+        # the estimate starts at (0, 0) at t0: shift the reference there
+        origin = np.array([np.interp(t0, ref["t"], positions[:, k]) for k in range(2)])
+        self.position_ref = positions - origin
+        moving_speed = settings.moving_speed
+        if "speed" in ref:
+            top = float(np.percentile(ref["speed"], 95))
+            if top > 0:
+                moving_speed = min(moving_speed, settings.slow_fraction * top)
+        self.heading_ref = reference_heading(ref, moving_speed)
+        self.source, self.speed_t, self.speed_v, self.threshold = stop_reference(log, settings)
+        self.speed_ref = np.interp(self.epochs, self.speed_t, self.speed_v)
+        self._last_t = -np.inf
+        self._last: dict[str, pd.DataFrame] = {}
+        self._used: list[NDArray[np.intp]] = []
+        self._errors: dict[str, list[dict[str, NDArray]]] = {"": [], "baseline_": []}
+
+    def slow(self, t: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Where the speed reference counts the vehicle stopped, at times ``t`` (s)."""
+        return np.interp(t, self.speed_t, self.speed_v) < self.threshold
+
+    def add(self, estimates: pd.DataFrame, baseline: pd.DataFrame | None = None) -> None:
+        """Take the next rows of the estimate (and of the gyro-only baseline, the same rows)."""
+        if not len(estimates):
+            return
+        t = estimates["t"].to_numpy()
+        now = (self.epochs >= self.t0) & (self.epochs > self._last_t) & (self.epochs <= t[-1])
+        used = np.flatnonzero(now)
+        self._used.append(used)
+        refs = (self.heading_ref[used], self.speed_ref[used], self.position_ref[used])
+        for prefix, solution in (("", estimates), ("baseline_", baseline)):
+            if solution is None:
+                continue
+            rows = solution[["t", "yaw", "speed", "north", "east"]]
+            joined = pd.concat([self._last[prefix], rows]) if prefix in self._last else rows
+            self._errors[prefix].append(dict(_errors(joined, self.epochs[used], *refs)))
+            self._last[prefix] = rows.iloc[-1:]
+        self._last_t = float(t[-1])
+
+    def finish(
+        self,
+        t: NDArray[np.float64],
+        detected: NDArray[np.bool_],
+        weights: NDArray[np.float64] | None = None,
+    ) -> Evaluation:
+        """The evaluation, with the stops scored at the times ``t`` (s) where the estimate
+        says ``detected`` (stopped); ``weights`` as :func:`~fuzzynav.scoring.stop_scores`.
+
+        Raises
+        ------
+        FuzzynavError
+            Fewer than two reference epochs fell within the estimate.
+        """
+        used = np.concatenate(self._used) if self._used else np.empty(0, np.intp)
+        if used.size < 2:
+            ref = self.log.reference
+            raise FuzzynavError(
+                f"{self.log.metadata.source}: the reference "
+                f"({ref['t'].iloc[0]:.1f}-{ref['t'].iloc[-1]:.1f} s) does not overlap the "
+                f"estimates ({self.t0:.1f}-{self._last_t:.1f} s)"
+            )
+        epochs, heading_ref = self.epochs[used], self.heading_ref[used]
+        position_ref = self.position_ref[used]
+        distance = float(np.hypot(*np.diff(position_ref, axis=0).T).sum())
+        series = pd.DataFrame(
+            {
+                "t": epochs,
+                "heading_ref": heading_ref,
+                "speed_ref": self.speed_ref[used],
+                "north_ref": position_ref[:, 0],
+                "east_ref": position_ref[:, 1],
+            }
+        )
+        metrics = {}
+        for prefix, parts in self._errors.items():
+            if parts:
+                errors = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+                metrics[prefix] = _metrics(errors, heading_ref, distance)
+                for name, values in errors.items():
+                    series[prefix + name] = values
+        # stops at the estimates' rate against the reference speed
+        slow = self.slow(t)
+        true_stopped = np.zeros_like(slow)
+        for a, b in intervals(slow):
+            if t[b] - t[a] >= self.settings.min_stop_s:
+                true_stopped[a : b + 1] = True
+        return Evaluation(
+            fused=metrics[""],
+            baseline=metrics.get("baseline_"),
+            stops=stop_scores(t, true_stopped, detected, weights),
+            series=series,
+            speed_source=self.source,
+            distance=distance,
+        )
+
+
 def evaluate(
     estimates: pd.DataFrame,
     log: SensorLog,
     *,
     baseline: pd.DataFrame | None = None,
     settings: EvaluationSettings | None = None,
-    weights: NDArray[np.float64] | None = None,
 ) -> Evaluation:
-    """Score ``estimates`` (and ``baseline``) against ``log``'s reference (and speed reference).
-
-    ``weights`` (default 1) is the number of samples each row of ``estimates`` stands for, for
-    a run that keeps only some rows (:mod:`fuzzynav.streaming`): the first and last, both
-    samples around each reference epoch, and those where the vehicle stops or moves off by
-    either account; the scores are then those of every sample.
+    """Score ``estimates`` (and ``baseline``) against ``log``'s reference (and speed reference,
+    and odometry).
 
     Raises
     ------
     FuzzynavError
         The log has no reference, or the reference does not overlap the estimates.
     """
-    settings = settings or EvaluationSettings()
-    ref = log.reference
-    if ref is None:
-        raise FuzzynavError(f"{log.metadata.source}: no reference to evaluate against")
     t = estimates["t"].to_numpy()
-    inside = (ref["t"] >= t[0]) & (ref["t"] <= t[-1])
-    if inside.sum() < 2:
-        raise FuzzynavError(
-            f"{log.metadata.source}: the reference "
-            f"({ref['t'].iloc[0]:.1f}-{ref['t'].iloc[-1]:.1f} s) does not overlap the "
-            f"estimates ({t[0]:.1f}-{t[-1]:.1f} s)"
-        )
-    fixes = ref[inside].reset_index(drop=True)
-    epochs = fixes["t"].to_numpy()
-    positions = reference_positions(ref)
-    # the estimate starts at (0, 0) at t[0]: shift the reference there
-    origin = np.array([np.interp(t[0], ref["t"], positions[:, k]) for k in range(2)])
-    position_ref = positions[inside.to_numpy()] - origin
-    moving_speed = settings.moving_speed
-    if "speed" in ref:
-        top = float(np.percentile(ref["speed"], 95))
-        moving_speed = min(moving_speed, settings.slow_fraction * top) if top > 0 else moving_speed
-    heading_ref = reference_heading(ref, moving_speed)[inside.to_numpy()]
-    source, speed_t, speed_v, threshold = stop_reference(log, settings)
-    speed_ref = np.interp(epochs, speed_t, speed_v)
-    distance = float(np.hypot(*np.diff(position_ref, axis=0).T).sum())
-    fused = _metrics(estimates, epochs, heading_ref, speed_ref, position_ref, distance)
-    base = (
-        _metrics(baseline, epochs, heading_ref, speed_ref, position_ref, distance)
-        if baseline is not None
-        else None
-    )
-    # stops at the estimates' rate against the reference speed
-    slow = np.interp(t, speed_t, speed_v) < threshold
-    true_stopped = np.zeros_like(slow)
-    for a, b in intervals(slow):
-        if t[b] - t[a] >= settings.min_stop_s:
-            true_stopped[a : b + 1] = True
-    stops = stop_scores(t, true_stopped, estimates["moving"].to_numpy() == 0, weights)
-    series = pd.DataFrame(
-        {
-            "t": epochs,
-            "heading_ref": heading_ref,
-            "speed_ref": speed_ref,
-            "north_ref": position_ref[:, 0],
-            "east_ref": position_ref[:, 1],
-        }
-    )
-    for prefix, solution in (("", estimates), ("baseline_", baseline)):
-        if solution is not None:
-            for name, values in _errors(solution, epochs, heading_ref, speed_ref, position_ref):
-                series[prefix + name] = values
-    odometry = odometry_final = None
-    if log.odometry is not None:
-        odometry = aligned_odometry(log.odometry, t[0], epochs, position_ref)
-        end = np.array([np.interp(t[-1], odometry["t"], odometry[c]) for c in ("north", "east")])
-        odometry_final = {
-            name: float(np.hypot(*(solution[["north", "east"]].to_numpy()[-1] - end)))
-            for name, solution in (("fused", estimates), ("baseline", baseline))
-            if solution is not None
-        }
-    return Evaluation(
-        fused=fused,
-        baseline=base,
-        stops=stops,
-        series=series,
-        speed_source=source,
-        distance=distance,
-        odometry=odometry,
-        odometry_final=odometry_final,
-    )
+    evaluator = Evaluator(log, float(t[0]), settings)
+    evaluator.add(estimates, baseline)
+    evaluation = evaluator.finish(t, estimates["moving"].to_numpy() == 0)
+    if log.odometry is None:
+        return evaluation
+    epochs = evaluation.series["t"].to_numpy()
+    positions = evaluation.series[["north_ref", "east_ref"]].to_numpy()
+    odometry = aligned_odometry(log.odometry, t[0], epochs, positions)
+    end = np.array([np.interp(t[-1], odometry["t"], odometry[c]) for c in ("north", "east")])
+    odometry_final = {
+        name: float(np.hypot(*(solution[["north", "east"]].to_numpy()[-1] - end)))
+        for name, solution in (("fused", estimates), ("baseline", baseline))
+        if solution is not None
+    }
+    return replace(evaluation, odometry=odometry, odometry_final=odometry_final)
 
 
 def aligned_odometry(

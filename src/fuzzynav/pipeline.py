@@ -198,10 +198,12 @@ class Run:
                 files = [Path(shutil.copy2(f, directory / f.name)) for f in files]
         else:
             files = self.result.write(directory)
-        placed = self.result.placed
-        if "lat" in placed:
+        from fuzzynav.geodesy import has_geodetic_origin
+
+        if has_geodetic_origin(self.result.reference):
             from fuzzynav.trackexport import write_geojson, write_gpx
 
+            placed = self.result.placed
             name = self.source.name
             files.append(write_geojson(placed, directory / "track.geojson", name))
             files.append(write_gpx(placed, directory / "track.gpx", name))

@@ -4,19 +4,19 @@
 time (:mod:`fuzzynav.readers.canonical`), feeds each part to one
 :class:`~fuzzynav.estimator.online.OnlineEstimator` and appends the rows that became final to
 ``estimates.csv``, ``baseline.csv`` and ``diagnostics.csv`` as they come. What the log holds
-besides is small and read whole (``log.toml``, the reference). Of the rows, a :class:`RowKeeper`
-keeps only what the evaluation, the scores and the report need:
+besides is small and read whole (``log.toml``, the reference). An
+:class:`~fuzzynav.evaluation.Evaluator` takes the errors at the reference's epochs as the rows
+pass; of the rows themselves, a :class:`RowKeeper` keeps only what the stop scores, the truth
+scores and the report need:
 
 * every ``stride``-th row, for the figures (about :data:`FIGURE_ROWS` in all);
-* the two rows around each reference epoch, so the errors there are interpolated exactly as
-  from every row;
 * the rows where the vehicle stops or moves off by the estimate's account or the reference's,
   the first and the last, each weighed by the samples up to the next kept row, so the stop
   scores are those of every sample;
-* the row at each whole second (the simulator's truth is compared at 1 Hz).
+* with a truth to score against, the row at each whole second (truth is compared at 1 Hz).
 
-Memory is O(PART_ROWS + the latency's window + the kept rows): about 60 MB above the
-interpreter's for a 24-h log at 100 Hz with a 1 Hz reference (docs/architecture.md).
+Memory is O(PART_ROWS + the latency's window + the kept rows + the reference): for a 24-h log at
+100 Hz with a 1 Hz reference, docs/architecture.md gives the measured peak.
 """
 
 from __future__ import annotations
@@ -32,12 +32,11 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.calibration import Calibration
 from fuzzynav.estimator.estimate import Result, check_estimable, with_placement
 from fuzzynav.estimator.online import OnlineSummary, split_online, start_online
 from fuzzynav.estimator.settings import EstimatorSettings
-from fuzzynav.evaluation import Evaluation, evaluate, stop_reference
+from fuzzynav.evaluation import Evaluation, Evaluator
 from fuzzynav.geodesy import ANCHOR_EVERY
 from fuzzynav.readers.canonical import LogParts
 from fuzzynav.readers.generic import check_axes_agree
@@ -47,7 +46,9 @@ from fuzzynav.tables import TableWriter, read_table_parts
 from fuzzynav.validation import require_overlap
 
 #: Rows kept for the report's figures, about (every stride-th row).
-FIGURE_ROWS = 50_000
+FIGURE_ROWS = 20_000
+#: The baseline's columns kept beside the estimate's.
+BASELINE_KEPT = ("roll", "pitch", "yaw", "speed", "north", "east")
 #: Start-up reads the log's first seconds (at least this many, s) ...
 HEAD_MIN_S = 10.0
 #: ... and on to the reference's first moving fix, but no further than this (s) ...
@@ -60,18 +61,18 @@ Progress = Callable[[int, int, float], None]
 
 
 class RowKeeper:
-    """The rows of a streamed run that its evaluation, scores and report need (see the module
-    docstring), gathered part by part.
+    """The rows of a streamed run that its stop scores, truth scores and report need (see the
+    module docstring), gathered part by part.
 
     Parameters
     ----------
     stride : int
         Every ``stride``-th row is kept for the figures.
-    epochs : ndarray
-        The reference's times (s), increasing; empty without a reference.
     slow : callable or None
         ``slow(t)``: where the reference counts the vehicle stopped, at times ``t`` (None: no
         speed to read stops from).
+    seconds : bool
+        Keep the row at each whole second too (for the truth's 1 Hz scores).
 
     Attributes
     ----------
@@ -84,16 +85,16 @@ class RowKeeper:
     def __init__(
         self,
         stride: int,
-        epochs: NDArray[np.float64],
         slow: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None,
+        seconds: bool = False,
     ) -> None:
-        self.stride, self.epochs, self.slow = max(1, stride), np.asarray(epochs, float), slow
+        self.stride, self.slow, self.seconds = max(1, stride), slow, seconds
         self.rows = 0
         self.last_t = -math.inf
         self._last_code: int | None = None
         self._next_second: float | None = None
         self._index: list[NDArray[np.intp]] = []
-        self._seconds: list[NDArray[np.intp]] = []
+        self._second_index: list[NDArray[np.intp]] = []
         self._frames: list[pd.DataFrame] = []
 
     def add(self, frame: pd.DataFrame) -> None:
@@ -103,14 +104,7 @@ class RowKeeper:
             return
         t = frame["t"].to_numpy()
         keep = (self.rows + np.arange(m)) % self.stride == 0
-        keep[-1] = True  # the row before the next part's first: its epochs and changes
-        if self._last_code is None:
-            keep[0] = True
-        # both rows around each reference epoch in (the last part's end, this one's]
-        inside = self.epochs[(self.epochs > self.last_t) & (self.epochs <= t[-1])]
-        after = np.searchsorted(t, inside)
-        keep[after] = True
-        keep[np.maximum(after - 1, 0)] = True
+        keep[-1] = True  # the row before the next part's first, if "stopped" changes there
         # the rows where either account of "stopped" changes, and the row before each
         code = (frame["moving"].to_numpy() == 0).astype(np.int8)
         if self.slow is not None:
@@ -118,19 +112,19 @@ class RowKeeper:
         change = np.flatnonzero(np.diff(code)) + 1
         keep[change] = True
         keep[change - 1] = True
-        if self._last_code is not None and code[0] != self._last_code:
+        if self._last_code is None or code[0] != self._last_code:
             keep[0] = True
-        # the row at each whole second, as scoring.score's 1 Hz epochs pick them
-        if self._next_second is None:
-            self._next_second = math.ceil(t[0])
-        seconds = np.arange(self._next_second, math.floor(t[-1] + 1e-9) + 1, dtype=float)
-        at = np.searchsorted(t, seconds - 1e-9)
-        keep[at] = True
-        if seconds.size:
-            self._next_second = float(seconds[-1] + 1.0)
+        if self.seconds:  # the row at each whole second, as scoring.score's 1 Hz epochs
+            if self._next_second is None:
+                self._next_second = math.ceil(t[0])
+            whole = np.arange(self._next_second, math.floor(t[-1] + 1e-9) + 1, dtype=float)
+            at = np.searchsorted(t, whole - 1e-9)
+            keep[at] = True
+            if whole.size:
+                self._next_second = float(whole[-1] + 1.0)
+            self._second_index.append(self.rows + at)
         rows = np.flatnonzero(keep)
         self._index.append(self.rows + rows)
-        self._seconds.append(self.rows + at)
         self._frames.append(frame.iloc[rows])
         self.rows += m
         self.last_t, self._last_code = float(t[-1]), int(code[-1])
@@ -139,16 +133,17 @@ class RowKeeper:
         """The kept rows, their indices among all rows, and the samples each stands for."""
         index = np.concatenate(self._index) if self._index else np.empty(0, np.intp)
         frame = pd.concat(self._frames, ignore_index=True) if self._frames else pd.DataFrame()
+        self._frames = []
         weights = np.diff(np.append(index, self.rows)).astype(float)
         return frame, index, weights
 
-    def second_rows(self) -> NDArray[np.intp]:
-        """Indices (among all rows) of the rows at whole seconds, as scoring.score picks them."""
-        if not self._seconds:
+    def second_rows(self, t0: float) -> NDArray[np.intp]:
+        """Indices (among all rows) of the rows at whole seconds from ``t0`` (s, the first
+        row's time), as scoring.score picks them."""
+        if not self._second_index:
             return np.empty(0, np.intp)
-        first = float(self._frames[0]["t"].iloc[0])
-        index = np.concatenate(self._seconds)
-        return index[: max(0, math.floor(self.last_t) - math.ceil(first) + 1)]
+        index = np.concatenate(self._second_index)
+        return index[: max(0, math.floor(self.last_t) - math.ceil(t0) + 1)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,12 +226,13 @@ def run_streamed(
     head, buffered = _head(source, parts.reference, prepare)
     check_estimable(head, settings)
     est, start_notes, speed_note = start_online(head, settings, calibration)
-    metadata, t0, slow = head.metadata, float(head.t[0]), _slow(head)
+    metadata, t0 = head.metadata, float(head.t[0])
+    evaluator = Evaluator(head, t0) if parts.reference is not None else None
     del head  # its parts are estimated below, then let go
     summary = OnlineSummary(metadata.rate_hz, start_notes, speed_note)
     expected = parts.estimated_rows
     stride = max(1, round(expected / FIGURE_ROWS))
-    keeper = RowKeeper(stride, _epochs(parts.reference), slow)
+    keeper = RowKeeper(stride, evaluator.slow if evaluator else None, truth_path is not None)
     figure_imu: list[pd.DataFrame] = []
     seen = 0
     with ExitStack() as stack:
@@ -244,7 +240,6 @@ def run_streamed(
             name: stack.enter_context(TableWriter(out / f"{name}.csv"))
             for name in ("estimates", "baseline", "diagnostics", "stops")
         }
-
         unplaced: list[pd.DataFrame] = []
 
         def emit(frame: pd.DataFrame, last: bool = False) -> None:
@@ -258,7 +253,10 @@ def run_streamed(
             unplaced[:] = [waiting[ready:]]
             writers["baseline"].write(baseline)
             writers["diagnostics"].write(pd.DataFrame(diagnostics))
-            keeper.add(pd.concat([estimates, baseline.add_prefix("baseline_")], axis=1))
+            if evaluator is not None:
+                evaluator.add(estimates, baseline)
+            base = baseline[list(BASELINE_KEPT)].add_prefix("baseline_")
+            keeper.add(pd.concat([estimates, base], axis=1))
 
         for part in _chain(buffered, source, prepare):
             figure_imu.append(part.imu.iloc[(-seen) % stride :: stride].copy())
@@ -267,17 +265,18 @@ def run_streamed(
             if progress is not None:
                 progress(seen, max(expected, seen), seen / (time.perf_counter() - start))
         emit(est.finish(), last=True)
-        last_t = keeper.last_t
         if parts.reference is not None:
             require_overlap(
-                parts.reference["t"].to_numpy(), np.array([t0, last_t]), parts.reference_origin
+                parts.reference["t"].to_numpy(),
+                np.array([t0, keeper.last_t]),
+                parts.reference_origin,
             )
         notes, stops, integrity = summary.finish(est.stops)
         writers["stops"].write(stops)
     seconds = time.perf_counter() - start
     kept, index, weights = keeper.kept()
     estimates = kept[[c for c in kept.columns if not c.startswith("baseline_")]]
-    baseline = kept[[c for c in kept.columns if c.startswith("baseline_")]]
+    baseline = kept[["t", *(f"baseline_{c}" for c in BASELINE_KEPT)]]
     baseline = baseline.rename(columns=lambda c: c.removeprefix("baseline_"))
     result = Result(
         estimates=estimates.reset_index(drop=True),
@@ -293,11 +292,12 @@ def run_streamed(
     imu = pd.concat(figure_imu, ignore_index=True)
     log = SensorLog(imu=imu, metadata=metadata, reference=parts.reference)
     evaluation = None
-    if parts.reference is not None:
-        evaluation = evaluate(result.estimates, log, baseline=result.baseline, weights=weights)
+    if evaluator is not None:
+        moving = result.estimates["moving"].to_numpy()
+        evaluation = evaluator.finish(result.estimates["t"].to_numpy(), moving == 0, weights)
     truth = scores = None
     if truth_path is not None:
-        truth, scores = _truth(truth_path, keeper, index, result)
+        truth, scores = _truth(truth_path, keeper, index, result, t0)
     files = [out / f"{name}.csv" for name in ("estimates", "baseline", "stops", "diagnostics")]
     return Streamed(log, result, evaluation, scores, truth, files, seen, seconds)
 
@@ -342,27 +342,12 @@ def _chain(
         yield prepare(part)
 
 
-def _epochs(reference: pd.DataFrame | None) -> NDArray[np.float64]:
-    return np.empty(0) if reference is None else reference["t"].to_numpy()
-
-
-def _slow(head: SensorLog) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None:
-    """Where the reference's speed counts the vehicle stopped, as :func:`evaluate` reads it."""
-    if head.reference is None:
-        return None
-    try:
-        _, speed_t, speed_v, threshold = stop_reference(head)
-    except FuzzynavError:
-        return None
-    return lambda t: np.interp(t, speed_t, speed_v) < threshold
-
-
 def _truth(
-    path: Path, keeper: RowKeeper, index: NDArray[np.intp], result: Result
+    path: Path, keeper: RowKeeper, index: NDArray[np.intp], result: Result, t0: float
 ) -> tuple[pd.DataFrame | None, tuple[Scores, Scores] | None]:
     """truth.csv's rows at whole seconds and its last, read in parts, and the scores of the
     kept rows against them (None if it does not have one row per sample)."""
-    seconds = keeper.second_rows()
+    seconds = keeper.second_rows(t0)
     wanted = np.append(seconds, keeper.rows - 1)
     parts, rows, distance = [], 0, 0.0
     previous = None

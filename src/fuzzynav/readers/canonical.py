@@ -24,13 +24,12 @@ from fuzzynav.tables import (
     convert_units,
     find_table,
     read_metadata,
-    read_table,
     read_table_parts,
 )
 from fuzzynav.validation import Origin, validate_reference_frame
 
-#: Rows per part: 25,000 rows (250 s at 100 Hz) of a canonical IMU table take 2 MB as numbers.
-PART_ROWS = 25_000
+#: Rows per part: 10,000 rows (100 s at 100 Hz) of a canonical IMU table take 0.8 MB as numbers.
+PART_ROWS = 10_000
 
 
 @dataclass(frozen=True)
@@ -108,10 +107,11 @@ def open_parts(
     reference: str | os.PathLike[str] | None = None,
     units: dict[str, str | None] | None = None,
     checks: InputChecks | None = None,
-    rows: int = PART_ROWS,
+    rows: int | None = None,
 ) -> LogParts:
     """Open a canonical log (a directory with ``imu.csv`` or ``imu.parquet``, or the table) to
-    read in parts; ``reference`` and ``units`` as :func:`fuzzynav.read_log`.
+    read in parts of ``rows`` rows (default :data:`PART_ROWS`); ``reference`` and ``units`` as
+    :func:`fuzzynav.read_log`.
 
     Raises
     ------
@@ -119,6 +119,7 @@ def open_parts(
         No IMU table, an unknown unit, or a reference that is not valid.
     """
     path = Path(path)
+    rows = rows or PART_ROWS
     if path.is_dir():
         imu_path = find_table(path, "imu")
         if imu_path is None:
@@ -135,9 +136,11 @@ def open_parts(
         metadata = replace(metadata, units=chosen)
     ref_path = Path(reference) if reference is not None else find_table(directory, "reference")
     ref = ref_origin = None
-    if ref_path is not None:
-        frame, ref_origin = read_table(ref_path)
-        ref = validate_reference_frame(frame, ref_origin)
+    if ref_path is not None:  # in parts too: pandas' parser needs 5x a table's size at once
+        tables = list(read_table_parts(ref_path, rows))
+        ref_origin = tables[0][1] if tables else Origin(str(ref_path))
+        frame = pd.concat([table for table, _ in tables], ignore_index=True) if tables else None
+        ref = validate_reference_frame(frame if frame is not None else pd.DataFrame(), ref_origin)
     return LogParts(
         imu_path=imu_path,
         metadata=metadata,
