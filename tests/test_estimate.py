@@ -9,6 +9,7 @@ import pytest
 from fuzzynav import SensorLog
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator import Calibration, EstimatorSettings, calibrate, estimate
+from fuzzynav.pipeline import write_tables
 from fuzzynav.scoring import score, stop_scores
 from fuzzynav.sim import SimulationSettings, simulate
 
@@ -86,7 +87,7 @@ def test_result_tables_have_canonical_columns_and_write(paper_run, tmp_path) -> 
         "turning",
     } <= set(diagnostics.columns)
     assert len(result.stops) == 6 and result.stops["used"].all()
-    files = result.write(tmp_path)
+    files = write_tables(result, tmp_path)
     assert [f.name for f in files] == [
         "estimates.csv",
         "baseline.csv",

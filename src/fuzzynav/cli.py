@@ -508,7 +508,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import calibrate, estimate
     from fuzzynav.evaluation import evaluate
     from fuzzynav.outdir import check_output_directory, final_paths, output_directory
-    from fuzzynav.pipeline import draw_report, write_metrics
+    from fuzzynav.pipeline import draw_report, write_metrics, write_tables
     from fuzzynav.scoring import score, stop_scores
     from fuzzynav.sim import SimulationSettings, simulate
 
@@ -532,7 +532,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
         for name, simulated in drives.items():
             simulated.write(out / name)
         calibration.save(out / "calibration.toml")
-        result.write(out / "paper" / "estimates")
+        write_tables(result, out / "paper" / "estimates")
         scores = (fused, base, _at(args.full_rate, drive.log))
         report = draw_report(
             out,

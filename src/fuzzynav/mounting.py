@@ -252,8 +252,7 @@ def estimate_mounting(
         Too few stops or straight accelerations, no decisive sign, cues that disagree, or an
         uncertainty beyond ``max_uncertainty``; the message says which and to give --mounting.
     """
-    from fuzzynav.estimator.attitude import moving_average
-    from fuzzynav.runs import intervals
+    from fuzzynav.runs import intervals, moving_average
 
     settings = settings or MountingSettings()
     source = log.metadata.source or "log"
@@ -422,7 +421,7 @@ def mounting_from_speed(
         (below half its expected size), the lateral axis contradicts forward, or the result is
         uncertain beyond ``max_uncertainty``; the message says which and to give --mounting.
     """
-    from fuzzynav.estimator.attitude import moving_average
+    from fuzzynav.runs import moving_average
 
     settings = settings or MountingSettings()
     source = log.metadata.source or "log"

@@ -19,7 +19,7 @@ import pandas as pd
 
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.calibration import Calibration
-from fuzzynav.estimator.estimate import Result
+from fuzzynav.estimator.result import Result
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.evaluation import Evaluation
 from fuzzynav.readers.rosbag import Topics
@@ -197,7 +197,7 @@ class Run:
                 directory.mkdir(parents=True, exist_ok=True)
                 files = [Path(shutil.copy2(f, directory / f.name)) for f in files]
         else:
-            files = self.result.write(directory)
+            files = write_tables(self.result, directory)
         from fuzzynav.geodesy import has_geodetic_origin
 
         if has_geodetic_origin(self.result.reference):
@@ -374,6 +374,20 @@ def _truth_path(path: Path) -> Path | None:
 def _truth_beside(path: Path) -> pd.DataFrame | None:
     found = _truth_path(path)
     return pd.read_csv(found) if found is not None else None
+
+
+def write_tables(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
+    """Write an estimate's ``estimates.csv`` (placed: quaternion and, with a geodetic reference,
+    lat/lon), ``baseline.csv``, ``stops.csv`` and ``diagnostics.csv``, each atomically."""
+    from fuzzynav.tables import write_table
+
+    directory = Path(directory)
+    return [
+        write_table(result.placed, directory / "estimates.csv"),
+        write_table(result.baseline, directory / "baseline.csv"),
+        write_table(result.stops, directory / "stops.csv"),
+        write_table(result.diagnostics, directory / "diagnostics.csv"),
+    ]
 
 
 def write_metrics(

@@ -1,6 +1,6 @@
 """Runs of a boolean series: the stops, turns and gaps of a drive as index intervals; the
-whole-second blocks of a time series; durations as sample counts, with one rounding rule; and a
-series' nominal rate, measured one way."""
+whole-second blocks of a time series; durations as sample counts, with one rounding rule; a
+series' nominal rate, measured one way; and centred moving averages."""
 
 from __future__ import annotations
 
@@ -36,3 +36,17 @@ def second_means(t: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray
     np.add.at(sums, block, values)
     keep = count > 0
     return sums[keep] / count[keep, None]
+
+
+def moving_average(values: NDArray[np.float64], length: int) -> NDArray[np.float64]:
+    """Centred moving average over ``length`` samples (shorter at the ends), along axis 0."""
+    if length <= 1:
+        return np.asarray(values, float).copy()
+    x = np.asarray(values, float)
+    cumulative = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
+    n = x.shape[0]
+    half = length // 2
+    lo = np.clip(np.arange(n) - half, 0, n)
+    hi = np.clip(np.arange(n) - half + length, 0, n)
+    count = (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
+    return (cumulative[hi] - cumulative[lo]) / count

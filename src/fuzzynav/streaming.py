@@ -33,8 +33,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from fuzzynav.estimator.calibration import Calibration
-from fuzzynav.estimator.estimate import Result, check_estimable, with_placement
 from fuzzynav.estimator.online import OnlineSummary, split_online, start_online
+from fuzzynav.estimator.result import Result, check_estimable, with_placement
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.evaluation import Evaluation, Evaluator
 from fuzzynav.geodesy import ANCHOR_EVERY

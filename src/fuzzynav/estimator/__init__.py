@@ -7,7 +7,8 @@ sample), :mod:`.baseline` (gyro only); :mod:`.estimate` runs them (the entry poi
 """
 
 from fuzzynav.estimator.calibration import Calibration, calibrate
-from fuzzynav.estimator.estimate import Result, check_estimable, estimate
+from fuzzynav.estimator.estimate import estimate
+from fuzzynav.estimator.result import Result, check_estimable
 from fuzzynav.estimator.settings import EstimatorSettings
 
 __all__ = [

@@ -31,9 +31,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzynav.estimator.attitude import moving_average
 from fuzzynav.estimator.fuzzy import FuzzySettings, Trapezoid
-from fuzzynav.runs import samples
+from fuzzynav.runs import moving_average, samples
 
 
 @dataclass(frozen=True)

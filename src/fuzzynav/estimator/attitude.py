@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.euler import euler_rates, integrate_gyros
-from fuzzynav.runs import intervals, samples
+from fuzzynav.runs import intervals, moving_average, samples
 
 
 @dataclass(frozen=True)
@@ -109,20 +109,6 @@ class AttitudeSettings:
                 "roll_during_turns must be 'gyro', 'interpolate' or 'hold' "
                 f"(got {self.roll_during_turns!r})"
             )
-
-
-def moving_average(values: NDArray[np.float64], length: int) -> NDArray[np.float64]:
-    """Centred moving average over ``length`` samples (shorter at the ends), along axis 0."""
-    if length <= 1:
-        return np.asarray(values, float).copy()
-    x = np.asarray(values, float)
-    cumulative = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
-    n = x.shape[0]
-    half = length // 2
-    lo = np.clip(np.arange(n) - half, 0, n)
-    hi = np.clip(np.arange(n) - half + length, 0, n)
-    count = (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
-    return (cumulative[hi] - cumulative[lo]) / count
 
 
 def _roll_through_turns(

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.estimator.deadreckoning import dead_reckon
 from fuzzynav.estimator.euler import integrate_gyros
+from fuzzynav.estimator.frames import estimates_frame
 
 
 def gyro_only(
@@ -41,8 +42,6 @@ def gyro_only(
     non_negative : bool
         Clamp the speed at 0.
     """
-    from fuzzynav.estimator.estimate import estimates_frame
-
     n = len(t)
     never = np.zeros(n, bool)
     attitude = integrate_gyros(t, gyr, initial)

@@ -56,9 +56,8 @@ from numpy.typing import NDArray
 
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.estimator.adaptation import rate_scatter
-from fuzzynav.estimator.attitude import moving_average
 from fuzzynav.estimator.euler import integrate_gyros, tilt_from_specific_force
-from fuzzynav.runs import intervals, samples
+from fuzzynav.runs import intervals, moving_average, samples
 
 
 @dataclass(frozen=True)

@@ -10,17 +10,12 @@ breakpoints are raised and Table 2 and the checks run once more (:func:`.adaptat
 
 from __future__ import annotations
 
-import functools
 import math
-import os
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from fuzzynav.conventions import ESTIMATE_COLUMNS
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.adaptation import (
     Adaptation,
@@ -29,7 +24,7 @@ from fuzzynav.estimator.adaptation import (
     rate_scatter,
     rest_scale,
 )
-from fuzzynav.estimator.attitude import moving_average, moving_segment
+from fuzzynav.estimator.attitude import moving_segment
 from fuzzynav.estimator.baseline import gyro_only
 from fuzzynav.estimator.calibration import (
     MIN_HEADING_COVERAGE_DEG,
@@ -41,6 +36,7 @@ from fuzzynav.estimator.confirmation import Candidate, confirm_stops
 from fuzzynav.estimator.deadreckoning import dead_reckon, track
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.features import compute_features, jerk
+from fuzzynav.estimator.frames import estimates_frame
 from fuzzynav.estimator.fuzzy import FuzzyEngine, FuzzyOutput
 from fuzzynav.estimator.integrity import (
     CIRCLE_LEVELLED,
@@ -64,160 +60,15 @@ from fuzzynav.estimator.integrity import (
 )
 from fuzzynav.estimator.magdrift import magnetic_yaw_drift
 from fuzzynav.estimator.motion import MotionDecision, decide_motion
+from fuzzynav.estimator.result import STOP_COLUMNS, Result, check_estimable
 from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
 from fuzzynav.estimator.speedaid import aid_speed, spin_rests, turn_speed_fixes
 from fuzzynav.estimator.startup import initial_attitude, initial_speed
 from fuzzynav.estimator.static import StopSolution, solve_stop
-from fuzzynav.rotations import wrap_angle
-from fuzzynav.runs import intervals, samples
+from fuzzynav.runs import intervals, moving_average, samples
 from fuzzynav.sensorlog import SensorLog
-from fuzzynav.tables import write_table
-
-#: ``stops.csv``: every candidate stop, confirmed or rejected (s, rad, rad/s, µT).
-STOP_COLUMNS = (
-    "t_start",
-    "t_end",
-    "duration",
-    "rejected_because",
-    "used",
-    "rate_used",
-    "roll",
-    "pitch",
-    "heading",
-    "magnetic_heading",
-    "field_uT",
-    "field_std_uT",
-    "roll_rate_error",
-    "pitch_rate_error",
-    "yaw_rate_error",
-    "yaw_rate_sigma",
-    "rate_model",
-    "yaw_rate_applied",
-    "heading_source",
-)
-
-
-@dataclass(frozen=True, eq=False)
-class Result:
-    """What :func:`estimate` returns.
-
-    Attributes
-    ----------
-    estimates : pandas.DataFrame
-        DESIGN.md's ``estimates.csv``: ``t roll pitch yaw speed north east rating moving``
-        (s, rad, rad, rad, m/s, m, m, 1, 0/1), one row per IMU sample.
-    baseline : pandas.DataFrame
-        The gyro-only ("no aid") solution, same columns (``rating`` NaN, ``moving`` 1).
-    stops : pandas.DataFrame
-        One row per detected stop: times, static tilt and heading, field, error rates, notes.
-    diagnostics : pandas.DataFrame
-        Per sample: t (s), AJx/AJy/AJz (m/s²), forward jerk (m/s³), each rule's firing strength, the
-        Stop/Uncertainty/Move strengths, the Table 2 rule that decided, turning. Built on first
-        access from ``diagnostic_columns``.
-    notes : tuple of str
-        Limitations and choices a user should know (initial heading source, magnetometer state...).
-    settings : EstimatorSettings
-    integrity : dict
-        What the integrity checks found: rejected stops and drift rates, seconds flagged per
-        ``quality`` bit, the fused vs gyro-only heading disagreement (:mod:`.integrity`).
-    reference : pandas.DataFrame or None
-        The log's reference, which places the track on the Earth (:attr:`placed`).
-    t0 : float
-        The first sample's time (s).
-    """
-
-    estimates: pd.DataFrame
-    baseline: pd.DataFrame
-    stops: pd.DataFrame
-    diagnostic_columns: dict[str, NDArray]
-    notes: tuple[str, ...]
-    settings: EstimatorSettings
-    integrity: dict = field(default_factory=dict)
-    reference: pd.DataFrame | None = None
-    t0: float = 0.0
-
-    @functools.cached_property
-    def placed(self) -> pd.DataFrame:
-        """``estimates`` with the attitude quaternion and, when the reference is geodetic, the
-        track's latitude and longitude: what ``estimates.csv`` holds (:func:`with_placement`)."""
-        return with_placement(self.estimates, self.reference, self.t0)
-
-    @functools.cached_property
-    def diagnostics(self) -> pd.DataFrame:
-        """Per-sample diagnostics as a table (see the class docstring)."""
-        return pd.DataFrame(self.diagnostic_columns)
-
-    def write(self, directory: str | os.PathLike[str]) -> list[Path]:
-        """Write ``estimates.csv``, ``baseline.csv``, ``stops.csv``, ``diagnostics.csv``."""
-        directory = Path(directory)
-        return [
-            write_table(self.placed, directory / "estimates.csv"),
-            write_table(self.baseline, directory / "baseline.csv"),
-            write_table(self.stops, directory / "stops.csv"),
-            write_table(self.diagnostics, directory / "diagnostics.csv"),
-        ]
-
-
-def estimates_frame(t, roll, pitch, yaw, speed, north, east, rating, moving) -> pd.DataFrame:
-    return pd.DataFrame(
-        {
-            "t": t,
-            "roll": roll,
-            "pitch": pitch,
-            "yaw": wrap_angle(yaw),
-            "speed": speed,
-            "north": north,
-            "east": east,
-            "rating": rating,
-            "moving": np.asarray(moving).astype(np.int8),
-        },
-        columns=list(ESTIMATE_COLUMNS),
-    )
-
-
-def check_estimable(log: SensorLog, settings: EstimatorSettings | None = None) -> None:
-    """What the estimator needs of a log beyond a valid table (``fuzzynav check`` runs it too).
-
-    Raises
-    ------
-    FuzzynavError
-        A log too slow (below ``min_rate_hz``) or shorter than the accumulation window.
-    """
-    settings = settings or EstimatorSettings()
-    rate = log.metadata.rate_hz
-    source = log.metadata.source or "log"
-    if rate < settings.min_rate_hz:
-        raise FuzzynavError(
-            f"{source}: {rate:.3g} Hz is below {settings.min_rate_hz:g} Hz; vehicle jerk (the "
-            f"fuzzy system's input) is not observable at this rate; record faster"
-        )
-    window_s = settings.features.window_length(rate) / rate
-    if log.duration < window_s:
-        raise FuzzynavError(
-            f"{source}: the log lasts {log.duration:.2f} s, shorter than the {window_s:g} s "
-            f"accumulation window (features.window_s)"
-        )
-
-
-def with_placement(
-    solution: pd.DataFrame, reference: pd.DataFrame | None, t0: float
-) -> pd.DataFrame:
-    """``solution`` with the attitude quaternion ``qw qx qy qz`` (body to NED) and, when the
-    ``reference`` has latitude and longitude, the track's ``lat lon`` (deg, WGS84), the track's
-    start (its first sample, at ``t0``) placed where the reference is then."""
-    from fuzzynav.geodesy import geodetic_track, has_geodetic_origin
-    from fuzzynav.rotations import quaternion_from_euler
-
-    out = solution.copy()
-    q = quaternion_from_euler(out["roll"], out["pitch"], out["yaw"])
-    for k, name in enumerate(("qw", "qx", "qy", "qz")):
-        out[name] = q[:, k]
-    if has_geodetic_origin(reference):
-        lat, lon = geodetic_track(reference, t0, out["north"].to_numpy(), out["east"].to_numpy())
-        out["lat"], out["lon"] = lat, lon
-    return out
 
 
 def estimate(

@@ -372,7 +372,7 @@ def level_in_circles(
     harmonic of the heading is the error, and it is removed over that turn (``rate_hz``: the
     log's rate). Returns the attitude (a copy) and whether it was corrected.
     """
-    from fuzzynav.estimator.attitude import moving_average
+    from fuzzynav.runs import moving_average
 
     yaw_rate = moving_average(gyr[:, 2], samples(0.5, rate_hz))
     yaw = np.unwrap(attitude[:, 2])

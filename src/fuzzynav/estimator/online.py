@@ -53,13 +53,14 @@ from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator import _online as core
 from fuzzynav.estimator.adaptation import high_onset
 from fuzzynav.estimator.calibration import Calibration
+from fuzzynav.estimator.frames import estimates_frame
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.rotations import wrap_angle
 from fuzzynav.sensorlog import LogMetadata, SensorLog
 
 if TYPE_CHECKING:
-    from fuzzynav.estimator.estimate import Result
+    from fuzzynav.estimator.result import Result
 
 #: The rows :meth:`OnlineEstimator.update` returns: ``estimates.csv``'s columns.
 ONLINE_COLUMNS = core.OUT_COLUMNS[:11]
@@ -580,8 +581,8 @@ class OnlineSummary:
     def finish(self, stops: pd.DataFrame) -> tuple[tuple[str, ...], pd.DataFrame, dict]:
         """The notes, the ``stops.csv`` table and the integrity record, from ``stops``
         (:attr:`OnlineEstimator.stops` once finished)."""
-        from fuzzynav.estimator.estimate import STOP_COLUMNS
         from fuzzynav.estimator.integrity import QUALITY_BITS
+        from fuzzynav.estimator.result import STOP_COLUMNS
 
         notes = list(self.start_notes)
         if self.moving_note and self.starts_moving:
@@ -615,8 +616,6 @@ class OnlineSummary:
 def split_online(frame: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, NDArray]]:
     """An online frame with the baseline as ``estimates.csv``'s rows, ``baseline.csv``'s and
     the diagnostics' columns."""
-    from fuzzynav.estimator.estimate import estimates_frame
-
     estimates = frame[list(ONLINE_COLUMNS)]
     baseline = estimates_frame(
         frame["t"],
@@ -638,7 +637,7 @@ def estimate_online(
     """:func:`fuzzynav.estimate` with ``mode="online"``: the whole log through one
     :class:`OnlineEstimator` (one chunk, then :meth:`~OnlineEstimator.finish`), started by
     :func:`start_online`."""
-    from fuzzynav.estimator.estimate import Result, check_estimable
+    from fuzzynav.estimator.result import Result, check_estimable
 
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)

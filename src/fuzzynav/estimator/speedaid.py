@@ -38,9 +38,8 @@ from numpy.typing import NDArray
 
 from fuzzynav.calculus import cumulative_trapezoid
 from fuzzynav.conventions import STANDARD_GRAVITY
-from fuzzynav.estimator.attitude import moving_average
 from fuzzynav.estimator.euler import tilt_from_specific_force
-from fuzzynav.runs import intervals, samples
+from fuzzynav.runs import intervals, moving_average, samples
 
 
 @dataclass(frozen=True)

@@ -195,7 +195,7 @@ def check_axes_agree(log: SensorLog, name: str, *, turn_rate: float = math.radia
     accelerometer to the right (f_y = V ω_z > 0 while driving forwards). Says nothing when the log
     turns for less than 10 s.
     """
-    from fuzzynav.estimator.attitude import moving_average
+    from fuzzynav.runs import moving_average
 
     length = samples(1.0, log.metadata.rate_hz)  # 1-s means
     rates = moving_average(log.gyr, length)
