@@ -665,8 +665,8 @@ def _metrics_table(evaluation) -> list[str]:
     base = evaluation.baseline.as_dict() if evaluation.baseline else None
     lines = [f"{'':30s}{'fused':>10s}{'gyro only':>12s}"]
     for label, unit, key in rows:
-        other = f"{base[key]:>12.3f}" if base else f"{'-':>12s}"
-        lines.append(f"{label + ' (' + unit + ')':30s}{fused[key]:>10.3f}{other}")
+        other = f" {base[key]:>11.3f}" if base else f"{'-':>12s}"
+        lines.append(f"{label + ' (' + unit + ')':30s} {fused[key]:>9.3f}{other}")
     if evaluation.odometry_final is not None:
         fused_end = evaluation.odometry_final["fused"]
         base_end = evaluation.odometry_final.get("baseline")
@@ -843,8 +843,8 @@ def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
 
 def _reference_source(args: argparse.Namespace, t):
     """What to evaluate against: the log REFERENCE names, or, when REFERENCE is a reference
-    table, a stand-in IMU table on the estimates' clock ``t`` that carries it (only its clock is
-    used); each file is read once."""
+    table, a log of that reference alone on the estimates' clock ``t``; each file is read once."""
+    import numpy as np
     import pandas as pd
 
     from fuzzynav.readers import detect_format, read
@@ -870,25 +870,17 @@ def _reference_source(args: argparse.Namespace, t):
 
             raise FuzzynavError(f"{path}: the log has no reference to evaluate against")
         return log
+    from fuzzynav.runs import nominal_rate
+    from fuzzynav.sensorlog import LogMetadata
+    from fuzzynav.validation import require_overlap, validate_reference_frame
+
     reference, origin = table
-    n = len(t)
-    return SensorLog.from_frames(
-        pd.DataFrame(
-            {
-                "t": t,
-                "acc_x": 0.0,
-                "acc_y": 0.0,
-                "acc_z": [-9.81] * n,
-                "gyr_x": 0.0,
-                "gyr_y": 0.0,
-                "gyr_z": 0.0,
-            }
-        ),
-        reference=reference,
-        reference_origin=origin,
-        check_units=False,
-        max_gap_periods=None,
-    )
+    reference = validate_reference_frame(reference, origin)
+    t = np.asarray(t, float)
+    require_overlap(reference["t"].to_numpy(), t, origin)
+    # only the reference is evaluated against; the estimates' clock stands in for the samples
+    metadata = LogMetadata(rate_hz=nominal_rate(t) if t.size > 1 else 1.0, source=str(path))
+    return SensorLog(imu=pd.DataFrame({"t": t}), metadata=metadata, reference=reference)
 
 
 def _print_evaluation(args: argparse.Namespace, console: Console, evaluation) -> int:
