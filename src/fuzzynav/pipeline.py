@@ -282,7 +282,7 @@ def run(
     )
     from fuzzynav.estimator import estimate
 
-    result = estimate(log, settings, calibration=calibration, mode=mode)
+    result = estimate(log, settings, calibration=calibration, mode=mode, progress=progress.samples)
     evaluation = None
     if log.reference is not None:
         from fuzzynav.evaluation import evaluate

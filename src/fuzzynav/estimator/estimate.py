@@ -11,6 +11,7 @@ breakpoints are raised and Table 2 and the checks run once more (:func:`.adaptat
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
@@ -77,6 +78,7 @@ def estimate(
     *,
     calibration: Calibration | None = None,
     mode: str = "smoothed",
+    progress: Callable[[int, int, float], None] | None = None,
 ) -> Result:
     """Run the paper's fuzzy expert-rule fusion and the gyro-only baseline on ``log``.
 
@@ -94,6 +96,9 @@ def estimate(
         closures on the next stop, bracketing drift rates, the interpolated roll.
         ``"online"`` runs the causal :class:`~fuzzynav.estimator.online.OnlineEstimator` over
         it: every estimate depends only on the samples up to its declared latency after it.
+    progress : callable, optional
+        Online: called as ``progress(samples done, samples in all, samples per second)`` after
+        every :data:`~fuzzynav.estimator.online.PROGRESS_SAMPLES` samples.
 
     Returns
     -------
@@ -107,7 +112,7 @@ def estimate(
     if mode == "online":
         from fuzzynav.estimator.online import estimate_online
 
-        return estimate_online(log, settings, calibration=calibration)
+        return estimate_online(log, settings, calibration=calibration, progress=progress)
     if mode != "smoothed":
         raise FuzzynavError(f"mode = {mode!r}: choose 'smoothed' or 'online'")
     settings = settings or EstimatorSettings()

@@ -41,6 +41,8 @@ log and are not online.
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -69,6 +71,9 @@ BASELINE_COLUMNS = core.OUT_COLUMNS[11:]
 
 #: 1σ (m/s) of the speed given for a log that starts moving, for the speed filter.
 INITIAL_SPEED_SIGMA = 1.0
+
+#: :func:`estimate_online` feeds a log this many samples at a time, reporting progress.
+PROGRESS_SAMPLES = 200_000
 
 #: Largest gap between samples, in sample periods, that :meth:`OnlineEstimator.update` accepts.
 MAX_GAP_PERIODS = 10.0
@@ -633,17 +638,27 @@ def estimate_online(
     settings: EstimatorSettings | None = None,
     *,
     calibration: Calibration | None = None,
+    progress: Callable[[int, int, float], None] | None = None,
 ) -> Result:
     """:func:`fuzzynav.estimate` with ``mode="online"``: the whole log through one
-    :class:`OnlineEstimator` (one chunk, then :meth:`~OnlineEstimator.finish`), started by
-    :func:`start_online`."""
+    :class:`OnlineEstimator` (in chunks of :data:`PROGRESS_SAMPLES`, after each of which
+    ``progress(done, total, samples per second)`` is called; the rows do not depend on the
+    chunks), then :meth:`~OnlineEstimator.finish`; started by :func:`start_online`."""
     from fuzzynav.estimator.result import Result, check_estimable
 
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)
     est, start_notes, speed_note = start_online(log, settings, calibration)
-    frame = pd.concat([est.update(log.t, log.acc, log.gyr, log.mag), est.finish()])
-    frame = frame.reset_index(drop=True)
+    start, n, mag = time.perf_counter(), len(log), log.mag
+    frames = []
+    for a in range(0, n, PROGRESS_SAMPLES):
+        b = min(n, a + PROGRESS_SAMPLES)
+        frames.append(
+            est.update(log.t[a:b], log.acc[a:b], log.gyr[a:b], None if mag is None else mag[a:b])
+        )
+        if progress is not None:
+            progress(b, n, b / max(1e-9, time.perf_counter() - start))
+    frame = pd.concat([*frames, est.finish()], ignore_index=True)
     summary = OnlineSummary(log.metadata.rate_hz, start_notes, speed_note)
     summary.add(frame)
     notes, stops, integrity = summary.finish(est.stops)
