@@ -180,3 +180,15 @@ def test_the_keeper_weighs_its_rows_to_score_stops_as_every_sample():
     full = stop_scores(t, slow, moving == 0)
     part = stop_scores(kept["t"].to_numpy(), slow[index], kept["moving"].to_numpy() == 0, weights)
     assert part == full
+
+
+def test_a_start_up_cut_short_says_so(drive_dir, tmp_path, monkeypatch):
+    """A log whose reference first moves after the start-up's longest read (a long wait at
+    the start) starts from the fixes within it, and says so; the rest of the run is whole."""
+    from fuzzynav import streaming
+
+    monkeypatch.setattr(streaming, "HEAD_MAX_S", 5.0)
+    monkeypatch.setattr(canonical, "PART_ROWS", 100)
+    done = run(drive_dir, mode="online", stream_to=tmp_path)
+    assert any("start-up read the log's first" in note for note in done.result.notes)
+    assert done.samples == len(pd.read_csv(drive_dir / "imu.csv"))

@@ -54,7 +54,7 @@ HEAD_MIN_S = 10.0
 #: ... and on to the reference's first moving fix, but no further than this (s) ...
 HEAD_MAX_S = 1800.0
 #: ... or this many rows.
-HEAD_MAX_ROWS = 400_000
+HEAD_MAX_ROWS = 200_000
 
 #: Progress callback: samples done, samples expected (an estimate), samples per second.
 Progress = Callable[[int, int, float], None]
@@ -226,7 +226,13 @@ def run_streamed(
     head, buffered = _head(source, parts.reference, prepare)
     check_estimable(head, settings)
     est, start_notes, speed_note = start_online(head, settings, calibration)
+    if head.reference is not parts.reference:
+        start_notes += (
+            f"start-up read the log's first {head.duration:.0f} s only, before the reference's "
+            "first moving fix: the initial heading is what the fixes within them give",
+        )
     metadata, t0 = head.metadata, float(head.t[0])
+    head = replace(head, reference=parts.reference)
     evaluator = Evaluator(head, t0) if parts.reference is not None else None
     del head  # its parts are estimated below, then let go
     summary = OnlineSummary(metadata.rate_hz, start_notes, speed_note)
@@ -309,24 +315,29 @@ def _head(
 ) -> tuple[SensorLog, list[SensorLog]]:
     """The log's start for start-up (its first :data:`HEAD_MIN_S`, on to the reference's first
     fix at 2 m/s or more, within :data:`HEAD_MAX_S` and :data:`HEAD_MAX_ROWS`), and the parts
-    read for it, still to be estimated."""
+    read for it, still to be estimated. A head cut short of that fix carries the reference up
+    to its own end only (the gyros it would carry the course back by are not all there)."""
     buffered: list[SensorLog] = []
-    end = None
-    rows = 0
+    needed = end = math.inf
+    rows, complete = 0, True
     for part in source:
         buffered.append(prepare(part))
         rows += len(part)
-        t0 = float(buffered[0].t[0])
-        if end is None:
-            end = t0 + HEAD_MIN_S
+        if len(buffered) == 1:
+            t0 = float(part.t[0])
+            needed = t0 + HEAD_MIN_S
             if reference is not None and "speed" in reference:
                 fast = reference["t"][(reference["speed"] >= 2.0) & (reference["t"] >= t0)]
                 last = float(reference["t"].iloc[-1])
-                end = max(end, (float(fast.iloc[0]) if len(fast) else last) + 1.0)
-            end = min(end, t0 + HEAD_MAX_S)
+                needed = max(needed, (float(fast.iloc[0]) if len(fast) else last) + 1.0)
+            end = min(needed, t0 + HEAD_MAX_S)
         if part.t[-1] >= end or rows >= HEAD_MAX_ROWS:
+            complete = False  # more of the log follows
             break
     imu = pd.concat([p.imu for p in buffered], ignore_index=True)
+    last = float(imu["t"].iloc[-1])
+    if reference is not None and not complete and last < needed:  # cut short
+        reference = reference[reference["t"] <= last].reset_index(drop=True)
     head = replace(buffered[0], imu=imu, reference=reference)
     return head, buffered
 

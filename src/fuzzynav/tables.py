@@ -318,6 +318,24 @@ def convert_units(
     return out
 
 
+def imu_table(path: str | os.PathLike[str]) -> Path:
+    """A canonical log's IMU table: ``path`` itself, or the ``imu.csv``/``imu.parquet`` in the
+    directory ``path``.
+
+    Raises
+    ------
+    LogFormatError
+        A directory without one.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        return path
+    found = find_table(path, "imu")
+    if found is None:
+        raise LogFormatError(f"{path}: no imu.csv or imu.parquet in this directory")
+    return found
+
+
 def find_table(directory: Path, stem: str) -> Path | None:
     """``stem.csv`` or ``stem.parquet`` in ``directory``, if there is one."""
     for suffix in (".csv", ".parquet"):
@@ -365,13 +383,7 @@ def read_log(
     -------
     SensorLog
     """
-    path = Path(path)
-    if path.is_dir():
-        imu_path = find_table(path, "imu")
-        if imu_path is None:
-            raise LogFormatError(f"{path}: no imu.csv or imu.parquet in this directory")
-    else:
-        imu_path = path
+    imu_path = imu_table(path)
     directory = imu_path.parent
     ref_path = Path(reference) if reference is not None else find_table(directory, "reference")
     frame, origin = read_table(imu_path)

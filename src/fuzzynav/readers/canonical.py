@@ -23,6 +23,7 @@ from fuzzynav.tables import (
     SI_UNITS,
     convert_units,
     find_table,
+    imu_table,
     read_metadata,
     read_table_parts,
 )
@@ -118,14 +119,8 @@ def open_parts(
     LogFormatError
         No IMU table, an unknown unit, or a reference that is not valid.
     """
-    path = Path(path)
     rows = rows or PART_ROWS
-    if path.is_dir():
-        imu_path = find_table(path, "imu")
-        if imu_path is None:
-            raise LogFormatError(f"{path}: no imu.csv or imu.parquet in this directory")
-    else:
-        imu_path = path
+    imu_path = imu_table(path)
     if not imu_path.is_file():
         raise LogFormatError(f"{imu_path}: no such file")
     directory = imu_path.parent
