@@ -276,31 +276,37 @@ def integrate_full(
     """
     n = t.shape[0]
     out = np.empty((n, 3))
-    att = initial.copy()
+    a0, a1, a2 = initial[0], initial[1], initial[2]
     for i in range(n):
         if reset[i]:
-            for k in range(3):
-                if not np.isnan(reset_value[i, k]):
-                    att[k] = reset_value[i, k]
+            v = reset_value[i]
+            a0 = a0 if np.isnan(v[0]) else v[0]
+            a1 = a1 if np.isnan(v[1]) else v[1]
+            a2 = a2 if np.isnan(v[2]) else v[2]
         elif i > 0:
             dt = t[i] - t[i - 1]
-            r0 = _full_rates(att, gyr[i - 1]) - error_rate[i]
-            guess = att + dt * r0
-            r1 = _full_rates(guess, gyr[i]) - error_rate[i]
-            att = att + 0.5 * dt * (r0 + r1)
-        out[i] = att
+            e0, e1, e2 = error_rate[i, 0], error_rate[i, 1], error_rate[i, 2]
+            w, u = gyr[i - 1], gyr[i]
+            r0, r1, r2 = full_rates(a0, a1, w[0], w[1], w[2])
+            r0, r1, r2 = r0 - e0, r1 - e1, r2 - e2
+            q0, q1, q2 = full_rates(a0 + dt * r0, a1 + dt * r1, u[0], u[1], u[2])
+            q0, q1, q2 = q0 - e0, q1 - e1, q2 - e2
+            a0, a1, a2 = (
+                a0 + 0.5 * dt * (r0 + q0),
+                a1 + 0.5 * dt * (r1 + q1),
+                a2 + 0.5 * dt * (r2 + q2),
+            )
+        out[i, 0], out[i, 1], out[i, 2] = a0, a1, a2
     return out
 
 
 @numba.njit(cache=True, inline="always")
-def _full_rates(att: np.ndarray, w: np.ndarray) -> np.ndarray:
-    sf, cf = np.sin(att[0]), np.cos(att[0])
-    tt, ct = np.tan(att[1]), np.cos(att[1])
-    out = np.empty(3)
-    out[0] = w[0] + sf * tt * w[1] + cf * tt * w[2]
-    out[1] = cf * w[1] - sf * w[2]
-    out[2] = (sf * w[1] + cf * w[2]) / ct
-    return out
+def full_rates(phi: float, theta: float, wx: float, wy: float, wz: float):
+    """The full eq. 1-3: the Euler rates (rad/s) of the body rates (wx, wy, wz; rad/s) at roll
+    φ and pitch θ (rad)."""
+    sf, cf = np.sin(phi), np.cos(phi)
+    tt, ct = np.tan(theta), np.cos(theta)
+    return wx + sf * tt * wy + cf * tt * wz, cf * wy - sf * wz, (sf * wy + cf * wz) / ct
 
 
 @numba.njit(cache=True)

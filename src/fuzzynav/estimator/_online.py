@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from fuzzynav.estimator._kernels import centroid_room, rate_one
+from fuzzynav.estimator._kernels import centroid_room, full_rates, rate_one
 
 
 def _layout(*names: str) -> tuple[int, ...]:
@@ -577,7 +577,7 @@ def _stop_heading(ring, f, fp, ip, k, end, roll, pitch):
 
 @numba.njit(cache=True)
 def _centred(ring, column, source, length, j, last):
-    """The centred mean over ``length`` samples at j (as ``attitude.moving_average``: shorter
+    """The centred mean over ``length`` samples at j (as ``runs.moving_average``: shorter
     at the log's ends), from the trailing means in ``column`` (of ring column ``source``)."""
     mask = ring.shape[0] - 1
     end = j - length // 2 + length - 1
@@ -609,23 +609,14 @@ def _turning_ahead(ring, f, s, fp, ip, k, last):
 
 
 @numba.njit(cache=True, inline="always")
-def _rates(phi, theta, wx, wy, wz):
-    """The full eq. 1-3: Euler rates (rad/s) of body rates at roll φ and pitch θ (as
-    ``_kernels._full_rates``, on scalars)."""
-    sf, cf = np.sin(phi), np.cos(phi)
-    tt, ct = np.tan(theta), np.cos(theta)
-    return wx + sf * tt * wy + cf * tt * wz, cf * wy - sf * wz, (sf * wy + cf * wz) / ct
-
-
-@numba.njit(cache=True, inline="always")
 def _heun(f, at, ring, before, now, e0, e1, e2, dt):
     """One Heun step of the full eq. 1-3 less the drift rates (e0, e1, e2) from the attitude
-    in f[at : at + 3], between ring rows ``before`` and ``now`` (as ``integrate_full``);
+    in f[at : at + 3], between ring rows ``before`` and ``now`` (as ``_kernels.integrate_full``);
     returns the new attitude without storing it."""
     a0, a1, a2 = f[at], f[at + 1], f[at + 2]
-    r0, r1, r2 = _rates(a0, a1, ring[before, GYR], ring[before, GYR + 1], ring[before, GYR + 2])
+    r0, r1, r2 = full_rates(a0, a1, ring[before, GYR], ring[before, GYR + 1], ring[before, GYR + 2])
     r0, r1, r2 = r0 - e0, r1 - e1, r2 - e2
-    q0, q1, q2 = _rates(
+    q0, q1, q2 = full_rates(
         a0 + dt * r0, a1 + dt * r1, ring[now, GYR], ring[now, GYR + 1], ring[now, GYR + 2]
     )
     q0, q1, q2 = q0 - e0, q1 - e1, q2 - e2
@@ -656,7 +647,7 @@ def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
                 rates[c] = f[STOP_SUM + c]
             for j in range(k - ip[P_TRIM_END], k):
                 g = j & mask
-                r0, r1, r2 = _rates(
+                r0, r1, r2 = full_rates(
                     f[STOP_TILT], f[STOP_TILT + 1], ring[g, GYR], ring[g, GYR + 1], ring[g, GYR + 2]
                 )
                 rates[0] -= r0
@@ -1013,7 +1004,7 @@ def _turn_fix(ring, f, fp, ip, k, last):
     n = length + 2
     w = np.empty(n)
     lateral = np.empty(n)
-    for m in range(n):  # centred means (as attitude.moving_average), one sample beyond each end
+    for m in range(n):  # centred means (as runs.moving_average), one sample beyond each end
         j = first - 1 + m
         lo, hi = max(j - sm // 2, 0), min(j - sm // 2 + sm, last + 1)
         sw = sl = 0.0
@@ -1088,7 +1079,7 @@ def _accumulate_stop(f, s, ip, ring, row):
     """A final stop sample's Euler rates (at the stop's attitude) into the stop's sums and its
     1-s blocks (eq. 13)."""
     gx, gy, gz = ring[row, GYR], ring[row, GYR + 1], ring[row, GYR + 2]
-    r0, r1, r2 = _rates(f[STOP_TILT], f[STOP_TILT + 1], gx, gy, gz)
+    r0, r1, r2 = full_rates(f[STOP_TILT], f[STOP_TILT + 1], gx, gy, gz)
     f[STOP_SUM] += r0
     f[STOP_SUM + 1] += r1
     f[STOP_SUM + 2] += r2

@@ -129,12 +129,12 @@ def _roll_through_turns(
         if mode == "gyro":
             from fuzzynav.estimator._kernels import integrate_roll
 
-            phi = integrate_roll(
-                t[span],
-                np.ascontiguousarray(gyr[span]),
-                np.ascontiguousarray(pitch[span]),
-                before,
-                roll_error,
+            phi = integrate_roll(  # fresh writable arrays: one compiled signature
+                np.array(t[span], dtype=float),
+                np.array(gyr[span], dtype=float),
+                np.array(pitch[span], dtype=float),
+                float(before),
+                float(roll_error),
             )
             roll[a : b + 1] = phi[1:]
         else:
