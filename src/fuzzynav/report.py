@@ -4,7 +4,8 @@ Figures (numbered as the paper's): raw accelerometer, gyroscope and magnetometer
 dynamics rating and stop/move decision over the reference speed (8); heading of the fused
 estimate, the gyro-only baseline and the reference (9); pitch (10); forward speed (11); heading,
 speed and position errors (12); and the track on a north/east map with the stops marked.
-Needs matplotlib (``pip install 'fuzzynav[plot]'``).
+Each figure draws fewer than 2 × :data:`FIGURE_ROWS` rows of a series (every k-th). Needs matplotlib
+(``pip install 'fuzzynav[plot]'``).
 """
 
 from __future__ import annotations
@@ -20,6 +21,9 @@ import pandas as pd
 from fuzzynav.atomic import atomic_path, write_text_atomic
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.runs import intervals
+
+#: Rows a figure draws per series, about (a 9-inch figure is about 1,000 pixels wide).
+FIGURE_ROWS = 20_000
 
 _COLORS = {"fused": "#1f77b4", "baseline": "#d62728", "reference": "#2ca02c", "truth": "#2ca02c"}
 
@@ -49,6 +53,15 @@ def _degrees_wrapped(angle: np.ndarray) -> np.ndarray:
     return out
 
 
+def _step(rows: int) -> int:
+    """Every how many rows a figure draws: fewer than 2 × :data:`FIGURE_ROWS` of them."""
+    return max(1, rows // FIGURE_ROWS)
+
+
+def _decimated(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame.iloc[:: _step(len(frame))]
+
+
 def _save(fig, path: Path) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
@@ -72,7 +85,9 @@ def write_report(
     plt = _pyplot()
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    est, base = result.estimates, result.baseline
+    est, base = _decimated(result.estimates), _decimated(result.baseline)
+    truth = None if truth is None else _decimated(truth)
+    step = _step(len(log.t))
     t = est["t"].to_numpy()
     moving = est["moving"].to_numpy()
     figures: list[tuple[str, str, Path]] = []
@@ -114,7 +129,7 @@ def write_report(
         fig, axes, *_ = figure(name, caption, rows=3, height=1.8)
         for k, ax in enumerate(axes):
             _shade_stops(ax, t, moving)
-            ax.plot(log.t, values[:, k], lw=0.6, color="0.2")
+            ax.plot(log.t[::step], values[::step, k], lw=0.6, color="0.2")
             ax.set_ylabel(f"{labels[k]} ({unit})")
         axes[-1].set_xlabel("time (s)")
         axes[0].set_title(caption + " - grey: detected stops")

@@ -9,7 +9,7 @@ besides is small and read whole (``log.toml``, the reference). An
 pass; of the rows themselves, a :class:`RowKeeper` keeps only what the stop scores, the truth
 scores and the report need:
 
-* every ``stride``-th row, for the figures (about :data:`FIGURE_ROWS` in all);
+* every ``stride``-th row, for the figures (about :data:`fuzzynav.report.FIGURE_ROWS`);
 * the rows where the vehicle stops or moves off by the estimate's account or the reference's,
   the first and the last, each weighed by the samples up to the next kept row, so the stop
   scores are those of every sample;
@@ -40,13 +40,12 @@ from fuzzynav.evaluation import Evaluation, Evaluator
 from fuzzynav.geodesy import ANCHOR_EVERY
 from fuzzynav.readers.canonical import LogParts
 from fuzzynav.readers.generic import check_axes_agree
+from fuzzynav.report import FIGURE_ROWS
 from fuzzynav.scoring import Scores, score
 from fuzzynav.sensorlog import SensorLog
 from fuzzynav.tables import TableWriter, read_table_parts
 from fuzzynav.validation import require_overlap
 
-#: Rows kept for the report's figures, about (every stride-th row).
-FIGURE_ROWS = 20_000
 #: The baseline's columns kept beside the estimate's.
 BASELINE_KEPT = ("roll", "pitch", "yaw", "speed", "north", "east")
 #: Start-up reads the log's first seconds (at least this many, s) ...
