@@ -779,20 +779,12 @@ def _at(full_rate: bool, log) -> str:
 
 
 def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:
-    from fuzzynav.estimator import calibrate, estimate
+    from fuzzynav.pipeline import calibrate_log
 
-    console.expect(2 + (args.mounting == "auto"))
-    log, mounting = _read(args, console)
-    console.progress("detecting stops")
-    stopped = estimate(log, _settings(args.config)).estimates["moving"].to_numpy() == 0
-    console.progress("fitting")
-    calibration = calibrate(log, stopped=stopped)
-    if mounting is not None:
-        from dataclasses import replace
-
-        calibration = replace(
-            calibration, mounting=tuple(tuple(float(v) for v in row) for row in mounting)
-        )
+    console.expect(3 + (args.mounting == "auto"))
+    calibration = calibrate_log(
+        args.log, _read_options(args), _settings(args.config), progress=console
+    )
     calibration.save(args.out)
     q = calibration.quality
     console.result(
@@ -817,70 +809,15 @@ def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace, console: Console) -> int:
-    import pandas as pd
-
-    from fuzzynav.conventions import ESTIMATE_COLUMNS
-    from fuzzynav.evaluation import evaluate
-    from fuzzynav.tables import read_table
-    from fuzzynav.validation import require_columns, require_numeric_finite
+    from fuzzynav.pipeline import ReadOptions, evaluate_files
 
     if args.out is not None:
         from fuzzynav.outdir import check_output_directory
 
         check_output_directory(args.out, args.overwrite)
-
-    def table(path: Path) -> pd.DataFrame:
-        frame, origin = read_table(path)
-        require_columns(frame, list(ESTIMATE_COLUMNS), origin, what="estimates")
-        require_numeric_finite(frame, [c for c in ESTIMATE_COLUMNS if c != "rating"], origin)
-        return frame
-
-    estimates = table(args.estimates)
-    baseline = table(args.baseline) if args.baseline else None
-    source = _reference_source(args, estimates["t"])
-    return _print_evaluation(args, console, evaluate(estimates, source, baseline=baseline))
-
-
-def _reference_source(args: argparse.Namespace, t):
-    """What to evaluate against: the log REFERENCE names, or, when REFERENCE is a reference
-    table, a log of that reference alone on the estimates' clock ``t``; each file is read once."""
-    import numpy as np
-    import pandas as pd
-
-    from fuzzynav.readers import detect_format, read
-    from fuzzynav.sensorlog import SensorLog
-    from fuzzynav.tables import read_table
-
-    path = args.reference
-    table = None
-    if not path.exists():
-        table = read_table(path)  # says what is missing
-    elif args.fmt == "auto" and args.mapping is None and path.is_file():
-        if path.suffix.lower() in (".csv", ".parquet", ".txt"):
-            table = read_table(path)
-            columns = set(table[0].columns)
-            if not ("t" in columns and ({"lat", "lon"} <= columns or {"north", "east"} <= columns)):
-                table = table if detect_format(path) == "canonical" else None
-        elif detect_format(path) == "canonical":
-            table = read_table(path)
-    if table is None:
-        log = read(path, fmt=args.fmt, mapping=args.mapping, can=args.can, max_gap_periods=None)
-        if log.reference is None:
-            from fuzzynav.errors import FuzzynavError
-
-            raise FuzzynavError(f"{path}: the log has no reference to evaluate against")
-        return log
-    from fuzzynav.runs import nominal_rate
-    from fuzzynav.sensorlog import LogMetadata
-    from fuzzynav.validation import require_overlap, validate_reference_frame
-
-    reference, origin = table
-    reference = validate_reference_frame(reference, origin)
-    t = np.asarray(t, float)
-    require_overlap(reference["t"].to_numpy(), t, origin)
-    # only the reference is evaluated against; the estimates' clock stands in for the samples
-    metadata = LogMetadata(rate_hz=nominal_rate(t) if t.size > 1 else 1.0, source=str(path))
-    return SensorLog(imu=pd.DataFrame({"t": t}), metadata=metadata, reference=reference)
+    options = ReadOptions(fmt=args.fmt, mapping=args.mapping, can=args.can, max_gap_periods=None)
+    evaluation = evaluate_files(args.estimates, args.reference, args.baseline, options)
+    return _print_evaluation(args, console, evaluation)
 
 
 def _print_evaluation(args: argparse.Namespace, console: Console, evaluation) -> int:

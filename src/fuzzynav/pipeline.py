@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -308,6 +308,103 @@ def run(
     return Run(path, log, result, evaluation, truth, scores, compared, tuple(notes), (), len(log))
 
 
+def calibrate_log(
+    path: str | os.PathLike[str],
+    options: ReadOptions | None = None,
+    settings: EstimatorSettings | None = None,
+    progress: Progress | None = None,
+) -> Calibration:
+    """Read a log (with its mounting, ``auto`` estimated) and calibrate its installation
+    (:func:`fuzzynav.estimator.calibrate`: hard and soft iron, eq. 6, level tilt) on the stops
+    the estimator finds; an estimated mounting goes into the calibration."""
+    from fuzzynav.estimator import calibrate, estimate
+
+    progress = progress or Progress()
+    progress.stage(f"reading {path}")
+    log, c_bs, notes = read_mounted(path, options, settings, progress)
+    for note in notes:
+        progress.note(note)
+    progress.stage("detecting stops")
+    stopped = estimate(log, settings).estimates["moving"].to_numpy() == 0
+    progress.stage("fitting")
+    calibration = calibrate(log, stopped=stopped)
+    if c_bs is None:
+        return calibration
+    return replace(calibration, mounting=tuple(tuple(float(v) for v in row) for row in c_bs))
+
+
+def evaluate_files(
+    estimates: str | os.PathLike[str],
+    reference: str | os.PathLike[str],
+    baseline: str | os.PathLike[str] | None = None,
+    options: ReadOptions | None = None,
+) -> Evaluation:
+    """Score an ``estimates.csv`` (and a ``baseline.csv``) against ``reference``: a canonical
+    reference table, or a log in any format that has one (read with ``options``).
+
+    Raises
+    ------
+    FuzzynavError
+        A table without the estimate's columns or with values that are not numbers, or a
+        reference that does not overlap the estimates.
+    """
+    from fuzzynav.conventions import ESTIMATE_COLUMNS
+    from fuzzynav.evaluation import evaluate
+    from fuzzynav.tables import read_table
+    from fuzzynav.validation import require_columns, require_numeric_finite
+
+    def table(path: str | os.PathLike[str]) -> pd.DataFrame:
+        frame, origin = read_table(path)
+        require_columns(frame, list(ESTIMATE_COLUMNS), origin, what="estimates")
+        require_numeric_finite(frame, [c for c in ESTIMATE_COLUMNS if c != "rating"], origin)
+        return frame
+
+    fused = table(estimates)
+    base = table(baseline) if baseline is not None else None
+    source = _reference_log(Path(reference), fused["t"].to_numpy(), options or ReadOptions())
+    return evaluate(fused, source, baseline=base)
+
+
+def _reference_log(path: Path, t: np.ndarray, options: ReadOptions) -> SensorLog:
+    """What to evaluate against: the log ``path`` names, or, when it is a reference table, a
+    log of that reference alone on the estimates' clock ``t``; each file is read once."""
+    from fuzzynav.readers import detect_format, read
+    from fuzzynav.runs import nominal_rate
+    from fuzzynav.sensorlog import LogMetadata
+    from fuzzynav.tables import read_table
+    from fuzzynav.validation import require_overlap, validate_reference_frame
+
+    table = None
+    if not path.exists():
+        table = read_table(path)  # says what is missing
+    elif options.fmt == "auto" and options.mapping is None and path.is_file():
+        if path.suffix.lower() in (".csv", ".parquet", ".txt"):
+            table = read_table(path)
+            columns = set(table[0].columns)
+            if not ("t" in columns and ({"lat", "lon"} <= columns or {"north", "east"} <= columns)):
+                table = table if detect_format(path) == "canonical" else None
+        elif detect_format(path) == "canonical":
+            table = read_table(path)
+    if table is None:
+        log = read(
+            path,
+            fmt=options.fmt,
+            mapping=options.mapping,
+            can=options.can,
+            max_gap_periods=options.max_gap_periods,
+        )
+        if log.reference is None:
+            raise FuzzynavError(f"{path}: the log has no reference to evaluate against")
+        return log
+    reference, origin = table
+    reference = validate_reference_frame(reference, origin)
+    t = np.asarray(t, float)
+    require_overlap(reference["t"].to_numpy(), t, origin)
+    # only the reference is evaluated against; the estimates' clock stands in for the samples
+    metadata = LogMetadata(rate_hz=nominal_rate(t) if t.size > 1 else 1.0, source=str(path))
+    return SensorLog(imu=pd.DataFrame({"t": t}), metadata=metadata, reference=reference)
+
+
 def _run_in_parts(
     path: Path,
     out: Path,
@@ -457,4 +554,14 @@ def draw_report(
     return [paths[-1]]
 
 
-__all__ = ["MODES", "Progress", "ReadOptions", "Run", "read_mounted", "run", "streams"]
+__all__ = [
+    "MODES",
+    "Progress",
+    "ReadOptions",
+    "Run",
+    "calibrate_log",
+    "evaluate_files",
+    "read_mounted",
+    "run",
+    "streams",
+]
