@@ -192,3 +192,14 @@ def test_a_start_up_cut_short_says_so(drive_dir, tmp_path, monkeypatch):
     done = run(drive_dir, mode="online", stream_to=tmp_path)
     assert any("start-up read the log's first" in note for note in done.result.notes)
     assert done.samples == len(pd.read_csv(drive_dir / "imu.csv"))
+
+
+def test_a_run_read_in_parts_writes_anywhere(drive_dir, tmp_path):
+    """Run.write to another directory than the one the tables were streamed to copies them."""
+    staging, elsewhere = tmp_path / "staging", tmp_path / "elsewhere"
+    staging.mkdir()
+    done = run(drive_dir, mode="online", stream_to=staging)
+    files = done.write(elsewhere, report=False)
+    assert {f.name for f in files} >= {"estimates.csv", "stops.csv", "metrics.json"}
+    for name in ("estimates.csv", "baseline.csv", "stops.csv", "diagnostics.csv"):
+        assert (elsewhere / name).read_bytes() == (staging / name).read_bytes()

@@ -194,8 +194,14 @@ class Run:
             if files[0].parent.resolve() != directory.resolve():
                 import shutil
 
-                directory.mkdir(parents=True, exist_ok=True)
-                files = [Path(shutil.copy2(f, directory / f.name)) for f in files]
+                from fuzzynav.atomic import atomic_path
+
+                copies = []
+                for table in files:
+                    with atomic_path(directory / table.name) as tmp:
+                        shutil.copyfile(table, tmp)
+                    copies.append(directory / table.name)
+                files = copies
         else:
             files = write_tables(self.result, directory)
         from fuzzynav.geodesy import has_geodetic_origin
