@@ -52,12 +52,14 @@ def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch) -> None:
     write_table(pd.DataFrame({"a": [1.0]}), target)
     before = target.read_bytes()
 
-    def crash_half_way(handle, *args, **kwargs):
-        handle.write("a\n2.0\n3.")
-        handle.flush()
+    real = TableWriter.write
+
+    def crash_half_way(self, frame):
+        real(self, frame.iloc[:1])  # a row on disk, in the temporary file
+        self._file.flush()
         raise OSError("no space left on device")
 
-    monkeypatch.setattr(np, "savetxt", crash_half_way)
+    monkeypatch.setattr(TableWriter, "write", crash_half_way)
     with pytest.raises(OSError, match="no space"):
         write_table(pd.DataFrame({"a": [2.0, 3.0]}), target)
     assert target.read_bytes() == before
