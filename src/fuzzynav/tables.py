@@ -204,8 +204,8 @@ def write_table(frame: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     return Path(path)
 
 
-#: Rows a numeric table is formatted in at a time (about 2 MB of text).
-_FORMAT_ROWS = 10_000
+#: Rows a numeric table is formatted in at a time (about 0.4 MB of text).
+_FORMAT_ROWS = 2_000
 
 
 class TableWriter:
