@@ -700,7 +700,9 @@ def _cmd_follow(args: argparse.Namespace, console: Console) -> int:
         sys.stdout.write(text)
         sys.stdout.flush()
 
-    console.progress(f"following {args.log}")
+    from fuzzynav.pipeline import FIRST_ONLINE_RUN
+
+    console.progress(f"following {args.log} ({FIRST_ONLINE_RUN})")
     rows = follow(
         source,
         write,

@@ -28,6 +28,8 @@ from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
 MODES = ("smoothed", "online")
+#: What a person waiting for the first online run should know.
+FIRST_ONLINE_RUN = "the first online run after an install compiles the estimator: about 35 s"
 
 
 @dataclass(frozen=True)
@@ -285,6 +287,7 @@ def run(
         notes.append("mounting from the calibration applied")
     progress.stage(
         f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
+        + (f"; {FIRST_ONLINE_RUN}" if mode == "online" else "")
     )
     from fuzzynav.estimator import estimate
 
@@ -441,7 +444,9 @@ def _run_in_parts(
         return apply_mounting(part, c_bs)
 
     truth_path = _truth_path(path)
-    progress.stage(f"estimating {path} online, read in parts of {PART_ROWS:,} samples")
+    progress.stage(
+        f"estimating {path} online, read in parts of {PART_ROWS:,} samples ({FIRST_ONLINE_RUN})"
+    )
     streamed = run_streamed(
         parts,
         out,
