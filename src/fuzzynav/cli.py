@@ -508,7 +508,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     from fuzzynav.estimator import calibrate, estimate
     from fuzzynav.evaluation import evaluate
     from fuzzynav.outdir import check_output_directory, final_paths, output_directory
-    from fuzzynav.pipeline import draw_report, write_metrics, write_tables
+    from fuzzynav.pipeline import compared_at, draw_report, write_metrics, write_tables
     from fuzzynav.scoring import score, stop_scores
     from fuzzynav.sim import SimulationSettings, simulate
 
@@ -528,12 +528,13 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     rate = None if args.full_rate else 1.0
     fused = score(result.estimates, drive.truth, rate_hz=rate)
     base = score(result.baseline, drive.truth, rate_hz=rate)
+    compared = compared_at(args.full_rate, drive.log.metadata.rate_hz)
     with output_directory(args.out, overwrite=True, command="demo") as out:
         for name, simulated in drives.items():
             simulated.write(out / name)
         calibration.save(out / "calibration.toml")
         write_tables(result, out / "paper" / "estimates")
-        scores = (fused, base, _at(args.full_rate, drive.log))
+        scores = (fused, base, compared)
         report = draw_report(
             out,
             drive.log,
@@ -560,8 +561,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     ]
     console.result(
         f"paper scenario ({t[-1]:.0f} s, {fused.distance:.0f} m), mt9 grade, errors vs truth "
-        f"{_at(args.full_rate, drive.log)}; calibrated on a separate calibration drive of the "
-        "same installation"
+        f"{compared}; calibrated on a separate calibration drive of the same installation"
     )
     console.result(f"{'':26s}{'fused':>10s}{'gyro only':>12s}{'paper':>9s}")
     for label, unit, a, b, paper in rows:
@@ -773,11 +773,6 @@ def _print_run(done, console: Console) -> None:
             f"(gyro only {base.roll_std_deg:.3f}), heading error std {fused.heading_std_deg:.3f} "
             f"deg, speed error std {fused.speed_std:.3f} m/s"
         )
-
-
-def _at(full_rate: bool, log) -> str:
-    """Where errors against truth are taken, for a person to read."""
-    return f"at every sample ({log.metadata.rate_hz:g} Hz)" if full_rate else "at 1 Hz"
 
 
 def _cmd_calibrate(args: argparse.Namespace, console: Console) -> int:

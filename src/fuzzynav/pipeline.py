@@ -28,6 +28,8 @@ from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
 MODES = ("smoothed", "online")
+#: The note of a run whose mounting comes from its calibration.
+CALIBRATION_MOUNTING = "mounting from the calibration applied"
 #: What a person waiting for the first online run should know.
 FIRST_ONLINE_RUN = "the first online run after an install compiles the estimator: about 35 s"
 
@@ -280,11 +282,12 @@ def run(
     progress.stage(f"reading {path}")
     log, _, notes = read_mounted(path, options, settings, progress)
     notes = list(notes)
-    if calibration is not None and calibration.mounting is not None and options.mounting is None:
+    from_calibration = _calibration_mounting(options, calibration)
+    if from_calibration is not None:
         from fuzzynav.mounting import apply_mounting
 
-        log = apply_mounting(log, np.asarray(calibration.mounting))
-        notes.append("mounting from the calibration applied")
+        log = apply_mounting(log, from_calibration)
+        notes.append(CALIBRATION_MOUNTING)
     progress.stage(
         f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
         + (f"; {FIRST_ONLINE_RUN}" if mode == "online" else "")
@@ -313,8 +316,22 @@ def run(
             score(result.estimates, truth, rate_hz=rate),
             score(result.baseline, truth, rate_hz=rate),
         )
-    compared = f"at every sample ({log.metadata.rate_hz:g} Hz)" if full_rate else "at 1 Hz"
+    compared = compared_at(full_rate, log.metadata.rate_hz)
     return Run(path, log, result, evaluation, truth, scores, compared, tuple(notes), (), len(log))
+
+
+def compared_at(full_rate: bool, rate_hz: float) -> str:
+    """Where errors against truth are taken, for a person to read."""
+    return f"at every sample ({rate_hz:g} Hz)" if full_rate else "at 1 Hz"
+
+
+def _calibration_mounting(
+    options: ReadOptions, calibration: Calibration | None
+) -> np.ndarray | None:
+    """The calibration's mounting ``C_bs``, where it applies: no mounting given to the reader."""
+    if calibration is None or calibration.mounting is None or options.mounting is not None:
+        return None
+    return np.asarray(calibration.mounting)
 
 
 def calibrate_log(
@@ -423,22 +440,15 @@ def _run_in_parts(
     progress: Progress,
 ) -> Run:
     from fuzzynav.mounting import apply_mounting, parse_mounting
+    from fuzzynav.readers import given_units
     from fuzzynav.readers.canonical import PART_ROWS, open_parts
     from fuzzynav.streaming import run_streamed
 
-    units = {k: v for k, v in options.units.items() if v is not None}
-    if "t" in units:
-        raise FuzzynavError(
-            f"{path}: --time-unit applies to generic logs (a canonical log's t is in seconds)"
-        )
+    units = given_units(path, "canonical", options.units)
     parts = open_parts(path, reference=options.reference, units=units, checks=options.checks)
-    notes = []
-    c_bs = None
-    if options.mounting is not None:
-        c_bs = parse_mounting(options.mounting)
-    elif calibration is not None and calibration.mounting is not None:
-        c_bs = np.asarray(calibration.mounting)
-        notes.append("mounting from the calibration applied")
+    from_calibration = _calibration_mounting(options, calibration)
+    notes = [] if from_calibration is None else [CALIBRATION_MOUNTING]
+    c_bs = parse_mounting(options.mounting) if options.mounting is not None else from_calibration
 
     def mounting(part: SensorLog) -> SensorLog:
         return apply_mounting(part, c_bs)
@@ -465,7 +475,7 @@ def _run_in_parts(
         streamed.evaluation,
         streamed.truth,
         streamed.truth_scores,
-        "at 1 Hz",
+        compared_at(False, streamed.log.metadata.rate_hz),
         tuple(notes),
         tuple(streamed.files),
         streamed.samples,

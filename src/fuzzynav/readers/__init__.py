@@ -19,7 +19,7 @@ from fuzzynav.readers.rosbag import Topics
 from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
-__all__ = ["FORMATS", "Topics", "detect_format", "read"]
+__all__ = ["FORMATS", "Topics", "detect_format", "given_units", "read"]
 
 FORMATS = (
     "auto",
@@ -104,6 +104,32 @@ def detect_format(path: Path) -> str:
     return "canonical"
 
 
+def given_units(
+    path: str | os.PathLike[str], fmt: str, units: dict[str, str | None] | None
+) -> dict[str, str]:
+    """The units given for a ``fmt`` log's columns (``t``, ``acc``, ``gyr``, ``mag``; None
+    left out), refused where the format fixes them.
+
+    Raises
+    ------
+    FuzzynavError
+        A unit for a format other than canonical and generic, or a time unit for a canonical
+        log (its ``t`` is in seconds).
+    """
+    units = {k: v for k, v in (units or {}).items() if v is not None}
+    if units and fmt not in ("canonical", "generic"):
+        option = f"--{next(iter(units))}-unit".replace("--t-", "--time-")
+        raise FuzzynavError(
+            f"{path}: {option} applies to canonical and generic logs; a {fmt} log's units are "
+            "fixed by its format"
+        )
+    if "t" in units and fmt == "canonical":
+        raise FuzzynavError(
+            f"{path}: --time-unit applies to generic logs (a canonical log's t is in seconds)"
+        )
+    return units
+
+
 def read(
     path: str | os.PathLike[str],
     *,
@@ -168,17 +194,7 @@ def read(
         raise FuzzynavError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
     if fmt == "auto":
         fmt = "generic" if mapping is not None else detect_format(path)
-    units = {k: v for k, v in (units or {}).items() if v is not None}
-    if units and fmt not in ("canonical", "generic"):
-        option = f"--{next(iter(units))}-unit".replace("--t-", "--time-")
-        raise FuzzynavError(
-            f"{path}: {option} applies to canonical and generic logs; a {fmt} log's units are "
-            "fixed by its format"
-        )
-    if "t" in units and fmt == "canonical":
-        raise FuzzynavError(
-            f"{path}: --time-unit applies to generic logs (a canonical log's t is in seconds)"
-        )
+    units = given_units(path, fmt, units)
     given = {
         "--can": (can is not None, ("sensorlog",)),
         "--reference": (reference is not None, ("canonical", "generic", "sensorlog")),
