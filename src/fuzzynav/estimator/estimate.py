@@ -66,7 +66,7 @@ from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
 from fuzzynav.estimator.speedaid import aid_speed, spin_rests, turn_speed_fixes
-from fuzzynav.estimator.startup import initial_attitude, initial_speed
+from fuzzynav.estimator.startup import initial_attitude, initial_speed, moving_start_tilt
 from fuzzynav.estimator.static import StopSolution, solve_stop
 from fuzzynav.runs import intervals, moving_average, samples
 from fuzzynav.sensorlog import SensorLog
@@ -708,7 +708,7 @@ def _check_stops(
         ref = log.reference
         if ref is not None and "speed" in ref:
             speed0, _ = initial_speed(log, True)
-        tilt0 = initial_attitude(log, None, None, 0.0, None, settings)[0][:2]
+        tilt0 = moving_start_tilt(log, settings)[:2]
     return confirm_stops(
         log.t,
         log.acc,

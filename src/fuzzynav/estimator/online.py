@@ -524,12 +524,12 @@ def start_online(
     read in parts passes those). Returns the estimator (with the gyro-only baseline), what was
     chosen, as notes, and the note on the initial speed, which holds only if the log's first
     row is moving (:class:`OnlineSummary` keeps it then)."""
-    from fuzzynav.estimator.startup import initial_attitude, initial_speed, start_course
+    from fuzzynav.estimator.startup import initial_speed, moving_start_tilt, start_course
 
     settings = settings or EstimatorSettings()
     course = start_course(head, _initial_rest_bias(head))
     speed, speed_note = initial_speed(head, True)
-    (roll, pitch, _), _, _ = initial_attitude(head, None, calibration, 0.0, None, settings)
+    roll, pitch, _, _ = moving_start_tilt(head, settings)
     est = OnlineEstimator(
         settings,
         calibration,

@@ -121,17 +121,7 @@ def initial_attitude(
         force = log.acc[first_stop.start : first_stop.end + 1].mean(axis=0)
     else:
         second = log.t <= log.t[0] + 1.0
-        force = log.acc[second].mean(axis=0)
-        tilt_note = (
-            "the log starts moving: tilt from the accelerometers averaged over the first second"
-        )
-        motion = _reference_motion(log, second)
-        if motion is not None:  # the vehicle's own acceleration is not gravity
-            accel, speed = motion
-            force = force - [accel, float(log.gyr[second, 2].mean()) * speed, 0.0]
-            tilt_note += " less the reference's forward and centripetal acceleration"
-        r, p = tilt_from_specific_force(force, settings.static.gravity)
-        roll, pitch = float(r[0]), float(p[0])
+        roll, pitch, force, tilt_note = moving_start_tilt(log, settings)
         heading, heading_note = float("nan"), ""
         uncalibrated_ok = settings.static.use_uncalibrated_magnetometer
         if course is None and log.has_magnetometer and (calibration is not None or uncalibrated_ok):
@@ -151,6 +141,24 @@ def initial_attitude(
     notes.append(f"initial attitude: {tilt_note}; heading from {heading_note}")
     gravity = settings.static.gravity or float(np.linalg.norm(force))
     return (roll, pitch, heading), gravity, notes
+
+
+def moving_start_tilt(
+    log: SensorLog, settings: EstimatorSettings
+) -> tuple[float, float, NDArray[np.float64], str]:
+    """Roll and pitch (rad) at the first sample of a log that starts moving: eq. 4-5 on the
+    accelerometers averaged over the first second, less the reference's forward and centripetal
+    acceleration where there is a reference; with the force used (m/s²) and how it was found."""
+    second = log.t <= log.t[0] + 1.0
+    force = log.acc[second].mean(axis=0)
+    note = "the log starts moving: tilt from the accelerometers averaged over the first second"
+    motion = _reference_motion(log, second)
+    if motion is not None:  # the vehicle's own acceleration is not gravity
+        accel, speed = motion
+        force = force - [accel, float(log.gyr[second, 2].mean()) * speed, 0.0]
+        note += " less the reference's forward and centripetal acceleration"
+    r, p = tilt_from_specific_force(force, settings.static.gravity)
+    return float(r[0]), float(p[0]), force, note
 
 
 def _reference_motion(log: SensorLog, window: NDArray[np.bool_]) -> tuple[float, float] | None:
