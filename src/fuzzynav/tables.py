@@ -241,12 +241,9 @@ class TableWriter:
 
     def __exit__(self, kind, value, traceback) -> None:
         try:
-            if self._parquet:
-                if isinstance(self._file, Path):  # nothing written: an empty table
-                    self._write_parquet(pd.DataFrame(columns=self._columns or []))
-                self._file.close()
-            else:
-                self._file.close()
+            if isinstance(self._file, Path):  # Parquet with nothing written: an empty table
+                self._write_parquet(pd.DataFrame(columns=self._columns or []))
+            self._file.close()
         finally:
             self._atomic.__exit__(kind, value, traceback)
 
