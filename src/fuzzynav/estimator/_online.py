@@ -380,11 +380,16 @@ def _table2(ring, f, s, fp, ip, i):
             s[PROV_STOP_START] = i
         if previous == 1:
             s[SETTLE_ONSET] = i
-    if state != 0:
-        s[SETTLE_ONSET] = -1
     onset = s[SETTLE_ONSET]
-    if ip[P_SETTLE] and onset >= 0 and i == onset + ip[P_MAX_SETTLE] + ip[P_SETTLE_WINDOW] - 1:
-        _settle(ring, s, fp, ip, onset)
+    if onset >= 0 and (state != 0 or i == onset + ip[P_LATENCY]):
+        # the stop is over, or its onset is about to be made final: settle it on what is known
+        end = onset
+        while end + 1 <= i and ring[(end + 1) & mask, STATE] == 0:
+            end += 1
+        if state != 0 and s[FIRED] >= 0 and not s[CONFIRMED]:  # a rule-4 start, backdated
+            end = min(end, _backdated(ring, s, fp, ip, s[FIRED]) - 1)  # only once confirmed
+        if ip[P_SETTLE] and end + 1 - (onset + ip[P_MAX_SETTLE]) >= ip[P_SETTLE_WINDOW]:
+            _settle(ring, s, fp, ip, onset, end)
         s[SETTLE_ONSET] = -1
 
 
@@ -393,33 +398,41 @@ def _backdate(ring, s, fp, ip, onset):
     """Move the start detected at ``onset`` back over the run of |forward jerk| above
     ``onset_jerk_level`` that led to it, by at most ``max_backdate_s``; the jerk lags the motion
     by its time scale, which goes back too (the batch's ``motion._backdate``)."""
+    mask = ring.shape[0] - 1
+    for k in range(_backdated(ring, s, fp, ip, onset), onset):
+        ring[k & mask, STATE] = 1
+
+
+@numba.njit(cache=True)
+def _backdated(ring, s, fp, ip, onset):
+    """Where :func:`_backdate` puts the start detected at ``onset`` (``onset`` itself when it
+    stays)."""
     if not ip[P_BACKDATE]:
-        return
-    cap = ring.shape[0]
-    mask = cap - 1
+        return onset
+    mask = ring.shape[0] - 1
     first = max(s[PROV_STOP_START] + 1, onset - ip[P_MAX_BACKDATE], s[N_FINAL])
     j = first
     for k in range(onset - 1, first - 1, -1):
         if abs(ring[k & mask, FWD_JERK]) <= fp[P_ONSET_JERK]:
             j = k + 1
             break
-    if j < onset:
-        for k in range(max(first, j - ip[P_FWD_LAG]), onset):
-            ring[k & mask, STATE] = 1
+    return max(first, j - ip[P_FWD_LAG]) if j < onset else onset
 
 
 @numba.njit(cache=True)
-def _settle(ring, s, fp, ip, onset):
-    """Move a stop's onset forward to where f_x has settled to its value at rest, the mean over
-    the window that begins ``max_settle_s`` after the onset (the batch's ``motion
-    ._settle_stop_onsets``, which takes the median of the whole stop)."""
+def _settle(ring, s, fp, ip, onset, end):
+    """Move a stop's onset forward to where f_x has settled to its value at rest: the first
+    ``settle_window_s`` mean, starting at most ``max_settle_s`` after the onset, within
+    ``settle_tolerance`` of the median f_x from ``max_settle_s`` after the onset to the stop's
+    last sample known, ``end`` (the batch's ``motion._settle_stop_onsets``, whose median runs to
+    the stop's end; online that is the same once the stop ends within the latency)."""
     cap = ring.shape[0]
     mask = cap - 1
     window, longest = ip[P_SETTLE_WINDOW], ip[P_MAX_SETTLE]
-    rest = 0.0
-    for k in range(onset + longest, onset + longest + window):
-        rest += ring[k & mask, ACC]
-    rest /= window
+    force = np.empty(end + 1 - onset - longest)
+    for k in range(onset + longest, end + 1):
+        force[k - onset - longest] = ring[k & mask, ACC]
+    rest = np.median(force)
     for j in range(onset, onset + longest + 1):
         mean = 0.0
         for k in range(j, j + window):
@@ -458,6 +471,23 @@ def _still_until(ring, fp, ip, k, end, last):
 
 
 @numba.njit(cache=True)
+def _rest_force(ring, k, n, block):
+    """The force at rest over samples k..k + n − 1: the median of its 1-s means. A vehicle's
+    vibration has no power at DC and averages out within a second, where the median of single
+    samples of a lightly damped shake wanders by a tenth of a degree of tilt; the median across
+    the seconds is not moved by a braking tail or a slow crawl the candidate took in."""
+    mask = ring.shape[0] - 1
+    blocks = max(n // block, 1)
+    size = n // blocks
+    means = np.zeros((3, blocks))
+    for b in range(blocks):
+        for j in range(k + b * size, k + (b + 1) * size):
+            for c in range(3):
+                means[c, b] += ring[j & mask, ACC + c] / size
+    return np.median(means[0]), np.median(means[1]), np.median(means[2])
+
+
+@numba.njit(cache=True)
 def _judge(ring, f, s, hist, fp, ip, k, last):
     """The physical checks on the candidate that begins at k, over its samples up to ``last``
     (the latest arrived): the reason code (0 accepted). Sets the stop's tilt and gravity."""
@@ -470,14 +500,11 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
             break
     end = _still_until(ring, fp, ip, k, end, last)
     n = end - k + 1
-    force = np.empty((3, n))
     mean_g = np.zeros(3)
     for j in range(k, end + 1):
         for c in range(3):
-            force[c, j - k] = ring[j & mask, ACC + c]
             mean_g[c] += ring[j & mask, GYR + c] / n
-    # at rest the force is noise about one value; its median is not moved by a braking tail
-    fx, fy, fz = np.median(force[0]), np.median(force[1]), np.median(force[2])
+    fx, fy, fz = _rest_force(ring, k, n, ip[P_RATE])
     roll, pitch, g = _tilt(fx, fy, fz, fp[P_GRAVITY])
     f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY] = roll, pitch, g
     f[STOP_FORCE] = fx

@@ -39,7 +39,8 @@ def required_latency_s(settings: EstimatorSettings) -> float:
     """The look-ahead (s) the online rules need: a rule-4 start is confirmed or undone up to
     ``motion.move_confirm_s`` after it fired and then backdated by up to ``max_backdate_s`` plus
     one forward-jerk time scale; a stop's onset settles up to ``max_settle_s`` after it, judged on
-    the mean of ``settle_window_s`` that begins then; a turn's speed fix is centred on its
+    the mean of ``settle_window_s`` that begins then against the median force from then on to the
+    stop's end, or to the latency's if the stop lasts longer; a turn's speed fix is centred on its
     sample, half of ``speed_aid.window_s`` (plus half the smoothing) after it."""
     motion = settings.motion
     start = motion.move_confirm_s
