@@ -229,3 +229,24 @@ def test_a_stop_before_a_spin_in_place_is_judged_on_its_stillness():
     drive, _, stopped = _online_stops("robot", "robot", "tactical", 1, 100.0)
     t = drive.truth["t"].to_numpy()
     assert stopped[(t > 45.7) & (t < 47.7)].all()  # the true stop: 45.2-48.2 s
+
+
+def test_a_stop_that_ends_in_a_crawl_keeps_its_onset():
+    """Creep, seed 1: the sedan stops for 4 s at 243.9 s and crawls away. Its onset is settled on
+    the median force to the stop's end, not on a 1-s mean that the crawl-away had entered (which
+    moved the onset 2.6 s forward and left the stop shorter than ``static.min_stop_s``)."""
+    drive, _, stopped = _online_stops("creep", "sedan", "tactical", 1, 100.0)
+    t = drive.truth["t"].to_numpy()
+    assert stopped[(t > 244.8) & (t < 247.0)].all()
+
+
+def test_a_van_s_idle_shake_does_not_tilt_its_stops():
+    """Roundabout, seed 4: the van's 3-Hz idle shake moves the median of single force samples by
+    0.1° of pitch over an 8-s look; the median of the stop's 1-s mean forces is its mean's
+    (the batch's), within 0.03°."""
+    drive, result, _ = _online_stops("roundabout", "van", "mt9", 4, 50.0)
+    first = result.stops.iloc[0]
+    span = (drive.log.t >= first["t_start"]) & (drive.log.t <= first["t_end"] - 0.5)
+    fx, fy, fz = drive.log.acc[span].mean(axis=0)
+    pitch = np.arctan2(fx, np.hypot(fy, fz))
+    assert abs(np.degrees(first["pitch"] - pitch)) < 0.03
