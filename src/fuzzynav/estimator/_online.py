@@ -788,7 +788,7 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     if candidate and ip[P_CHECKS] and (refused or (
         at_rest and s[STOP_COUNT] >= ip[P_EXIT_PERSIST]
     )):  # fmt: skip
-        moving, still = _motion(ring, f, s, fp, ip, k, last)
+        moving, still = _motion(ring, f, s, fp, ip, k, last, refused)
         if at_rest and moving:  # the vehicle moved off: the stop ended at k - 1
             n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
             s[VERDICT], s[CAND_START], f[CAND_T] = MOVED, k, t
@@ -936,13 +936,15 @@ def _accelerometer_roll(ring, f, ip, k, last, pitch, aided):
 
 
 @numba.njit(cache=True)
-def _motion(ring, f, s, fp, ip, k, last):
+def _motion(ring, f, s, fp, ip, k, last, need_still):
     """What the samples from k on show for ``trim_still_s``: (moving, still). Moving: all the
     while the gyros scatter as certain motion does (above ``active_rate_std``, times a rough
     vehicle's vibration scale), or turn by more than ``trim_rate`` against the stop's bias, or
     push (the forward force's 0.5-s mean off the stop's by more than ``trim_force``). Still: no
     scatter and no turning all the while, and a steady forward force (within ``trim_force`` of
-    its value at k). Neither where the log has not gone that far yet."""
+    its value at k). Neither where the log has not gone that far yet. Without ``need_still``
+    (a stop asks only whether it has ended) the look ends at the first sample that shows none
+    of the three, and ``still`` is not set."""
     mask = ring.shape[0] - 1
     half = ip[P_SCATTER_WINDOW] // 2
     end = k + ip[P_EXIT_PERSIST]
@@ -960,6 +962,8 @@ def _motion(ring, f, s, fp, ip, k, last):
         shaking &= shakes
         turning &= turns
         pushing &= abs(force - rest) > fp[P_TRIM_FORCE]
+        if not (need_still or shaking or turning or pushing):
+            return False, False
         steady = abs(force - start) <= fp[P_TRIM_FORCE]
         still &= not (shakes or turns) and steady
     if pushing and not (shaking or turning):  # a push moves off only a vehicle that was at rest:
