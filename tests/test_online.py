@@ -250,3 +250,13 @@ def test_a_van_s_idle_shake_does_not_tilt_its_stops():
     fx, fy, fz = drive.log.acc[span].mean(axis=0)
     pitch = np.arctan2(fx, np.hypot(fy, fz))
     assert abs(np.degrees(first["pitch"] - pitch)) < 0.03
+
+
+def test_a_rough_idle_the_reference_shows_at_rest_is_a_stop():
+    """Garage, seed 2, the van at 100 Hz: its diesel idle scatters its gyros by 0.0068 rad/s
+    (median), above ``stop_checks.max_rate_scatter`` while no motion has yet scaled the limit.
+    Its reference is at rest at the first sample, the evidence that check stands in for."""
+    drive, result, stopped = _online_stops("garage", "van", "tactical", 2, 100.0)
+    t = drive.truth["t"].to_numpy()
+    assert result.stops["used"].iloc[0]
+    assert stopped[(t > 1.0) & (t < 14.0)].all()  # the true stop: 0-15 s

@@ -533,7 +533,9 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
         or max(abs(mean_g[0]), abs(mean_g[1])) > fp[P_MAX_TILT_BIAS]
     ):
         return 2
-    if sg > fp[P_MAX_SCATTER] * max(1.0, f[SCALE]):
+    # the reference's rest at the log's start is the evidence this check stands in for: a rough
+    # idle, before any motion has scaled the limit, is not a crawl
+    if sg > fp[P_MAX_SCATTER] * max(1.0, f[SCALE]) and not s[INITIAL_REST]:
         return 3
     if s[ACTIVE_COUNT] >= ip[P_ACTIVE]:  # quieter than the log's certain motion
         motion = np.sqrt(sg / _median(hist[1]) * sf / _median(hist[2]))
