@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from fuzzynav.estimator import estimate
+from fuzzynav.estimator._kernels import full_rates
 from fuzzynav.estimator.fuzzy import FuzzyEngine, to_skfuzzy
 from fuzzynav.sim import SimulationSettings, named_scenario, simulate
 
@@ -63,6 +64,33 @@ def online_rates(log) -> None:
             f"  update() in {chunk:,}-sample chunks: {rate / 1e6:.3f} M samples/s "
             f"(target >= {target / 1e6:g} M/s: {status(rate, target)})"
         )
+
+
+@numba.njit(cache=True)
+def _two_heun_steps(t, gyr):
+    """The fused and the gyro-only attitude of the online pass alone: two Heun steps of the full
+    eq. 1-3 per sample (``_kernels.full_rates``), nothing else."""
+    fused = np.zeros(3)
+    gyro = np.zeros(3)
+    for i in range(1, t.shape[0]):
+        dt = t[i] - t[i - 1]
+        for a in (fused, gyro):
+            r0, r1, r2 = full_rates(a[0], a[1], gyr[i - 1, 0], gyr[i - 1, 1], gyr[i - 1, 2])
+            q0, q1, q2 = full_rates(a[0] + dt * r0, a[1] + dt * r1, gyr[i, 0], gyr[i, 1], gyr[i, 2])
+            a[0] += 0.5 * dt * (r0 + q0)
+            a[1] += 0.5 * dt * (r1 + q1)
+            a[2] += 0.5 * dt * (r2 + q2)
+    return fused[2] + gyro[2]
+
+
+def attitude_ceiling(log) -> None:
+    """How fast the online pass could be if it did nothing but its two attitude integrations."""
+    _two_heun_steps(log.t[:10], log.gyr[:10])
+    seconds = best_of(3, lambda: _two_heun_steps(log.t, log.gyr))
+    print(
+        f"  ceiling: the fused and gyro-only eq. 1-3 integrations alone (two Heun steps per "
+        f"sample, 8 sines, cosines and tangents): {log.t.size / seconds / 1e6:.1f} M samples/s"
+    )
 
 
 def peer_rates(log, limit: int = 200_000) -> None:
@@ -142,6 +170,7 @@ def main() -> None:
     )
 
     online_rates(drive.log)
+    attitude_ceiling(drive.log)
     peer_rates(drive.log)
 
     engine = FuzzyEngine()
