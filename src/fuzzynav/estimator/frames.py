@@ -23,7 +23,7 @@ def estimates_frame(
     moving: ArrayLike,
 ) -> pd.DataFrame:
     """``t roll pitch yaw speed north east rating moving`` (s, rad, rad, rad wrapped to
-    (-π, π], m/s, m, m, 1, 0/1)."""
+    (-π, π], m/s, m, m, 1, 0/1); a scalar ``rating`` (the baseline's NaN) fills its column."""
     return pd.DataFrame(
         {
             "t": t,
@@ -33,7 +33,7 @@ def estimates_frame(
             "speed": speed,
             "north": north,
             "east": east,
-            "rating": rating,
+            "rating": np.broadcast_to(np.asarray(rating, dtype=float), np.shape(t)),
             "moving": np.asarray(moving).astype(np.int8),
         },
         columns=list(ESTIMATE_COLUMNS),
