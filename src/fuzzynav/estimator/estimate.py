@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -36,7 +37,7 @@ from fuzzynav.estimator.calibration import (
 from fuzzynav.estimator.confirmation import Candidate, confirm_stops
 from fuzzynav.estimator.deadreckoning import dead_reckon, track
 from fuzzynav.estimator.euler import integrate_gyros
-from fuzzynav.estimator.features import compute_features, jerk
+from fuzzynav.estimator.features import Features, compute_features, jerk
 from fuzzynav.estimator.frames import estimates_frame
 from fuzzynav.estimator.fuzzy import FuzzyEngine, FuzzyOutput
 from fuzzynav.estimator.integrity import (
@@ -117,9 +118,108 @@ def estimate(
         raise FuzzynavError(f"mode = {mode!r}: choose 'smoothed' or 'online'")
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)
-    t, acc, gyr, mag = log.t, log.acc, log.gyr, log.mag
-    rate = log.metadata.rate_hz
+    t, rate = log.t, log.metadata.rate_hz
     notes: list[str] = []
+    stops = _detect_stops(log, settings, notes)  # eq. 10-12, Table 1, Table 2, the checks
+    declination, expected = _field_context(log, calibration, notes)
+    solutions, calibration, declination = _stop_solutions(  # eq. 4-6, 13 at each stop
+        log, stops.stopped, settings, calibration, declination, expected, notes
+    )
+    initial, gravity0, start_notes = initial_attitude(
+        log, solutions[0] if solutions else None, calibration, declination, expected, settings
+    )
+    notes += start_notes
+    if not solutions:
+        notes.append("no stop detected: gyro drift is not compensated")
+    elif len(solutions) == 1 and solutions[0].start == 0 and solutions[0].end == len(t) - 1:
+        notes.append("the vehicle never moved")
+    v0, speed_note = initial_speed(log, bool(stops.moving[0]))
+    if speed_note:
+        notes.append(speed_note)
+    reckon = _Reckoning(log, stops.stopped, v0, settings)
+    moving = _moving_solution(  # eq. 1-3 and 7-9 between the stops, closed on them
+        log, stops.stopped, solutions, initial, gravity0, settings, reckon, notes
+    )
+    unusable = [
+        s for s in solutions if s.used and log.mag is not None and not math.isfinite(s.heading)
+    ]
+    if unusable:
+        notes.append(
+            _unusable_magnetometer_note(unusable, solutions, moving.attitude[:, 2], calibration)
+        )
+    baseline = gyro_only(
+        t,
+        log.acc,
+        log.gyr,
+        initial,
+        gravity0,
+        v0,
+        non_negative=settings.dead_reckoning.non_negative_speed,
+    )
+    disagreement = (
+        _integrity_checks(moving, stops.moving, solutions, baseline, reckon, rate, settings, notes)
+        if settings.integrity.enabled
+        else {}
+    )
+    reported = moving.attitude.copy()
+    if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
+        reported[:, 0] -= calibration.level_roll
+        reported[:, 1] -= calibration.level_pitch
+    estimates = estimates_frame(
+        t, *reported.T, moving.speed, moving.north, moving.east, stops.fuzzy.rating, stops.moving
+    )
+    estimates["quality"] = moving.quality
+    sigma = heading_drift_sigma(t, solutions, settings.integrity)
+    sigma[(moving.quality & (NO_DRIFT_RATE | MAGNETIC_DRIFT)) > 0] = np.nan  # not modelled there
+    estimates["heading_sigma"] = sigma
+    return Result(
+        estimates=estimates,
+        baseline=baseline,
+        stops=_stops_frame(solutions, stops.rejected, t),
+        diagnostic_columns=_diagnostics(
+            t,
+            stops.features,
+            stops.forward_jerk,
+            stops.fuzzy,
+            stops.decision,
+            stops.moving,
+            moving.turning,
+            settings,
+        ),
+        notes=tuple(notes),
+        settings=settings,
+        integrity=_integrity_summary(moving.quality, rate, stops.rejected, solutions, disagreement),
+        reference=log.reference,
+        t0=float(t[0]),
+    )
+
+
+@dataclass(frozen=True)
+class _Stops:
+    """What the detection found: the features, Table 1's rating, Table 2's decision, the
+    candidates the checks judged, and the samples that move (all but the confirmed stops)."""
+
+    features: Features
+    forward_jerk: NDArray[np.float64]
+    fuzzy: FuzzyOutput
+    decision: MotionDecision
+    candidates: list[Candidate]
+    moving: NDArray[np.bool_]
+
+    @property
+    def stopped(self) -> NDArray[np.bool_]:
+        return ~self.moving
+
+    @property
+    def rejected(self) -> list[Candidate]:
+        return [c for c in self.candidates if not c.confirmed]
+
+
+def _detect_stops(log: SensorLog, settings: EstimatorSettings, notes: list[str]) -> _Stops:
+    """Eq. 10-12, Table 1 on the breakpoints scaled to the log's vibration, Table 2 and the
+    physical checks; once more on breakpoints raised for the confirmed stops' rest where it reads
+    above Low (:func:`.adaptation.rest_scale`). Says what it scaled and rejected in ``notes``."""
+    t, acc, gyr, rate = log.t, log.acc, log.gyr, log.metadata.rate_hz
     features = compute_features(t, acc, settings.features)
     scatter = rate_scatter(gyr, rate, settings.vibration.rate_smoothing_s)  # shared by both
     adaptation = adapt_to_vibration(
@@ -151,19 +251,23 @@ def estimate(
             f"({adaptation.scale:.2f}): the breakpoints are scaled by {at_rest.scale:.2f} so that "
             "the engine's shake at rest reads Low"
         )
-        adaptation = at_rest
-        found = _find_stops(log, features.accumulated, forward_jerk, adaptation, settings, shaking)
-    fuzzy, decision, candidates, moving = found
-    if not decision.decided:
+        found = _find_stops(log, features.accumulated, forward_jerk, at_rest, settings, shaking)
+    stops = _Stops(features, forward_jerk, *found)
+    if not stops.decision.decided:
         notes.append("the rating never reached a decision (0.05 or 0.95): treated as moving")
-    rejected = [c for c in candidates if not c.confirmed]
-    stopped = ~moving
-    if rejected:
+    if stops.rejected:
         notes.append(
-            f"{len(rejected)} of {len(candidates)} candidate stops rejected by the physical "
-            "checks (stops.csv says why); their samples count as moving"
+            f"{len(stops.rejected)} of {len(stops.candidates)} candidate stops rejected by the "
+            "physical checks (stops.csv says why); their samples count as moving"
         )
+    return stops
 
+
+def _field_context(
+    log: SensorLog, calibration: Calibration | None, notes: list[str]
+) -> tuple[float, float | None]:
+    """The declination (rad) the stops' headings add, from the World Magnetic Model at the log's
+    place and date (none where eq. 6's bias carries it), and the field's expected size (µT)."""
     wmm = expected_field_for(log)
     declination = wmm[1] if wmm is not None else 0.0
     expected = float(np.linalg.norm(wmm[0])) if wmm is not None else None
@@ -173,37 +277,49 @@ def estimate(
         notes.append(
             "place/date unknown: no World Magnetic Model declination (heading is magnetic)"
         )
-    if mag is None:
+    if log.mag is None:
         notes.append("no magnetometer: heading from the drift-compensated gyros only")
+    return declination, expected
 
-    def solve_stops(
-        calibration: Calibration | None, declination: float
-    ) -> tuple[list[StopSolution], list[str]]:
-        """Every stop's static solution, its drift rate screened and combined, and notes."""
+
+def _stop_solutions(
+    log: SensorLog,
+    stopped: NDArray[np.bool_],
+    settings: EstimatorSettings,
+    calibration: Calibration | None,
+    declination: float,
+    expected: float | None,
+    notes: list[str],
+) -> tuple[list[StopSolution], Calibration | None, float]:
+    """Every stop's static solution (eq. 4-6, 13), its drift rate screened and combined; without
+    a calibration, the log's own (:func:`.selfcal.self_calibrate`) where its stops allow one.
+    Returns the solutions and the calibration and declination they used."""
+
+    def solve(calibration: Calibration | None, declination: float):
         solutions = [
             solve_stop(
-                t,
-                acc,
-                gyr,
-                mag,
+                log.t,
+                log.acc,
+                log.gyr,
+                log.mag,
                 a,
                 b,
                 settings=settings.static,
                 calibration=calibration,
                 expected_field=expected,
                 declination=declination,
-                rate=rate,
+                rate=log.metadata.rate_hz,
                 full_euler=settings.attitude.full_euler,
             )
             for a, b in intervals(stopped)
         ]
         solutions, screened = screen_drift_rates(solutions, settings.integrity)
         solutions, combined = combine_drift_rates(
-            solutions, settings.integrity, (float(t[0]), float(t[-1]))
+            solutions, settings.integrity, (float(log.t[0]), float(log.t[-1]))
         )
         return solutions, screened + combined
 
-    solutions, rate_notes = solve_stops(calibration, declination)
+    solutions, rate_notes = solve(calibration, declination)
     if calibration is None:
         own, note = self_calibrate(log, stopped, solutions, declination, settings.self_calibration)
         if note:
@@ -211,65 +327,100 @@ def estimate(
         if own is not None:
             calibration = own
             declination = declination if own.declination_included else 0.0
-            solutions, rate_notes = solve_stops(calibration, declination)
+            solutions, rate_notes = solve(calibration, declination)
     notes += rate_notes
-    initial, gravity0, start_notes = initial_attitude(
-        log, solutions[0] if solutions else None, calibration, declination, expected, settings
-    )
-    notes += start_notes
-    if not solutions:
-        notes.append("no stop detected: gyro drift is not compensated")
-    elif len(solutions) == 1 and solutions[0].start == 0 and solutions[0].end == len(t) - 1:
-        notes.append("the vehicle never moved")
+    return solutions, calibration, declination
 
-    v0, speed_note = initial_speed(log, bool(moving[0]))
-    if speed_note:
-        notes.append(speed_note)
-    passes = (
-        2 if settings.attitude.centripetal_correction and not settings.attitude.full_euler else 1
-    )
 
-    def reckon(
+class _Reckoning:
+    """Eq. 7-9 on an attitude, from the initial speed ``v0`` (m/s), the stops held at zero; the
+    clamped speed of a segment no stop ends corrected by the turns' speed fixes
+    (:mod:`.speedaid`), once :attr:`fixes` are known. :attr:`aided` marks the samples they
+    corrected."""
+
+    def __init__(
+        self, log: SensorLog, stopped: NDArray[np.bool_], v0: float, settings: EstimatorSettings
+    ) -> None:
+        self.log, self.stopped, self.v0, self.settings = log, stopped, v0, settings
+        self.fixes: pd.DataFrame | None = None
+        self.aided = np.zeros(len(log.t), bool)
+
+    def __call__(
+        self,
         attitude: NDArray[np.float64],
         gravity: NDArray[np.float64],
-        non_negative: bool = settings.dead_reckoning.non_negative_speed,
+        non_negative: bool | None = None,
         max_speed: float = np.inf,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Eq. 7-9 on this attitude: speed (at most ``max_speed``), north, east; the clamped
-        speed of a segment no stop ends corrected by the turns' speed fixes (:mod:`.speedaid`)."""
+        """Speed (m/s, at most ``max_speed``), north and east (m)."""
+        t, settings = self.log.t, self.settings
+        if non_negative is None:
+            non_negative = settings.dead_reckoning.non_negative_speed
         speed, north, east = dead_reckon(
             t,
-            acc[:, 0],
+            self.log.acc[:, 0],
             attitude[:, 1],
             attitude[:, 2],
             gravity,
-            stopped,
+            self.stopped,
             non_negative,
-            v0,
+            self.v0,
             max_speed=max_speed,
         )
-        if fixes is None or not len(fixes) or not non_negative:
+        if self.fixes is None or not len(self.fixes) or not non_negative:
             return speed, north, east
         speed, changed = aid_speed(
-            t, speed, stopped, fixes, settings.speed_aid, float(np.median(gravity))
+            t, speed, self.stopped, self.fixes, settings.speed_aid, float(np.median(gravity))
         )
-        aided[:] = changed
+        self.aided[:] = changed
         speed = np.minimum(speed, max_speed)
         return (speed, *track(t, speed, attitude[:, 1], attitude[:, 2]))
 
-    fixes = None
-    aided = np.zeros(len(t), bool)
 
+@dataclass
+class _Moving:
+    """The fused solution: attitude (n, 3; rad), the turning flags, gravity (m/s²) and quality
+    bits per sample, the drift rates applied (n, 3; rad/s), speed (m/s), north and east (m)."""
+
+    attitude: NDArray[np.float64]
+    turning: NDArray[np.bool_]
+    gravity: NDArray[np.float64]
+    quality: NDArray[np.int16]
+    applied: NDArray[np.float64]
+    speed: NDArray[np.float64]
+    north: NDArray[np.float64]
+    east: NDArray[np.float64]
+
+
+def _moving_solution(
+    log: SensorLog,
+    stopped: NDArray[np.bool_],
+    solutions: list[StopSolution],
+    initial: NDArray[np.float64],
+    gravity0: float,
+    settings: EstimatorSettings,
+    reckon: _Reckoning,
+    notes: list[str],
+) -> _Moving:
+    """Eq. 1-3 between the stops and eq. 7-9 on it; a second pass takes ω_z V (the first pass's
+    speed) off f_y; the magnetometer's drift where no stop gave a rate; pitch and speed closed on
+    the stops (and a skid-steer vehicle's spins in place)."""
+    t, acc, gyr, rate = log.t, log.acc, log.gyr, log.metadata.rate_hz
+    passes = (
+        2 if settings.attitude.centripetal_correction and not settings.attitude.full_euler else 1
+    )
     speed = None
     for _ in range(passes):  # the second pass removes ω_z·V (first-pass speed) from f_y
         attitude, turning, gravity, quality, applied = _fused_attitude(
             t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
         )
-        if fixes is None and settings.speed_aid.enabled:  # the roll gyro less its drift
-            compensated = _roll_compensated(gyr, applied)
+        if reckon.fixes is None and settings.speed_aid.enabled:  # the roll gyro less its drift
             open_end = _unaided(t, stopped, 0.0)  # the only segment the fixes correct
-            fixes = turn_speed_fixes(t, acc, compensated, open_end, settings.speed_aid, rate)
+            reckon.fixes = turn_speed_fixes(
+                t, acc, _roll_compensated(gyr, applied), open_end, settings.speed_aid, rate
+            )
         speed, north, east = reckon(attitude, gravity)
+    mag = log.mag
     if settings.integrity.enabled and mag is not None and not any(s.rate_used for s in solutions):
         notes += _magnetic_drift(t, mag, stopped, attitude, applied, quality, settings)
         speed, north, east = reckon(attitude, gravity)
@@ -293,92 +444,79 @@ def estimate(
                 "spinning: no speed, its tilt from the accelerometers)"
             )
         speed, north, east = reckon(attitude, gravity)
-    unusable = [s for s in solutions if s.used and mag is not None and not math.isfinite(s.heading)]
-    if unusable:
-        notes.append(_unusable_magnetometer_note(unusable, solutions, attitude[:, 2], calibration))
-    baseline = gyro_only(
-        t, acc, gyr, initial, gravity0, v0, non_negative=settings.dead_reckoning.non_negative_speed
-    )
-    integrity = settings.integrity
-    if integrity.enabled:
-        too_fast = speed > integrity.max_speed
-        if too_fast.any():
-            speed, north, east = reckon(attitude, gravity, max_speed=integrity.max_speed)
-            quality[too_fast] |= SPEED_LIMITED
-            notes.append(
-                f"the speed exceeded {integrity.max_speed:g} m/s for {too_fast.sum() / rate:.1f} "
-                "s and was limited there (quality bit 8)"
-            )
-        quality[aided] |= TURN_SPEED
-        if aided.any():
-            notes.append(
-                f"the speed of the segment no stop ends was corrected by "
-                f"{int(np.sum((fixes.t >= t[aided][0]) & (fixes.t <= t[aided][-1])))} speed "
-                f"fixes from turns, f_y = V ω_z (quality bit 512)"
-            )
-        unaided = _unaided(t, stopped, integrity.max_unaided_s)
-        quality[unaided] |= SPEED_UNAIDED
-        if unaided.any():
-            notes.append(
-                f"the speed has no stop to close on for {unaided.sum() / rate:.0f} s (quality bit "
-                f"256: more than {integrity.max_unaided_s:g} s into a moving segment no stop "
-                "ends); eq. 7's error grows without bound there: treat the speed and track as "
-                "uncertain by several m/s"
-            )
-        at_zero = moving & (speed <= 0.0)
-        quality[at_zero] |= SPEED_AT_ZERO
-        if at_zero.any():
-            notes.append(
-                f"the speed is held at 0 m/s for {at_zero.sum() / rate:.1f} s while the vehicle "
-                "is marked moving (quality bit 4): eq. 7 went below zero there, a sign of a "
-                "pitch error or a missed stop"
-            )
-        for bit in (GYRO_ATTITUDE, TILT_HELD, LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED):
-            if (quality & bit).any():
-                notes.append(
-                    f"{QUALITY_BITS[bit]}: {(quality & bit > 0).sum() / rate:.1f} s "
-                    f"(quality bit {bit})"
-                )
-        headings = [(s.start, s.heading) for s in solutions if s.used and math.isfinite(s.heading)]
-        gap, explained = heading_disagreement(
-            t, attitude[:, 2], baseline["yaw"].to_numpy(), applied[:, 2], headings
-        )
-        disagreement = {
-            "max_heading_gap_deg": math.degrees(gap),
-            "explained_deg": math.degrees(explained),
-            "unexplained": bool(gap > explained + integrity.heading_tolerance),
-        }
-        if disagreement["unexplained"]:
-            notes.append(
-                f"the fused and gyro-only headings differ by up to {math.degrees(gap):.1f}°, more "
-                f"than the stops' drift rates and magnetometer headings explain "
-                f"({math.degrees(explained):.1f}°): treat the fused heading with care"
-            )
-    else:
-        disagreement = {}
-    reported = attitude.copy()
-    if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
-        reported[:, 0] -= calibration.level_roll
-        reported[:, 1] -= calibration.level_pitch
-    estimates = estimates_frame(t, *reported.T, speed, north, east, fuzzy.rating, moving)
-    estimates["quality"] = quality
-    sigma = heading_drift_sigma(t, solutions, settings.integrity)
-    sigma[(quality & (NO_DRIFT_RATE | MAGNETIC_DRIFT)) > 0] = np.nan  # not modelled there
-    estimates["heading_sigma"] = sigma
+    return _Moving(attitude, turning, gravity, quality, applied, speed, north, east)
 
-    return Result(
-        estimates=estimates,
-        baseline=baseline,
-        stops=_stops_frame(solutions, rejected, t),
-        diagnostic_columns=_diagnostics(
-            t, features, forward_jerk, fuzzy, decision, moving, turning, settings
-        ),
-        notes=tuple(notes),
-        settings=settings,
-        integrity=_integrity_summary(quality, rate, rejected, solutions, disagreement),
-        reference=log.reference,
-        t0=float(t[0]),
+
+def _integrity_checks(
+    moving: _Moving,
+    is_moving: NDArray[np.bool_],
+    solutions: list[StopSolution],
+    baseline: pd.DataFrame,
+    reckon: _Reckoning,
+    rate: float,
+    settings: EstimatorSettings,
+    notes: list[str],
+) -> dict:
+    """The fused solution's own physics checked (in place): the speed limited to
+    ``integrity.max_speed``, the quality bits of what could not be trusted, each said in
+    ``notes``; returns how far the fused and gyro-only headings disagree."""
+    integrity, t, quality = settings.integrity, reckon.log.t, moving.quality
+    too_fast = moving.speed > integrity.max_speed
+    if too_fast.any():
+        moving.speed, moving.north, moving.east = reckon(
+            moving.attitude, moving.gravity, max_speed=integrity.max_speed
+        )
+        quality[too_fast] |= SPEED_LIMITED
+        notes.append(
+            f"the speed exceeded {integrity.max_speed:g} m/s for {too_fast.sum() / rate:.1f} "
+            "s and was limited there (quality bit 8)"
+        )
+    aided, fixes = reckon.aided, reckon.fixes
+    quality[aided] |= TURN_SPEED
+    if aided.any():
+        notes.append(
+            f"the speed of the segment no stop ends was corrected by "
+            f"{int(np.sum((fixes.t >= t[aided][0]) & (fixes.t <= t[aided][-1])))} speed "
+            f"fixes from turns, f_y = V ω_z (quality bit 512)"
+        )
+    unaided = _unaided(t, reckon.stopped, integrity.max_unaided_s)
+    quality[unaided] |= SPEED_UNAIDED
+    if unaided.any():
+        notes.append(
+            f"the speed has no stop to close on for {unaided.sum() / rate:.0f} s (quality bit "
+            f"256: more than {integrity.max_unaided_s:g} s into a moving segment no stop "
+            "ends); eq. 7's error grows without bound there: treat the speed and track as "
+            "uncertain by several m/s"
+        )
+    at_zero = is_moving & (moving.speed <= 0.0)
+    quality[at_zero] |= SPEED_AT_ZERO
+    if at_zero.any():
+        notes.append(
+            f"the speed is held at 0 m/s for {at_zero.sum() / rate:.1f} s while the vehicle "
+            "is marked moving (quality bit 4): eq. 7 went below zero there, a sign of a "
+            "pitch error or a missed stop"
+        )
+    for bit in (GYRO_ATTITUDE, TILT_HELD, LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED):
+        if (quality & bit).any():
+            notes.append(
+                f"{QUALITY_BITS[bit]}: {(quality & bit > 0).sum() / rate:.1f} s (quality bit {bit})"
+            )
+    headings = [(s.start, s.heading) for s in solutions if s.used and math.isfinite(s.heading)]
+    gap, explained = heading_disagreement(
+        t, moving.attitude[:, 2], baseline["yaw"].to_numpy(), moving.applied[:, 2], headings
     )
+    disagreement = {
+        "max_heading_gap_deg": math.degrees(gap),
+        "explained_deg": math.degrees(explained),
+        "unexplained": bool(gap > explained + integrity.heading_tolerance),
+    }
+    if disagreement["unexplained"]:
+        notes.append(
+            f"the fused and gyro-only headings differ by up to {math.degrees(gap):.1f}°, more "
+            f"than the stops' drift rates and magnetometer headings explain "
+            f"({math.degrees(explained):.1f}°): treat the fused heading with care"
+        )
+    return disagreement
 
 
 def _integrity_summary(
