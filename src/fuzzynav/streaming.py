@@ -59,6 +59,23 @@ HEAD_MAX_ROWS = 200_000
 Progress = Callable[[int, int, float], None]
 
 
+class ColumnStore:
+    """Rows gathered part by part, one numpy array per column and part: a DataFrame kept per
+    part costs tens of kB of pandas' own, which over a day's 870 parts was tens of MB."""
+
+    def __init__(self) -> None:
+        self._columns: dict[str, list[NDArray]] = {}
+
+    def append(self, frame: pd.DataFrame) -> None:
+        """Keep a copy of ``frame``'s rows (its columns must be the first frame's)."""
+        for name in frame.columns:
+            self._columns.setdefault(name, []).append(frame[name].to_numpy().copy())
+
+    def frame(self) -> pd.DataFrame:
+        """Every row kept, as one table."""
+        return pd.DataFrame({name: np.concatenate(parts) for name, parts in self._columns.items()})
+
+
 class RowKeeper:
     """The rows of a streamed run that its stop scores, truth scores and report need (see the
     module docstring), gathered part by part.
@@ -94,7 +111,7 @@ class RowKeeper:
         self._next_second: float | None = None
         self._index: list[NDArray[np.intp]] = []
         self._second_index: list[NDArray[np.intp]] = []
-        self._frames: list[pd.DataFrame] = []
+        self._store = ColumnStore()
 
     def add(self, frame: pd.DataFrame) -> None:
         """Take one part's final rows (columns ``t``, ``moving`` and any others to keep)."""
@@ -124,15 +141,14 @@ class RowKeeper:
             self._second_index.append(self.rows + at)
         rows = np.flatnonzero(keep)
         self._index.append(self.rows + rows)
-        self._frames.append(frame.iloc[rows])
+        self._store.append(frame.iloc[rows])
         self.rows += m
         self.last_t, self._last_code = float(t[-1]), int(code[-1])
 
     def kept(self) -> tuple[pd.DataFrame, NDArray[np.intp], NDArray[np.float64]]:
         """The kept rows, their indices among all rows, and the samples each stands for."""
         index = np.concatenate(self._index) if self._index else np.empty(0, np.intp)
-        frame = pd.concat(self._frames, ignore_index=True) if self._frames else pd.DataFrame()
-        self._frames = []
+        frame, self._store = self._store.frame(), ColumnStore()
         weights = np.diff(np.append(index, self.rows)).astype(float)
         return frame, index, weights
 
@@ -238,7 +254,7 @@ def run_streamed(
     expected = parts.estimated_rows
     stride = max(1, round(expected / FIGURE_ROWS))
     keeper = RowKeeper(stride, evaluator.slow if evaluator else None, truth_path is not None)
-    figure_imu: list[pd.DataFrame] = []
+    figure_imu = ColumnStore()
     seen = 0
     with ExitStack() as stack:
         writers = {
@@ -264,7 +280,7 @@ def run_streamed(
             keeper.add(pd.concat([estimates, base], axis=1))
 
         for part in _chain(buffered, source, prepare):
-            figure_imu.append(part.imu.iloc[(-seen) % stride :: stride].copy())
+            figure_imu.append(part.imu.iloc[(-seen) % stride :: stride])
             seen += len(part)
             emit(est.update(part.t, part.acc, part.gyr, part.mag))
             if progress is not None:
@@ -294,7 +310,7 @@ def run_streamed(
         reference=parts.reference,
         t0=t0,
     )
-    imu = pd.concat(figure_imu, ignore_index=True)
+    imu = figure_imu.frame()
     log = SensorLog(imu=imu, metadata=metadata, reference=parts.reference)
     evaluation = None
     if evaluator is not None:
