@@ -280,3 +280,12 @@ def test_the_heading_sigma_holds_against_truth() -> None:
         assert moving.mean() > 0.5
         shares.append(np.mean(np.abs(since[moving]) <= 3 * sigma[moving]))
     assert min(shares) >= 0.95
+
+
+def test_the_smoothed_estimate_reports_progress_after_each_stage(paper_run) -> None:
+    drive, _ = paper_run
+    calls: list[tuple[int, int, float]] = []
+    estimate(drive.log, progress=lambda *call: calls.append(call))
+    n = len(drive.log)
+    assert [done for done, _, _ in calls] == [n * k // 5 for k in range(1, 6)]
+    assert all(total == n and rate > 0 for _, total, rate in calls)

@@ -59,6 +59,26 @@ HEAD_MAX_ROWS = 200_000
 Progress = Callable[[int, int, float], None]
 
 
+#: Parts between two returns of the freed heap to the system (:func:`release_free_memory`).
+TRIM_EVERY_PARTS = 20
+
+
+def release_free_memory() -> None:
+    """Give the C heap's free pages back to the system (glibc's ``malloc_trim``; nothing
+    elsewhere). A streamed run frees each part's tables, but the heap they leave fragmented
+    held about 20 MB more by the end of a 24-h log."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    try:
+        trim = ctypes.CDLL(name).malloc_trim if name else None
+    except (OSError, AttributeError):
+        trim = None
+    if trim is not None:
+        trim(0)
+
+
 class ColumnStore:
     """Rows gathered part by part, one numpy array per column and part: a DataFrame kept per
     part costs tens of kB of pandas' own, which over a day's 870 parts was tens of MB."""
@@ -279,10 +299,12 @@ def run_streamed(
             base = baseline[list(BASELINE_KEPT)].add_prefix("baseline_")
             keeper.add(pd.concat([estimates, base], axis=1))
 
-        for part in _chain(buffered, source, prepare):
+        for count, part in enumerate(_chain(buffered, source, prepare), start=1):
             figure_imu.append(part.imu.iloc[(-seen) % stride :: stride])
             seen += len(part)
             emit(est.update(part.t, part.acc, part.gyr, part.mag))
+            if count % TRIM_EVERY_PARTS == 0:
+                release_free_memory()
             if progress is not None:
                 progress(seen, max(expected, seen), seen / (time.perf_counter() - start))
         emit(est.finish(), last=True)

@@ -11,6 +11,7 @@ breakpoints are raised and Table 2 and the checks run once more (:func:`.adaptat
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -98,8 +99,10 @@ def estimate(
         ``"online"`` runs the causal :class:`~fuzzynav.estimator.online.OnlineEstimator` over
         it: every estimate depends only on the samples up to its declared latency after it.
     progress : callable, optional
-        Online: called as ``progress(samples done, samples in all, samples per second)`` after
-        every :data:`~fuzzynav.estimator.online.PROGRESS_SAMPLES` samples.
+        Called as ``progress(samples done, samples in all, samples per second)``: online after
+        every :data:`~fuzzynav.estimator.online.PROGRESS_SAMPLES` samples; smoothed after each
+        of its five whole-log stages (the stops found, solved, the moving solution, the
+        baseline, the checks), each counted as a fifth of the samples.
 
     Returns
     -------
@@ -119,12 +122,15 @@ def estimate(
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)
     t, rate = log.t, log.metadata.rate_hz
+    stage = _StageProgress(len(t), 5, progress)
     notes: list[str] = []
     stops = _detect_stops(log, settings, notes)  # eq. 10-12, Table 1, Table 2, the checks
+    stage.done()
     declination, expected = _field_context(log, calibration, notes)
     solutions, calibration, declination = _stop_solutions(  # eq. 4-6, 13 at each stop
         log, stops.stopped, settings, calibration, declination, expected, notes
     )
+    stage.done()
     initial, gravity0, start_notes = initial_attitude(
         log, solutions[0] if solutions else None, calibration, declination, expected, settings
     )
@@ -140,6 +146,7 @@ def estimate(
     moving = _moving_solution(  # eq. 1-3 and 7-9 between the stops, closed on them
         log, stops.stopped, solutions, initial, gravity0, settings, reckon, notes
     )
+    stage.done()
     unusable = [
         s for s in solutions if s.used and log.mag is not None and not math.isfinite(s.heading)
     ]
@@ -156,11 +163,13 @@ def estimate(
         v0,
         non_negative=settings.dead_reckoning.non_negative_speed,
     )
+    stage.done()
     disagreement = (
         _integrity_checks(moving, stops.moving, solutions, baseline, reckon, rate, settings, notes)
         if settings.integrity.enabled
         else {}
     )
+    stage.done()
     reported = moving.attitude.copy()
     if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
         reported[:, 0] -= calibration.level_roll
@@ -192,6 +201,24 @@ def estimate(
         reference=log.reference,
         t0=float(t[0]),
     )
+
+
+class _StageProgress:
+    """``progress(done, total, per second)`` after each of ``stages`` whole-log stages, each a
+    like share of the ``samples``."""
+
+    def __init__(
+        self, samples: int, stages: int, progress: Callable[[int, int, float], None] | None
+    ) -> None:
+        self.samples, self.stages, self.progress = samples, stages, progress
+        self.finished = 0
+        self.start = time.perf_counter()
+
+    def done(self) -> None:
+        self.finished += 1
+        if self.progress is not None:
+            done = self.samples * self.finished // self.stages
+            self.progress(done, self.samples, done / max(1e-9, time.perf_counter() - self.start))
 
 
 @dataclass(frozen=True)
