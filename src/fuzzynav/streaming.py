@@ -317,6 +317,7 @@ def run_streamed(
         notes, stops, integrity = summary.finish(est.stops)
         writers["stops"].write(stops)
     seconds = time.perf_counter() - start
+    release_free_memory()  # before the kept rows are joined and evaluated
     kept, index, weights = keeper.kept()
     estimates = kept[[c for c in kept.columns if not c.startswith("baseline_")]]
     baseline = kept[["t", *(f"baseline_{c}" for c in BASELINE_KEPT)]]
