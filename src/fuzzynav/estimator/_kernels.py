@@ -96,39 +96,38 @@ def rate_one(
     rule_output: np.ndarray,
     output_traps: np.ndarray,
     static: np.ndarray,
-    table: np.ndarray,
     lo: float,
     hi: float,
     rules: np.ndarray,
     sets: np.ndarray,
     points: np.ndarray,
-    member: np.ndarray,
+    table: np.ndarray,
+    known: np.ndarray,
 ) -> float:
     """Rate one input row ``x`` (p,): the rating, with each rule's strength written to ``rules``
     (r,) and each output set's to ``sets`` (m,); ``points`` is the centroid's room
-    (:func:`centroid_room`), ``member`` (p, t) room for the input memberships, ``table`` the
-    centroids of :func:`binary_centroids`. NaN throughout for a NaN input."""
+    (:func:`centroid_room`), ``table`` and ``known`` those of :func:`centroid_table`: the
+    centroid of all-or-nothing strengths (most of a drive's samples: its stops and its certain
+    motion) is worked out once and looked up after. NaN throughout for a NaN input."""
     p = x.shape[0]
     for q in range(p):
         if np.isnan(x[q]):
             rules[:] = np.nan
             sets[:] = np.nan
             return np.nan
-    for q in range(p):
-        for term in range(input_traps.shape[1]):
-            a, b, c, d = input_traps[q, term]
-            member[q, term] = trapezoid(x[q], a, b, c, d)
     sets[:] = 0.0
     for rule in range(rule_terms.shape[0]):
         strength = 1.0
         for q in range(p):
             term = rule_terms[rule, q]
             if term >= 0:
-                strength = min(strength, member[q, term])
+                mf = input_traps[q, term]
+                strength = min(strength, trapezoid(x[q], mf[0], mf[1], mf[2], mf[3]))
         rules[rule] = strength
         k = rule_output[rule]
         sets[k] = max(sets[k], strength)
-    if table.shape[0] > 0:  # every set all or nothing: its centroid was worked out once
+    pattern = -1
+    if table.shape[0] > 0:  # every set all or nothing: its centroid is worked out once
         pattern = 0
         for k in range(sets.shape[0]):
             if sets[k] == 1.0:
@@ -136,31 +135,24 @@ def rate_one(
             elif sets[k] != 0.0:
                 pattern = -1
                 break
-        if pattern >= 0:
+        if pattern >= 0 and known[pattern]:
             return table[pattern]
-    return _centroid(sets, output_traps, static, lo, hi, points)
+    rating = _centroid(sets, output_traps, static, lo, hi, points)
+    if pattern >= 0:
+        table[pattern], known[pattern] = rating, True
+    return rating
 
 
-#: Output sets up to which :func:`binary_centroids` tabulates (2^m centroids).
+#: Output sets up to which :func:`rate_one` keeps the centroids of all-or-nothing strengths.
 TABLE_SETS = 12
 
 
-@numba.njit(cache=True)
-def binary_centroids(output_traps: np.ndarray, static: np.ndarray, lo: float, hi: float):
-    """The centroid for each pattern of output-set strengths that are all 0 or 1 (bit k: set k),
-    as :func:`_centroid` gives it: inputs where every term is full or empty (most of a drive:
-    its stops and its certain motion) give one of these. Empty beyond ``TABLE_SETS`` sets."""
-    m = output_traps.shape[0]
-    if m > TABLE_SETS:
-        return np.empty(0)
-    table = np.empty(1 << m)
-    alpha = np.empty(m)
-    points = np.empty(centroid_room(static, output_traps))
-    for pattern in range(1 << m):
-        for k in range(m):
-            alpha[k] = 1.0 if (pattern >> k) & 1 else 0.0
-        table[pattern] = _centroid(alpha, output_traps, static, lo, hi, points)
-    return table
+@numba.njit(cache=True, inline="always")
+def centroid_table(output_traps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Room for :func:`rate_one`'s centroids of the output-set strengths that are all 0 or 1
+    (bit k: set k), and which of them are known; empty beyond ``TABLE_SETS`` sets."""
+    size = 1 << output_traps.shape[0] if output_traps.shape[0] <= TABLE_SETS else 0
+    return np.empty(size), np.zeros(size, np.bool_)
 
 
 @numba.njit(cache=True, inline="always")
@@ -181,7 +173,6 @@ def infer(
     rule_output: np.ndarray,
     output_traps: np.ndarray,
     static: np.ndarray,
-    table: np.ndarray,
     lo: float,
     hi: float,
 ):
@@ -196,14 +187,13 @@ def infer(
     rule_output : (r,) int
         Output term of each rule.
     output_traps : (m, 4)
-        Output trapezoids; ``static`` their fixed breakpoints in [lo, hi], sorted; ``table``
-        the centroids of :func:`binary_centroids`.
+        Output trapezoids; ``static`` their fixed breakpoints in [lo, hi], sorted.
 
     Returns
     -------
     rating (n,), rule strength (n, r), output-set strength (n, m); NaN rows for NaN inputs.
     """
-    n, p = inputs.shape
+    n = inputs.shape[0]
     r = rule_terms.shape[0]
     m = output_traps.shape[0]
     rating = np.empty(n)
@@ -212,7 +202,7 @@ def infer(
     room = centroid_room(static, output_traps)
     for block in numba.prange((n + INFER_BLOCK - 1) // INFER_BLOCK):
         points = np.empty(room)
-        member = np.empty((p, input_traps.shape[1]))
+        table, known = centroid_table(output_traps)
         for i in range(block * INFER_BLOCK, min(n, (block + 1) * INFER_BLOCK)):
             rating[i] = rate_one(
                 inputs[i],
@@ -221,13 +211,13 @@ def infer(
                 rule_output,
                 output_traps,
                 static,
-                table,
                 lo,
                 hi,
                 rules[i],
                 sets[i],
                 points,
-                member,
+                table,
+                known,
             )
     return rating, rules, sets
 

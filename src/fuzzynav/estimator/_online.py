@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from fuzzynav.estimator._kernels import centroid_room, full_rates, rate_one
+from fuzzynav.estimator._kernels import centroid_room, centroid_table, full_rates, rate_one
 
 
 def _layout(*names: str) -> tuple[int, ...]:
@@ -200,7 +200,7 @@ def _slide(f, at, value, old, has_old):
 
 @numba.njit(cache=True)
 def _causal(
-    ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, table, work, i
+    ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i
 ):  # fmt: skip
     """The stages that need samples up to i alone: features, scatter, scale, rating, Table 2."""
     cap = ring.shape[0]
@@ -296,12 +296,12 @@ def _causal(
     if ip[P_ADAPT] and i % ip[P_RATE] == 0:
         _adapt(f, s, hist, fp, ip)
     # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
-    x, rules, sets, points, member = work
+    x, rules, sets, points, table, known = work
     for c in range(3):
         x[c] = ring[row, AJ + c] / f[SCALE]
     ring[row, RATING] = rate_one(
-        x, traps, rule_terms, rule_output, out_traps, static, table, fp[P_OUT_LO], fp[P_OUT_HI],
-        rules, sets, points, member,
+        x, traps, rule_terms, rule_output, out_traps, static, fp[P_OUT_LO], fp[P_OUT_HI], rules,
+        sets, points, table, known,
     )  # fmt: skip
     _table2(ring, f, s, fp, ip, i)
 
@@ -1151,7 +1151,7 @@ def _heading_sigma(f, fp, t):
 
 @numba.njit(cache=True)
 def advance(
-    ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, table,
+    ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static,
     t_new, acc_new, gyr_new, mag_new, finish, out, stops,
 ):  # fmt: skip
     """Feed the samples ``t_new`` (s), ``acc_new`` (m/s²), ``gyr_new`` (rad/s), ``mag_new``
@@ -1167,7 +1167,7 @@ def advance(
         np.empty(rule_terms.shape[0]),
         np.empty(out_traps.shape[0]),
         np.empty(centroid_room(static, out_traps)),
-        np.empty((traps.shape[0], traps.shape[1])),
+        *centroid_table(out_traps),
     )
     for j in range(t_new.shape[0]):
         i = s[N_SEEN]
@@ -1180,9 +1180,8 @@ def advance(
             ring[row, GYR + c] = gyr_new[j, c]
             ring[row, MAG + c] = mag_new[j, c]
         _causal(
-            ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, table,
-            work, i,
-        )  # fmt: skip
+            ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i
+        )
         s[N_SEEN] = i + 1
         if i - latency >= 0:
             n_out, n_stops = _finalize(

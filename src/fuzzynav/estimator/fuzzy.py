@@ -323,17 +323,12 @@ class FuzzyEngine:
         self._rule_output = np.array(
             [out.term_names.index(rule.then) for rule in settings.rules], dtype=np.int64
         )
-        from fuzzynav.estimator._kernels import binary_centroids
-
-        lo, hi = out.universe
-        self._table = binary_centroids(self._output_traps, self._static, float(lo), float(hi))
 
     @property
-    def arrays(self) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, NDArray, float, float]:
+    def arrays(self) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, float, float]:
         """The compiled system for the kernels: input trapezoids (p, t, 4), each rule's term per
         input (r, p; -1 ignores it), each rule's output set (r,), the output trapezoids (m, 4),
-        their fixed breakpoints, the centroids of the all-or-nothing set strengths, and the
-        output universe's ends."""
+        their fixed breakpoints, and the output universe's ends."""
         lo, hi = self.settings.output.universe
         return (
             self._input_traps,
@@ -341,7 +336,6 @@ class FuzzyEngine:
             self._rule_output,
             self._output_traps,
             self._static,
-            self._table,
             float(lo),
             float(hi),
         )
