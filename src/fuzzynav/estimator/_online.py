@@ -199,9 +199,7 @@ def _slide(f, at, value, old, has_old):
 
 
 @numba.njit(cache=True)
-def _causal(
-    ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i
-):  # fmt: skip
+def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i):
     """The stages that need samples up to i alone: features, scatter, scale, rating, Table 2."""
     cap = ring.shape[0]
     mask = cap - 1
@@ -474,10 +472,12 @@ def _still_until(ring, fp, ip, k, end, last):
 
 @numba.njit(cache=True)
 def _rest_force(ring, k, n, block):
-    """The force at rest over samples k..k + n − 1: the median of its 1-s means. A vehicle's
-    vibration has no power at DC and averages out within a second, where the median of single
-    samples of a lightly damped shake wanders by a tenth of a degree of tilt; the median across
-    the seconds is not moved by a braking tail or a slow crawl the candidate took in."""
+    """The force at rest over samples k..k + n − 1: the median of the means of its seconds (the
+    samples cut into as many equal blocks as they hold whole ``block``s of one second, or one
+    block if fewer). A vehicle's vibration has no power at DC and averages out within a second,
+    where the median of single samples of a lightly damped shake wanders by a tenth of a degree
+    of tilt; the median across the seconds is not moved by a braking tail or a slow crawl the
+    candidate took in."""
     mask = ring.shape[0] - 1
     blocks = max(n // block, 1)
     size = n // blocks
