@@ -322,22 +322,20 @@ class Evaluator:
         epochs, heading_ref = self.epochs[used], self.heading_ref[used]
         position_ref = self.position_ref[used]
         distance = float(np.hypot(*np.diff(position_ref, axis=0).T).sum())
-        series = pd.DataFrame(
-            {
-                "t": epochs,
-                "heading_ref": heading_ref,
-                "speed_ref": self.speed_ref[used],
-                "north_ref": position_ref[:, 0],
-                "east_ref": position_ref[:, 1],
-            }
-        )
+        columns = {
+            "t": epochs,
+            "heading_ref": heading_ref,
+            "speed_ref": self.speed_ref[used],
+            "north_ref": position_ref[:, 0],
+            "east_ref": position_ref[:, 1],
+        }
         metrics = {}
         for prefix, parts in self._errors.items():
             if parts:
                 errors = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
                 metrics[prefix] = _metrics(errors, heading_ref, distance)
-                for name, values in errors.items():
-                    series[prefix + name] = values
+                columns.update((prefix + name, values) for name, values in errors.items())
+        series = pd.DataFrame(columns)  # in one go: a column at a time copies the table
         # stops at the estimates' rate against the reference speed
         slow = self.slow(t)
         true_stopped = np.zeros_like(slow)

@@ -265,9 +265,8 @@ class TableWriter:
             )
             if first:
                 self._file.write(",".join(columns) + "\n")
-            values = frame.to_numpy(dtype=float)
-            for a in range(0, len(values), _FORMAT_ROWS):
-                block = values[a : a + _FORMAT_ROWS]
+            for a in range(0, len(frame), _FORMAT_ROWS):  # a block at a time: no copy of all
+                block = frame.iloc[a : a + _FORMAT_ROWS].to_numpy(dtype=float)
                 self._file.write((line + "\n") * len(block) % tuple(block.ravel().tolist()))
         else:
             frame = frame.copy()
