@@ -143,7 +143,7 @@ def estimate(
     if speed_note:
         notes.append(speed_note)
     reckon = _Reckoning(log, stops.stopped, v0, settings)
-    moving = _moving_solution(  # eq. 1-3 and 7-9 between the stops, closed on them
+    fused = _moving_solution(  # eq. 1-3 and 7-9 between the stops, closed on them
         log, stops.stopped, solutions, initial, gravity0, settings, reckon, notes
     )
     stage.done()
@@ -152,7 +152,7 @@ def estimate(
     ]
     if unusable:
         notes.append(
-            _unusable_magnetometer_note(unusable, solutions, moving.attitude[:, 2], calibration)
+            _unusable_magnetometer_note(unusable, solutions, fused.attitude[:, 2], calibration)
         )
     baseline = gyro_only(
         t,
@@ -165,21 +165,21 @@ def estimate(
     )
     stage.done()
     disagreement = (
-        _integrity_checks(moving, stops.moving, solutions, baseline, reckon, rate, settings, notes)
+        _integrity_checks(fused, stops.moving, solutions, baseline, reckon, rate, settings, notes)
         if settings.integrity.enabled
         else {}
     )
     stage.done()
-    reported = moving.attitude.copy()
+    reported = fused.attitude.copy()
     if calibration is not None:  # the sensor's level tilt; eq. 7 above kept the sensor's own
         reported[:, 0] -= calibration.level_roll
         reported[:, 1] -= calibration.level_pitch
     estimates = estimates_frame(
-        t, *reported.T, moving.speed, moving.north, moving.east, stops.fuzzy.rating, stops.moving
+        t, *reported.T, fused.speed, fused.north, fused.east, stops.fuzzy.rating, stops.moving
     )
-    estimates["quality"] = moving.quality
+    estimates["quality"] = fused.quality
     sigma = heading_drift_sigma(t, solutions, settings.integrity)
-    sigma[(moving.quality & (NO_DRIFT_RATE | MAGNETIC_DRIFT)) > 0] = np.nan  # not modelled there
+    sigma[(fused.quality & (NO_DRIFT_RATE | MAGNETIC_DRIFT)) > 0] = np.nan  # not modelled there
     estimates["heading_sigma"] = sigma
     return Result(
         estimates=estimates,
@@ -192,12 +192,12 @@ def estimate(
             stops.fuzzy,
             stops.decision,
             stops.moving,
-            moving.turning,
+            fused.turning,
             settings,
         ),
         notes=tuple(notes),
         settings=settings,
-        integrity=_integrity_summary(moving.quality, rate, stops.rejected, solutions, disagreement),
+        integrity=_integrity_summary(fused.quality, rate, stops.rejected, solutions, disagreement),
         reference=log.reference,
         t0=float(t[0]),
     )
@@ -475,8 +475,8 @@ def _moving_solution(
 
 
 def _integrity_checks(
-    moving: _Moving,
-    is_moving: NDArray[np.bool_],
+    fused: _Moving,
+    moving: NDArray[np.bool_],
     solutions: list[StopSolution],
     baseline: pd.DataFrame,
     reckon: _Reckoning,
@@ -484,14 +484,15 @@ def _integrity_checks(
     settings: EstimatorSettings,
     notes: list[str],
 ) -> dict:
-    """The fused solution's own physics checked (in place): the speed limited to
-    ``integrity.max_speed``, the quality bits of what could not be trusted, each said in
-    ``notes``; returns how far the fused and gyro-only headings disagree."""
-    integrity, t, quality = settings.integrity, reckon.log.t, moving.quality
-    too_fast = moving.speed > integrity.max_speed
+    """The fused solution's own physics checked (in place; ``moving`` marks the samples that
+    move): the speed limited to ``integrity.max_speed``, the quality bits of what could not be
+    trusted, each said in ``notes``; returns how far the fused and gyro-only headings
+    disagree."""
+    integrity, t, quality = settings.integrity, reckon.log.t, fused.quality
+    too_fast = fused.speed > integrity.max_speed
     if too_fast.any():
-        moving.speed, moving.north, moving.east = reckon(
-            moving.attitude, moving.gravity, max_speed=integrity.max_speed
+        fused.speed, fused.north, fused.east = reckon(
+            fused.attitude, fused.gravity, max_speed=integrity.max_speed
         )
         quality[too_fast] |= SPEED_LIMITED
         notes.append(
@@ -515,7 +516,7 @@ def _integrity_checks(
             "ends); eq. 7's error grows without bound there: treat the speed and track as "
             "uncertain by several m/s"
         )
-    at_zero = is_moving & (moving.speed <= 0.0)
+    at_zero = moving & (fused.speed <= 0.0)
     quality[at_zero] |= SPEED_AT_ZERO
     if at_zero.any():
         notes.append(
@@ -530,7 +531,7 @@ def _integrity_checks(
             )
     headings = [(s.start, s.heading) for s in solutions if s.used and math.isfinite(s.heading)]
     gap, explained = heading_disagreement(
-        t, moving.attitude[:, 2], baseline["yaw"].to_numpy(), moving.applied[:, 2], headings
+        t, fused.attitude[:, 2], baseline["yaw"].to_numpy(), fused.applied[:, 2], headings
     )
     disagreement = {
         "max_heading_gap_deg": math.degrees(gap),
