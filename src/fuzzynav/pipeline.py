@@ -394,7 +394,7 @@ def evaluate_files(
 def _reference_log(path: Path, t: np.ndarray, options: ReadOptions) -> SensorLog:
     """What to evaluate against: the log ``path`` names, or, when it is a reference table, a
     log of that reference alone on the estimates' clock ``t``; each file is read once."""
-    from fuzzynav.readers import detect_format, read
+    from fuzzynav.readers import detect_format
     from fuzzynav.runs import nominal_rate
     from fuzzynav.sensorlog import LogMetadata
     from fuzzynav.tables import read_table
@@ -412,13 +412,7 @@ def _reference_log(path: Path, t: np.ndarray, options: ReadOptions) -> SensorLog
         elif detect_format(path) == "canonical":
             table = read_table(path)
     if table is None:
-        log = read(
-            path,
-            fmt=options.fmt,
-            mapping=options.mapping,
-            can=options.can,
-            max_gap_periods=options.max_gap_periods,
-        )
+        log = read_mounted(path, options)[0]
         if log.reference is None:
             raise FuzzynavError(f"{path}: the log has no reference to evaluate against")
         return log
