@@ -322,20 +322,24 @@ def integrate_full(
             a1 = a1 if np.isnan(v[1]) else v[1]
             a2 = a2 if np.isnan(v[2]) else v[2]
         elif i > 0:
-            dt = t[i] - t[i - 1]
-            e0, e1, e2 = error_rate[i, 0], error_rate[i, 1], error_rate[i, 2]
-            w, u = gyr[i - 1], gyr[i]
-            r0, r1, r2 = full_rates(a0, a1, w[0], w[1], w[2])
-            r0, r1, r2 = r0 - e0, r1 - e1, r2 - e2
-            q0, q1, q2 = full_rates(a0 + dt * r0, a1 + dt * r1, u[0], u[1], u[2])
-            q0, q1, q2 = q0 - e0, q1 - e1, q2 - e2
-            a0, a1, a2 = (
-                a0 + 0.5 * dt * (r0 + q0),
-                a1 + 0.5 * dt * (r1 + q1),
-                a2 + 0.5 * dt * (r2 + q2),
+            w, u, e = gyr[i - 1], gyr[i], error_rate[i]
+            a0, a1, a2 = heun_step(
+                a0, a1, a2, w[0], w[1], w[2], u[0], u[1], u[2], e[0], e[1], e[2], t[i] - t[i - 1]
             )
         out[i, 0], out[i, 1], out[i, 2] = a0, a1, a2
     return out
+
+
+@numba.njit(cache=True, inline="always")
+def heun_step(a0, a1, a2, wx0, wy0, wz0, wx1, wy1, wz1, e0, e1, e2, dt):
+    """One Heun step of the full eq. 1-3 from roll, pitch, yaw (a0, a1, a2; rad) over ``dt`` (s),
+    the body rates (rad/s) at its start (w*0) and end (w*1) less the Euler-rate errors (e0, e1,
+    e2; rad/s): the attitude at its end."""
+    r0, r1, r2 = full_rates(a0, a1, wx0, wy0, wz0)
+    r0, r1, r2 = r0 - e0, r1 - e1, r2 - e2
+    q0, q1, q2 = full_rates(a0 + dt * r0, a1 + dt * r1, wx1, wy1, wz1)
+    q0, q1, q2 = q0 - e0, q1 - e1, q2 - e2
+    return a0 + 0.5 * dt * (r0 + q0), a1 + 0.5 * dt * (r1 + q1), a2 + 0.5 * dt * (r2 + q2)
 
 
 @numba.njit(cache=True, inline="always")

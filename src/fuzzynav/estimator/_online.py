@@ -14,7 +14,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from fuzzynav.estimator._kernels import centroid_room, centroid_table, full_rates, rate_one
+from fuzzynav.estimator._kernels import (
+    centroid_room,
+    centroid_table,
+    full_rates,
+    heun_step,
+    rate_one,
+)
 
 
 def _layout(*names: str) -> tuple[int, ...]:
@@ -641,17 +647,14 @@ def _turning_ahead(ring, f, s, fp, ip, k, last):
 
 @numba.njit(cache=True, inline="always")
 def _heun(f, at, ring, before, now, e0, e1, e2, dt):
-    """One Heun step of the full eq. 1-3 less the drift rates (e0, e1, e2) from the attitude
-    in f[at : at + 3], between ring rows ``before`` and ``now`` (as ``_kernels.integrate_full``);
-    returns the new attitude without storing it."""
-    a0, a1, a2 = f[at], f[at + 1], f[at + 2]
-    r0, r1, r2 = full_rates(a0, a1, ring[before, GYR], ring[before, GYR + 1], ring[before, GYR + 2])
-    r0, r1, r2 = r0 - e0, r1 - e1, r2 - e2
-    q0, q1, q2 = full_rates(
-        a0 + dt * r0, a1 + dt * r1, ring[now, GYR], ring[now, GYR + 1], ring[now, GYR + 2]
-    )
-    q0, q1, q2 = q0 - e0, q1 - e1, q2 - e2
-    return a0 + 0.5 * dt * (r0 + q0), a1 + 0.5 * dt * (r1 + q1), a2 + 0.5 * dt * (r2 + q2)
+    """:func:`._kernels.heun_step` less the drift rates (e0, e1, e2) from the attitude in
+    f[at : at + 3], between ring rows ``before`` and ``now``; returns the new attitude without
+    storing it."""
+    w, u = ring[before], ring[now]
+    return heun_step(
+        f[at], f[at + 1], f[at + 2], w[GYR], w[GYR + 1], w[GYR + 2], u[GYR], u[GYR + 1],
+        u[GYR + 2], e0, e1, e2, dt,
+    )  # fmt: skip
 
 
 @numba.njit(cache=True)
