@@ -284,8 +284,12 @@ class Evaluator:
         if not len(estimates):
             return
         t = estimates["t"].to_numpy()
-        now = (self.epochs >= self.t0) & (self.epochs > self._last_t) & (self.epochs <= t[-1])
-        used = np.flatnonzero(now)
+        # the epochs in [t0, the rows' end] after the last part's (the reference's t increases)
+        first = max(
+            np.searchsorted(self.epochs, self.t0, "left"),
+            np.searchsorted(self.epochs, self._last_t, "right"),
+        )
+        used = np.arange(first, max(first, np.searchsorted(self.epochs, t[-1], "right")))
         self._used.append(used)
         refs = (self.heading_ref[used], self.speed_ref[used], self.position_ref[used])
         for prefix, solution in (("", estimates), ("baseline_", baseline)):
