@@ -302,19 +302,23 @@ class FuzzyEngine:
 
     def __init__(self, settings: FuzzySettings | None = None) -> None:
         self.settings = settings = settings or FuzzySettings()
+        from fuzzynav.estimator._kernels import membership_rows
+
         out = settings.output
-        self._output_traps = np.array([mf.as_list() for _, mf in out.terms], dtype=float)
+        self._output_rows = membership_rows([mf.as_list() for _, mf in out.terms])
         self._static = _static_points(out)
         terms = max(len(v.terms) for v in settings.inputs)
-        self._input_traps = np.zeros((len(settings.inputs), terms, 4))
+        traps = np.zeros((len(settings.inputs), terms, 4))
         for i, variable in enumerate(settings.inputs):
             for t, (_, mf) in enumerate(variable.terms):
-                self._input_traps[i, t] = mf.as_list()
+                traps[i, t] = mf.as_list()
+        self._input_rows = membership_rows(traps)
+        ignored = len(settings.inputs) * terms  # the index of the memberships' constant 1
         self._rule_terms = np.array(
             [
                 [
-                    -1 if term is None else v.term_names.index(term)
-                    for v, term in zip(settings.inputs, rule.when, strict=True)
+                    ignored if term is None else i * terms + v.term_names.index(term)
+                    for i, (v, term) in enumerate(zip(settings.inputs, rule.when, strict=True))
                 ]
                 for rule in settings.rules
             ],
@@ -326,31 +330,44 @@ class FuzzyEngine:
 
     @property
     def arrays(self) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, float, float]:
-        """The compiled system for the kernels: input trapezoids (p, t, 4), each rule's term per
-        input (r, p; -1 ignores it), each rule's output set (r,), the output trapezoids (m, 4),
-        their fixed breakpoints, and the output universe's ends."""
+        """The compiled system for the kernels: the input terms' membership rows (p, t, 6;
+        ``_kernels.membership_rows``), each rule's term per input as an index into the p·t
+        memberships (r, p; p·t, a constant 1, where the rule ignores the input), each rule's
+        output set (r,), the output sets' membership rows (m, 6), their fixed breakpoints, and
+        the output universe's ends."""
         lo, hi = self.settings.output.universe
         return (
-            self._input_traps,
+            self._input_rows,
             self._rule_terms,
             self._rule_output,
-            self._output_traps,
+            self._output_rows,
             self._static,
             float(lo),
             float(hi),
         )
 
-    def evaluate(self, accumulated: NDArray[np.float64]) -> FuzzyOutput:
-        """Rate ``accumulated`` (n, inputs) AJ values (m/s²)."""
-        from fuzzynav.estimator._kernels import infer
-
+    def _inputs(self, accumulated: NDArray[np.float64]) -> NDArray[np.float64]:
         aj = np.ascontiguousarray(accumulated, dtype=float)
         if aj.ndim != 2 or aj.shape[1] != len(self.settings.inputs):
             raise FuzzynavError(
                 f"fuzzy inputs must have shape (n, {len(self.settings.inputs)}), got {aj.shape}"
             )
-        rating, rules, sets = infer(aj, *self.arrays)
+        return aj
+
+    def evaluate(self, accumulated: NDArray[np.float64]) -> FuzzyOutput:
+        """Rate ``accumulated`` (n, inputs) AJ values (m/s²), with every rule's and output set's
+        strength."""
+        from fuzzynav.estimator._kernels import infer
+
+        rating, rules, sets = infer(self._inputs(accumulated), *self.arrays, True)
         return FuzzyOutput(rating=rating, rule_strength=rules, set_strength=sets)
+
+    def rate(self, accumulated: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The rating alone (n,) of ``accumulated`` (n, inputs) AJ values (m/s²): what
+        :meth:`evaluate` gives, without writing each rule's and output set's strength per sample."""
+        from fuzzynav.estimator._kernels import infer
+
+        return infer(self._inputs(accumulated), *self.arrays, False)[0]
 
 
 def to_skfuzzy(settings: FuzzySettings, *, input_top: float = 12.0) -> tuple[Any, list[str]]:
