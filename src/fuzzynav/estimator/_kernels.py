@@ -11,108 +11,61 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-#: Columns of a membership row (:func:`membership_rows`): the trapezoid's a, b, c, d and the
-#: reciprocals of its rise b − a and fall d − c (inf for a vertical side, NaN for a shoulder).
-A, B, C, D, INV_RISE, INV_FALL = range(6)
+
+@numba.njit(cache=True, inline="always")
+def trapezoid(y: float, a: float, b: float, c: float, d: float) -> float:
+    """Membership of ``y`` in the trapezoid (a, b, c, d); the same piecewise rule as Python's."""
+    if y < a or y > d:
+        return 0.0
+    if y < b:
+        return (y - a) / (b - a)
+    if y <= c:
+        return 1.0
+    return (d - y) / (d - c)
 
 
-def membership_rows(traps: np.ndarray) -> np.ndarray:
-    """Trapezoids (..., 4) as the kernels' membership rows (..., 6): a, b, c, d, 1/(b − a),
-    1/(d − c), so a membership costs no division."""
-    traps = np.asarray(traps, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rise = 1.0 / (traps[..., B] - traps[..., A])
-        fall = 1.0 / (traps[..., D] - traps[..., C])
-    return np.ascontiguousarray(np.concatenate([traps, rise[..., None], fall[..., None]], -1))
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def membership(
-    y: float, a: float, b: float, c: float, d: float, inv_rise: float, inv_fall: float
-) -> float:
-    """Membership of ``y`` in the trapezoid of a membership row (a, b, c, d, 1/(b − a),
-    1/(d − c)): 0 outside [a, d], rising to 1 at b, 1 up to c, falling to 0 at d; Python's rule
-    (:class:`.fuzzy.Trapezoid`) to an ulp, but without a branch, so random inputs cost no
-    mispredicted jumps."""
-    rise = min((y - a) * inv_rise, 1.0)
-    fall = min((d - y) * inv_fall, 1.0)
-    inside = rise if y < b else (1.0 if y <= c else fall)
-    return 0.0 if (y < a) | (y > d) else inside
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _aggregate(y: float, alpha: np.ndarray, rows: np.ndarray, active: np.ndarray, na: int) -> float:
-    """μ(y) = max over the ``na`` active output sets j of min(α_j, T_j(y))."""
+@numba.njit(cache=True, inline="always")
+def _aggregate(y: float, alpha: np.ndarray, traps: np.ndarray) -> float:
     mu = 0.0
-    for q in range(na):
-        j = active[q]
+    for j in range(traps.shape[0]):
         mu = max(
-            mu,
-            min(
-                alpha[j],
-                membership(
-                    y,
-                    rows[j, A],
-                    rows[j, B],
-                    rows[j, C],
-                    rows[j, D],
-                    rows[j, INV_RISE],
-                    rows[j, INV_FALL],
-                ),
-            ),
+            mu, min(alpha[j], trapezoid(y, traps[j, 0], traps[j, 1], traps[j, 2], traps[j, 3]))
         )
     return mu
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always")
 def _centroid(
     alpha: np.ndarray,
-    rows: np.ndarray,
+    traps: np.ndarray,
     static: np.ndarray,
     lo: float,
     hi: float,
     points: np.ndarray,
-    active: np.ndarray,
 ) -> float:
-    """The centroid of the aggregated output of set strengths ``alpha`` (m,); ``points`` and
-    ``active`` are room for the breakpoints (:func:`fuzzy_work`) and the sets' indices.
-
-    Only the sets with α > 0 shape μ, and only between the outermost ends of their supports,
-    which are among the ``static`` points. Besides those, μ bends only where a side of an active
-    set j reaches a clip level α_k ≤ α_j: its own (the flat top of its clipped set starts) or
-    a lower one (it crosses the flat top of set k); a side cannot cross a higher top.
-    """
-    na = 0
-    left, right = hi, lo
-    for j in range(rows.shape[0]):
-        if alpha[j] > 0.0:
-            active[na] = j
-            na += 1
-            left = min(left, max(rows[j, A], lo))
-            right = max(right, min(rows[j, D], hi))
-    count = 0
-    for p in range(static.shape[0]):  # none when no set is active: left > right
-        if left <= static[p] <= right:
-            points[count] = static[p]
-            count += 1
-    fixed = count
-    for qk in range(na):
-        level = alpha[active[qk]]
-        for qj in range(na):
-            j = active[qj]
-            if alpha[j] < level or (alpha[j] == level and qj != qk):
-                continue
-            if rows[j, B] > rows[j, A]:
-                y = rows[j, A] + level * (rows[j, B] - rows[j, A])
-                if left < y < right:
+    """The centroid of the aggregated output; ``points`` is room for the breakpoints
+    (``static.size + 2 m²`` of them)."""
+    m = traps.shape[0]
+    s = static.shape[0]
+    points[:s] = static
+    count = s
+    for k in range(m):
+        level = alpha[k]
+        if level <= 0.0:
+            continue
+        for j in range(m):
+            a, b, c, d = traps[j, 0], traps[j, 1], traps[j, 2], traps[j, 3]
+            if b > a:
+                y = a + level * (b - a)
+                if lo < y < hi:
                     points[count] = y
                     count += 1
-            if rows[j, D] > rows[j, C]:
-                y = rows[j, D] - level * (rows[j, D] - rows[j, C])
-                if left < y < right:
+            if d > c:
+                y = d - level * (d - c)
+                if lo < y < hi:
                     points[count] = y
                     count += 1
-    for p in range(fixed, count):  # insertion sort of the added points into the sorted static ones
+    for p in range(s, count):  # insertion sort of the added points into the sorted static ones
         value = points[p]
         q = p - 1
         while q >= 0 and points[q] > value:
@@ -120,123 +73,92 @@ def _centroid(
             q -= 1
         points[q + 1] = value
     area = 0.0
-    moment = 0.0  # six times the first moment
-    y0 = points[0] if count > 0 else 0.0
-    mu0 = _aggregate(y0, alpha, rows, active, na)
+    moment = 0.0
+    y0 = points[0]
+    mu0 = _aggregate(y0, alpha, traps)
     for p in range(1, count):
         y1 = points[p]
-        mu1 = _aggregate(y1, alpha, rows, active, na)
+        mu1 = _aggregate(y1, alpha, traps)
         width = y1 - y0
         if width > 0.0:
             area += 0.5 * width * (mu0 + mu1)
-            moment += width * (y0 * (2.0 * mu0 + mu1) + y1 * (mu0 + 2.0 * mu1))
+            moment += width * (y0 * (2.0 * mu0 + mu1) + y1 * (mu0 + 2.0 * mu1)) / 6.0
         y0 = y1
         mu0 = mu1
-    return moment / (6.0 * area) if area > 0.0 else np.nan
+    return moment / area if area > 0.0 else np.nan
 
 
-@numba.njit(cache=True, error_model="numpy")
-def rate_rows(
-    inputs: np.ndarray,
-    first: int,
-    stop: int,
-    input_rows: np.ndarray,
+@numba.njit(cache=True, inline="always")
+def rate_one(
+    x: np.ndarray,
+    input_traps: np.ndarray,
     rule_terms: np.ndarray,
     rule_output: np.ndarray,
-    output_rows: np.ndarray,
+    output_traps: np.ndarray,
     static: np.ndarray,
     lo: float,
     hi: float,
-    rating: np.ndarray,
     rules: np.ndarray,
     sets: np.ndarray,
-    work: tuple,
-) -> None:
-    """Rate the input rows ``first`` to ``stop`` − 1 of ``inputs`` (n, p) with the system of
-    :attr:`.fuzzy.FuzzyEngine.arrays` into the same rows of ``rating``, and of ``rules`` (n, r)
-    and ``sets`` (n, m), each rule's and output set's strength, unless those have no rows;
-    ``work`` is :func:`fuzzy_work`'s. NaN throughout for a NaN input.
-
-    The centroid of all-or-nothing set strengths (most of a drive's samples: its stops and its
-    certain motion) is worked out once and looked up after. One call rates many rows: numba
-    keeps every array argument of a call alive (a reference count each), which would cost more
-    than the rating itself per sample.
-    """
-    mu, strength_of, set_of, points, active, table, known = work
-    p, terms = input_rows.shape[0], input_rows.shape[1]
-    r, m = rule_terms.shape[0], output_rows.shape[0]
-    keep = rules.shape[0] > 0
-    for i in range(first, stop):
-        unknown = False
+    points: np.ndarray,
+    table: np.ndarray,
+    known: np.ndarray,
+) -> float:
+    """Rate one input row ``x`` (p,): the rating, with each rule's strength written to ``rules``
+    (r,) and each output set's to ``sets`` (m,); ``points`` is the centroid's room
+    (:func:`centroid_room`), ``table`` and ``known`` those of :func:`centroid_table`: the
+    centroid of all-or-nothing strengths (most of a drive's samples: its stops and its certain
+    motion) is worked out once and looked up after. NaN throughout for a NaN input."""
+    p = x.shape[0]
+    for q in range(p):
+        if np.isnan(x[q]):
+            rules[:] = np.nan
+            sets[:] = np.nan
+            return np.nan
+    sets[:] = 0.0
+    for rule in range(rule_terms.shape[0]):
+        strength = 1.0
         for q in range(p):
-            y = inputs[i, q]
-            unknown |= np.isnan(y)
-            for term in range(terms):
-                mu[q * terms + term] = membership(
-                    y,
-                    input_rows[q, term, A],
-                    input_rows[q, term, B],
-                    input_rows[q, term, C],
-                    input_rows[q, term, D],
-                    input_rows[q, term, INV_RISE],
-                    input_rows[q, term, INV_FALL],
-                )
-        value = np.nan
-        if unknown:
-            strength_of[:] = np.nan
-            set_of[:] = np.nan
-        else:
-            set_of[:] = 0.0
-            for rule in range(r):
-                strength = 1.0
-                for q in range(p):
-                    strength = min(strength, mu[rule_terms[rule, q]])
-                strength_of[rule] = strength
-                k = rule_output[rule]
-                set_of[k] = max(set_of[k], strength)
-            pattern = 0 if table.shape[0] > 0 else -1
-            for k in range(m if pattern == 0 else 0):
-                if set_of[k] == 1.0:
-                    pattern |= 1 << k
-                elif set_of[k] != 0.0:
-                    pattern = -1
-            if pattern >= 0 and known[pattern]:
-                value = table[pattern]
-            else:
-                value = _centroid(set_of, output_rows, static, lo, hi, points, active)
-                if pattern >= 0:
-                    table[pattern], known[pattern] = value, True
-        rating[i] = value
-        if keep:
-            rules[i] = strength_of
-            sets[i] = set_of
+            term = rule_terms[rule, q]
+            if term >= 0:
+                mf = input_traps[q, term]
+                strength = min(strength, trapezoid(x[q], mf[0], mf[1], mf[2], mf[3]))
+        rules[rule] = strength
+        k = rule_output[rule]
+        sets[k] = max(sets[k], strength)
+    pattern = -1
+    if table.shape[0] > 0:  # every set all or nothing: its centroid is worked out once
+        pattern = 0
+        for k in range(sets.shape[0]):
+            if sets[k] == 1.0:
+                pattern |= 1 << k
+            elif sets[k] != 0.0:
+                pattern = -1
+                break
+        if pattern >= 0 and known[pattern]:
+            return table[pattern]
+    rating = _centroid(sets, output_traps, static, lo, hi, points)
+    if pattern >= 0:
+        table[pattern], known[pattern] = rating, True
+    return rating
 
 
-#: Output sets up to which :func:`rate_rows` keeps the centroids of all-or-nothing strengths.
+#: Output sets up to which :func:`rate_one` keeps the centroids of all-or-nothing strengths.
 TABLE_SETS = 12
 
 
 @numba.njit(cache=True, inline="always")
-def fuzzy_work(
-    input_rows: np.ndarray, rule_terms: np.ndarray, output_rows: np.ndarray, static: np.ndarray
-):
-    """:func:`rate_rows`' work arrays: the input terms' memberships, with a last 1 that a rule's
-    ignored input points at (p·t + 1); one sample's rule (r,) and output-set (m,) strengths; room
-    for the centroid's breakpoints and active sets; the centroids of the all-or-nothing set
-    strengths (bit k: set k; empty beyond ``TABLE_SETS`` sets) and which of them are known."""
-    mu = np.empty(input_rows.shape[0] * input_rows.shape[1] + 1)
-    mu[-1] = 1.0
-    m = output_rows.shape[0]
-    size = 1 << m if m <= TABLE_SETS else 0
-    return (
-        mu,
-        np.empty(rule_terms.shape[0]),
-        np.empty(m),
-        np.empty(static.shape[0] + 2 * m * m),
-        np.empty(m, np.int64),
-        np.empty(size),
-        np.zeros(size, np.bool_),
-    )
+def centroid_table(output_traps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Room for :func:`rate_one`'s centroids of the output-set strengths that are all 0 or 1
+    (bit k: set k), and which of them are known; empty beyond ``TABLE_SETS`` sets."""
+    size = 1 << output_traps.shape[0] if output_traps.shape[0] <= TABLE_SETS else 0
+    return np.empty(size), np.zeros(size, np.bool_)
+
+
+@numba.njit(cache=True, inline="always")
+def centroid_room(static: np.ndarray, output_traps: np.ndarray) -> int:
+    """How many breakpoints :func:`_centroid` may need."""
+    return static.shape[0] + 2 * output_traps.shape[0] ** 2
 
 
 #: Samples each task of :func:`infer` rates with one set of work arrays.
@@ -246,10 +168,10 @@ INFER_BLOCK = 4096
 @numba.njit(cache=True, parallel=True)
 def infer(
     inputs: np.ndarray,
-    input_rows: np.ndarray,
+    input_traps: np.ndarray,
     rule_terms: np.ndarray,
     rule_output: np.ndarray,
-    output_rows: np.ndarray,
+    output_traps: np.ndarray,
     static: np.ndarray,
     lo: float,
     hi: float,
@@ -259,45 +181,51 @@ def infer(
 
     Parameters
     ----------
-    input_rows : (p, t, 6)
-        Membership row (:func:`membership_rows`) of term ``t`` of input ``p``.
+    input_traps : (p, t, 4)
+        Trapezoid of term ``t`` of input ``p``.
     rule_terms : (r, p) int
-        Each rule's term per input as an index q·t + term into the memberships, p·t where the
-        rule ignores that input.
+        Term index per input of each rule, -1 where the rule ignores that input.
     rule_output : (r,) int
         Output term of each rule.
-    output_rows : (m, 6)
-        Output membership rows; ``static`` their fixed breakpoints in [lo, hi], sorted.
+    output_traps : (m, 4)
+        Output trapezoids; ``static`` their fixed breakpoints in [lo, hi], sorted.
     strengths : bool
-        Also return every rule's and output set's strength; without, those arrays are (0, r)
-        and (0, m), and the rating is all that is written.
+        Also return each rule's and output set's strength per sample; without, those arrays
+        have no rows and only the rating is written (each sample's strengths are then work
+        arrays the block reuses).
 
     Returns
     -------
     rating (n,), rule strength (n, r), output-set strength (n, m); NaN rows for NaN inputs.
     """
     n = inputs.shape[0]
+    r = rule_terms.shape[0]
+    m = output_traps.shape[0]
     kept = n if strengths else 0
     rating = np.empty(n)
-    rules = np.empty((kept, rule_terms.shape[0]))
-    sets = np.empty((kept, output_rows.shape[0]))
+    rules = np.empty((kept, r))
+    sets = np.empty((kept, m))
+    room = centroid_room(static, output_traps)
     for block in numba.prange((n + INFER_BLOCK - 1) // INFER_BLOCK):
-        rate_rows(
-            inputs,
-            block * INFER_BLOCK,
-            min(n, (block + 1) * INFER_BLOCK),
-            input_rows,
-            rule_terms,
-            rule_output,
-            output_rows,
-            static,
-            lo,
-            hi,
-            rating,
-            rules,
-            sets,
-            fuzzy_work(input_rows, rule_terms, output_rows, static),
-        )
+        points = np.empty(room)
+        table, known = centroid_table(output_traps)
+        rule_work, set_work = np.empty(r), np.empty(m)
+        for i in range(block * INFER_BLOCK, min(n, (block + 1) * INFER_BLOCK)):
+            rating[i] = rate_one(
+                inputs[i],
+                input_traps,
+                rule_terms,
+                rule_output,
+                output_traps,
+                static,
+                lo,
+                hi,
+                rules[i] if strengths else rule_work,
+                sets[i] if strengths else set_work,
+                points,
+                table,
+                known,
+            )
     return rating, rules, sets
 
 

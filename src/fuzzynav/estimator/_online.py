@@ -14,7 +14,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from fuzzynav.estimator._kernels import full_rates, fuzzy_work, heun_step, rate_rows
+from fuzzynav.estimator._kernels import (
+    centroid_room,
+    centroid_table,
+    full_rates,
+    heun_step,
+    rate_one,
+)
 
 
 def _layout(*names: str) -> tuple[int, ...]:
@@ -199,9 +205,7 @@ def _slide(f, at, value, old, has_old):
 
 
 @numba.njit(cache=True)
-def _causal(
-    ring, f, s, hist, fp, ip, input_rows, rule_terms, rule_output, output_rows, static, work, i
-):
+def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i):
     """The stages that need samples up to i alone: features, scatter, scale, rating, Table 2."""
     cap = ring.shape[0]
     mask = cap - 1
@@ -296,14 +300,13 @@ def _causal(
     if ip[P_ADAPT] and i % ip[P_RATE] == 0:
         _adapt(f, s, hist, fp, ip)
     # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
-    x, rating, unkept, fuzzy = work
+    x, rules, sets, points, table, known = work
     for c in range(3):
-        x[0, c] = ring[row, AJ + c] / f[SCALE]
-    rate_rows(
-        x, 0, 1, input_rows, rule_terms, rule_output, output_rows, static, fp[P_OUT_LO],
-        fp[P_OUT_HI], rating, unkept, unkept, fuzzy,
+        x[c] = ring[row, AJ + c] / f[SCALE]
+    ring[row, RATING] = rate_one(
+        x, traps, rule_terms, rule_output, out_traps, static, fp[P_OUT_LO], fp[P_OUT_HI], rules,
+        sets, points, table, known,
     )  # fmt: skip
-    ring[row, RATING] = rating[0]
     _table2(ring, f, s, fp, ip, i)
 
 
@@ -1151,7 +1154,7 @@ def _heading_sigma(f, fp, t):
 
 @numba.njit(cache=True)
 def advance(
-    ring, f, s, hist, fp, ip, input_rows, rule_terms, rule_output, output_rows, static,
+    ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static,
     t_new, acc_new, gyr_new, mag_new, finish, out, stops,
 ):  # fmt: skip
     """Feed the samples ``t_new`` (s), ``acc_new`` (m/s²), ``gyr_new`` (rad/s), ``mag_new``
@@ -1162,11 +1165,12 @@ def advance(
     mask = cap - 1
     latency = ip[P_LATENCY]
     n_out = n_stops = 0
-    work = (  # one sample's AJ / scale and rating, no strengths kept, the rating's work arrays
-        np.empty((1, 3)),
-        np.empty(1),
-        np.empty((0, 0)),
-        fuzzy_work(input_rows, rule_terms, output_rows, static),
+    work = (
+        np.empty(3),
+        np.empty(rule_terms.shape[0]),
+        np.empty(out_traps.shape[0]),
+        np.empty(centroid_room(static, out_traps)),
+        *centroid_table(out_traps),
     )
     for j in range(t_new.shape[0]):
         i = s[N_SEEN]
@@ -1179,19 +1183,7 @@ def advance(
             ring[row, GYR + c] = gyr_new[j, c]
             ring[row, MAG + c] = mag_new[j, c]
         _causal(
-            ring,
-            f,
-            s,
-            hist,
-            fp,
-            ip,
-            input_rows,
-            rule_terms,
-            rule_output,
-            output_rows,
-            static,
-            work,
-            i,
+            ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i
         )
         s[N_SEEN] = i + 1
         if i - latency >= 0:

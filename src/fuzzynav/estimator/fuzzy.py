@@ -302,23 +302,19 @@ class FuzzyEngine:
 
     def __init__(self, settings: FuzzySettings | None = None) -> None:
         self.settings = settings = settings or FuzzySettings()
-        from fuzzynav.estimator._kernels import membership_rows
-
         out = settings.output
-        self._output_rows = membership_rows([mf.as_list() for _, mf in out.terms])
+        self._output_traps = np.array([mf.as_list() for _, mf in out.terms], dtype=float)
         self._static = _static_points(out)
         terms = max(len(v.terms) for v in settings.inputs)
-        traps = np.zeros((len(settings.inputs), terms, 4))
+        self._input_traps = np.zeros((len(settings.inputs), terms, 4))
         for i, variable in enumerate(settings.inputs):
             for t, (_, mf) in enumerate(variable.terms):
-                traps[i, t] = mf.as_list()
-        self._input_rows = membership_rows(traps)
-        ignored = len(settings.inputs) * terms  # the index of the memberships' constant 1
+                self._input_traps[i, t] = mf.as_list()
         self._rule_terms = np.array(
             [
                 [
-                    ignored if term is None else i * terms + v.term_names.index(term)
-                    for i, (v, term) in enumerate(zip(settings.inputs, rule.when, strict=True))
+                    -1 if term is None else v.term_names.index(term)
+                    for v, term in zip(settings.inputs, rule.when, strict=True)
                 ]
                 for rule in settings.rules
             ],
@@ -330,17 +326,15 @@ class FuzzyEngine:
 
     @property
     def arrays(self) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, float, float]:
-        """The compiled system for the kernels: the input terms' membership rows (p, t, 6;
-        ``_kernels.membership_rows``), each rule's term per input as an index into the p·t
-        memberships (r, p; p·t, a constant 1, where the rule ignores the input), each rule's
-        output set (r,), the output sets' membership rows (m, 6), their fixed breakpoints, and
-        the output universe's ends."""
+        """The compiled system for the kernels: input trapezoids (p, t, 4), each rule's term per
+        input (r, p; -1 ignores it), each rule's output set (r,), the output trapezoids (m, 4),
+        their fixed breakpoints, and the output universe's ends."""
         lo, hi = self.settings.output.universe
         return (
-            self._input_rows,
+            self._input_traps,
             self._rule_terms,
             self._rule_output,
-            self._output_rows,
+            self._output_traps,
             self._static,
             float(lo),
             float(hi),
@@ -364,7 +358,8 @@ class FuzzyEngine:
 
     def rate(self, accumulated: NDArray[np.float64]) -> NDArray[np.float64]:
         """The rating alone (n,) of ``accumulated`` (n, inputs) AJ values (m/s²): what
-        :meth:`evaluate` gives, without writing each rule's and output set's strength per sample."""
+        :meth:`evaluate` gives, without writing each rule's and output set's strength per
+        sample (the online pass rates this way)."""
         from fuzzynav.estimator._kernels import infer
 
         return infer(self._inputs(accumulated), *self.arrays, False)[0]

@@ -136,7 +136,7 @@ def _compile(
     at = settings.at_rate(rate_hz)
     motion, checks, integrity = settings.motion, settings.stop_checks, settings.integrity
     vibration, aid, attitude = settings.vibration, settings.speed_aid, settings.attitude
-    input_rows, terms, outputs, output_rows, static, lo, hi = FuzzyEngine(settings.fuzzy).arrays
+    traps, terms, outputs, out_traps, static, lo, hi = FuzzyEngine(settings.fuzzy).arrays
     fp = np.zeros(core.FP_SIZE)
     values = {
         core.P_MOVE_LEVEL: motion.move_rating - motion.rating_tolerance,
@@ -235,7 +235,7 @@ def _compile(
     }
     for key, value in counts.items():
         ip[key] = int(value)
-    fuzzy = (input_rows, terms, outputs, output_rows, static)
+    fuzzy = (traps, terms, outputs, out_traps, static)
     return _Compiled(fp, ip, fuzzy, at.ring, at.latency)
 
 
