@@ -17,6 +17,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError
+from fuzzynav.metrics import UNITS as METRIC_UNITS
+from fuzzynav.metrics import Metrics, metrics
 from fuzzynav.rotations import wrap_angle
 from fuzzynav.runs import intervals
 from fuzzynav.scoring import StopScores, stop_scores
@@ -49,25 +51,6 @@ class EvaluationSettings:
     stop_speed: float = 0.5
     measured_stop_speed: float = 0.1
     min_stop_s: float = 2.0
-
-
-@dataclass(frozen=True)
-class Metrics:
-    """Errors of one solution against the reference (degrees, m/s, m, %)."""
-
-    heading_mean_deg: float
-    heading_std_deg: float
-    heading_rms_deg: float
-    heading_max_deg: float
-    speed_mean: float
-    speed_std: float
-    speed_rms: float
-    final_position: float
-    final_position_percent: float
-    epochs: int
-
-    def as_dict(self) -> dict[str, float]:
-        return asdict(self)
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,11 +110,8 @@ class Evaluation:
 
 
 UNITS = {
-    "heading_*_deg": "deg",
-    "speed_mean, speed_std, speed_rms": "m/s",
-    "final_position": "m",
+    **METRIC_UNITS,
     "final_position_vs_odometry_m": "m (to the end of the vehicle's own track)",
-    "final_position_percent": "% of distance_m",
     "epochs": "reference fixes compared",
     "onset_latency_s, stop_latency_s, t_start, t_end": "s",
     "precision, recall, f1, detected_fraction": "fraction of samples",
@@ -190,22 +170,11 @@ def _errors(
 
 
 def _metrics(errors: dict[str, NDArray], heading_ref: NDArray, distance: float) -> Metrics:
-    ok = np.isfinite(heading_ref)
-    heading = np.degrees(errors["heading_error"][ok])
-    speed = errors["speed_error"]
-    final = float(errors["position_error"][-1])
-    nan = float("nan")
-    return Metrics(
-        heading_mean_deg=float(heading.mean()) if heading.size else nan,
-        heading_std_deg=float(heading.std()) if heading.size else nan,
-        heading_rms_deg=float(np.sqrt(np.mean(heading**2))) if heading.size else nan,
-        heading_max_deg=float(np.abs(heading).max()) if heading.size else nan,
-        speed_mean=float(speed.mean()),
-        speed_std=float(speed.std()),
-        speed_rms=float(np.sqrt(np.mean(speed**2))),
-        final_position=final,
-        final_position_percent=100.0 * final / distance if distance > 0 else nan,
-        epochs=int(speed.size),
+    return metrics(
+        np.degrees(errors["heading_error"][np.isfinite(heading_ref)]),
+        errors["speed_error"],
+        float(errors["position_error"][-1]),
+        distance,
     )
 
 
@@ -333,11 +302,11 @@ class Evaluator:
             "north_ref": position_ref[:, 0],
             "east_ref": position_ref[:, 1],
         }
-        metrics = {}
+        solutions = {}
         for prefix, parts in self._errors.items():
             if parts:
                 errors = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
-                metrics[prefix] = _metrics(errors, heading_ref, distance)
+                solutions[prefix] = _metrics(errors, heading_ref, distance)
                 columns.update((prefix + name, values) for name, values in errors.items())
         series = pd.DataFrame(columns)  # in one go: a column at a time copies the table
         # stops at the estimates' rate against the reference speed
@@ -347,8 +316,8 @@ class Evaluator:
             if t[b] - t[a] >= self.settings.min_stop_s:
                 true_stopped[a : b + 1] = True
         return Evaluation(
-            fused=metrics[""],
-            baseline=metrics.get("baseline_"),
+            fused=solutions[""],
+            baseline=solutions.get("baseline_"),
             stops=stop_scores(t, true_stopped, detected, weights),
             series=series,
             speed_source=self.source,

@@ -22,8 +22,9 @@ from fuzzynav.estimator.calibration import Calibration
 from fuzzynav.estimator.result import Result
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.evaluation import Evaluation
+from fuzzynav.metrics import UNITS as METRIC_UNITS
+from fuzzynav.metrics import Metrics
 from fuzzynav.readers.rosbag import Topics
-from fuzzynav.scoring import Scores
 from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
@@ -154,7 +155,7 @@ class Run:
         Against the log's reference.
     truth : pandas.DataFrame or None
         The simulator's ``truth.csv`` beside a canonical log, when it has one row per sample.
-    truth_scores : (Scores, Scores) or None
+    truth_scores : (Metrics, Metrics) or None
         Fused and gyro-only against it, ``compared`` as said.
     compared : str
         Where truth is compared, for a person to read ("at 1 Hz").
@@ -170,7 +171,7 @@ class Run:
     result: Result
     evaluation: Evaluation | None
     truth: pd.DataFrame | None
-    truth_scores: tuple[Scores, Scores] | None
+    truth_scores: tuple[Metrics, Metrics] | None
     compared: str
     notes: tuple[str, ...]
     written: tuple[Path, ...] = ()
@@ -505,7 +506,7 @@ def write_tables(result: Result, directory: str | os.PathLike[str]) -> list[Path
 def write_metrics(
     out: Path,
     evaluation: Evaluation | None,
-    truth_scores: tuple[Scores, Scores, str] | None = None,
+    truth_scores: tuple[Metrics, Metrics, str] | None = None,
     integrity: dict | None = None,
 ) -> list[Path]:
     """``metrics.json`` (against the reference and, with ``truth_scores`` (fused, gyro-only,
@@ -524,7 +525,7 @@ def write_metrics(
             "compared": compared,
             "fused": fused.as_dict(),
             "baseline": base.as_dict(),
-            "units": "deg for *_deg, m/s for speed_*, m for final_position and distance",
+            "units": METRIC_UNITS,
         }
     if integrity:
         metrics["integrity"] = {**integrity, "units": "s for flagged_s, deg for *_deg"}
@@ -541,7 +542,7 @@ def draw_report(
     evaluation: Evaluation | None,
     truth: pd.DataFrame | None,
     title: str,
-    truth_scores: tuple[Scores, Scores, str] | None = None,
+    truth_scores: tuple[Metrics, Metrics, str] | None = None,
     progress: Progress | None = None,
     apart: bool = False,
 ) -> list[Path]:

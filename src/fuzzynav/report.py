@@ -80,7 +80,7 @@ def write_report(
 ) -> list[Path]:
     """Write the figures (PNG) and ``report.html`` into ``directory``; return the paths.
 
-    ``truth_scores`` = (fused, baseline, where compared), :class:`fuzzynav.scoring.Scores` against
+    ``truth_scores`` = (fused, baseline, where compared), :class:`fuzzynav.metrics.Metrics` against
     a simulated truth, adds their table to the page."""
     plt = _pyplot()
     directory = Path(directory)

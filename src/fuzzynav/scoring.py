@@ -1,4 +1,5 @@
-"""Scores of an estimate against truth: attitude, speed and position errors, stop detection.
+"""Scores of an estimate against truth: attitude, speed and position errors (the
+:class:`~fuzzynav.metrics.Metrics` a reference gives too, with the attitude), stop detection.
 
 The paper compares with its DGPS at 1 Hz; :func:`score` does the same against the simulator's
 truth (or any table with truth's columns) at whole seconds.
@@ -12,6 +13,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from fuzzynav.metrics import Metrics, metrics
 from fuzzynav.rotations import wrap_angle
 from fuzzynav.runs import intervals
 
@@ -105,29 +107,6 @@ def stop_scores(
     )
 
 
-@dataclass(frozen=True)
-class Scores:
-    """Errors of an estimate at the evaluation epochs (degrees, m/s, m)."""
-
-    heading_mean_deg: float
-    heading_std_deg: float
-    heading_rms_deg: float
-    heading_max_deg: float
-    pitch_mean_deg: float
-    pitch_std_deg: float
-    pitch_max_deg: float
-    roll_std_deg: float
-    roll_max_deg: float
-    speed_mean: float
-    speed_std: float
-    speed_rms: float
-    final_position: float
-    distance: float
-
-    def as_dict(self) -> dict[str, float]:
-        return asdict(self)
-
-
 def _epochs(t: NDArray[np.float64], rate_hz: float | None) -> NDArray[np.intp]:
     """Rows of a table on the clock ``t`` at whole multiples of 1 / ``rate_hz`` (all if None)."""
     if rate_hz is None:
@@ -151,7 +130,7 @@ def score(
     rate_hz: float | None = 1.0,
     epochs: NDArray[np.intp] | None = None,
     distance: float | None = None,
-) -> Scores:
+) -> Metrics:
     """Errors of ``estimates`` against ``truth`` (both with DESIGN.md's columns, same clock).
 
     ``rate_hz`` = 1 compares at whole seconds as the paper did with its 1 Hz DGPS; None compares
@@ -163,10 +142,6 @@ def score(
     index = _epochs(truth["t"].to_numpy(), rate_hz) if epochs is None else epochs
     est = estimates.iloc[index]
     tru = truth.iloc[index]
-    heading = np.degrees(wrap_angle(est["yaw"].to_numpy() - tru["yaw"].to_numpy()))
-    pitch = np.degrees(est["pitch"].to_numpy() - tru["pitch"].to_numpy())
-    roll = np.degrees(est["roll"].to_numpy() - tru["roll"].to_numpy())
-    speed = est["speed"].to_numpy() - tru["speed"].to_numpy()
     end = truth.iloc[-1]
     final = float(
         np.hypot(
@@ -175,21 +150,13 @@ def score(
     )
     if distance is None:
         distance = float(np.hypot(np.diff(truth["north"]), np.diff(truth["east"])).sum())
-    return Scores(
-        heading_mean_deg=float(heading.mean()),
-        heading_std_deg=float(heading.std()),
-        heading_rms_deg=float(np.sqrt(np.mean(heading**2))),
-        heading_max_deg=float(np.abs(heading).max()),
-        pitch_mean_deg=float(pitch.mean()),
-        pitch_std_deg=float(pitch.std()),
-        pitch_max_deg=float(np.abs(pitch).max()),
-        roll_std_deg=float(roll.std()),
-        roll_max_deg=float(np.abs(roll).max()),
-        speed_mean=float(speed.mean()),
-        speed_std=float(speed.std()),
-        speed_rms=float(np.sqrt(np.mean(speed**2))),
-        final_position=final,
-        distance=distance,
+    return metrics(
+        np.degrees(wrap_angle(est["yaw"].to_numpy() - tru["yaw"].to_numpy())),
+        est["speed"].to_numpy() - tru["speed"].to_numpy(),
+        final,
+        distance,
+        pitch_deg=np.degrees(est["pitch"].to_numpy() - tru["pitch"].to_numpy()),
+        roll_deg=np.degrees(est["roll"].to_numpy() - tru["roll"].to_numpy()),
     )
 
 

@@ -39,10 +39,11 @@ from fuzzynav.estimator.result import Result, check_estimable, with_placement
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.evaluation import Evaluation, Evaluator
 from fuzzynav.geodesy import ANCHOR_EVERY
+from fuzzynav.metrics import Metrics
 from fuzzynav.readers.canonical import LogParts
 from fuzzynav.readers.generic import check_axes_agree
 from fuzzynav.report import FIGURE_ROWS
-from fuzzynav.scoring import Scores, score
+from fuzzynav.scoring import score
 from fuzzynav.sensorlog import SensorLog
 from fuzzynav.tables import TableWriter, read_table_parts
 from fuzzynav.validation import require_overlap
@@ -200,7 +201,7 @@ class Streamed:
     evaluation : Evaluation or None
         Against the reference, from the kept rows (equal to that from every row).
     truth_scores : tuple or None
-        ``(fused, baseline)`` :class:`~fuzzynav.scoring.Scores` against ``truth.csv`` beside the
+        ``(fused, baseline)`` :class:`~fuzzynav.metrics.Metrics` against ``truth.csv`` beside the
         log, at 1 Hz.
     truth : pandas.DataFrame or None
         truth.csv's rows at whole seconds, for the figures.
@@ -214,7 +215,7 @@ class Streamed:
     log: SensorLog
     result: Result
     evaluation: Evaluation | None
-    truth_scores: tuple[Scores, Scores] | None
+    truth_scores: tuple[Metrics, Metrics] | None
     truth: pd.DataFrame | None
     files: list[Path]
     samples: int
@@ -399,7 +400,7 @@ def _chain(
 
 def _truth(
     path: Path, keeper: RowKeeper, index: NDArray[np.intp], result: Result, t0: float
-) -> tuple[pd.DataFrame | None, tuple[Scores, Scores] | None]:
+) -> tuple[pd.DataFrame | None, tuple[Metrics, Metrics] | None]:
     """truth.csv's rows at whole seconds and its last, read in parts, and the scores of the
     kept rows against them (None if it does not have one row per sample)."""
     seconds = keeper.second_rows(t0)
