@@ -162,3 +162,60 @@ def test_run_exports_the_track_for_map_tools(epoch_log, tmp_path) -> None:
     points = gpx.findall(".//g:trkpt", ns)
     assert len(points) == len(line["coordinates"])
     assert points[0].find("g:time", ns).text.startswith("2023-11-14T22:13:20")
+
+
+def test_the_track_written_in_pieces_is_the_track_written_whole(tmp_path, monkeypatch) -> None:
+    """GeoJSON and GPX are written a chunk of points at a time (a day's track is never one
+    string): any chunking gives the same bytes, and the GeoJSON parses to every point."""
+    import json
+
+    from fuzzynav import trackexport
+
+    n = 95
+    t = EPOCH + np.arange(n, dtype=float)
+    moving = np.ones(n, np.int8)
+    moving[40:52] = 0
+    estimates = pd.DataFrame(
+        {"t": t, "lat": 48.1 + 1e-5 * np.arange(n), "lon": 11.5 - 3e-6 * np.arange(n)}
+    ).assign(moving=moving)
+    whole = [
+        trackexport.write_geojson(estimates, tmp_path / "whole.geojson", "a <drive>"),
+        trackexport.write_gpx(estimates, tmp_path / "whole.gpx", "a <drive>"),
+    ]
+    monkeypatch.setattr(trackexport, "CHUNK_POINTS", 7)
+    parts = [
+        trackexport.write_geojson(estimates, tmp_path / "parts.geojson", "a <drive>"),
+        trackexport.write_gpx(estimates, tmp_path / "parts.gpx", "a <drive>"),
+    ]
+    for a, b in zip(whole, parts, strict=True):
+        assert a.read_bytes() == b.read_bytes()
+    geo = json.loads(parts[0].read_text())
+    line = geo["features"][0]["geometry"]["coordinates"]
+    assert len(line) == n and line[-1] == [
+        round(11.5 - 3e-6 * (n - 1), 7),
+        round(48.1 + 1e-5 * (n - 1), 7),
+    ]
+    assert [f["properties"]["t_start_s"] for f in geo["features"][1:]] == [t[40]]
+    assert parts[1].read_text().count("<trkpt") == n
+
+
+def test_without_matplotlib_the_run_says_so_and_draws_nothing(tmp_path, monkeypatch) -> None:
+    import importlib.util
+
+    from fuzzynav.pipeline import Progress, draw_report
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "matplotlib" else real(name, *a),
+    )
+    said = []
+
+    class Notes(Progress):
+        def note(self, text: str) -> None:
+            said.append(text)
+
+    assert draw_report(tmp_path, None, None, None, None, "t", progress=Notes()) == []
+    assert said == ["no report (matplotlib missing): pip install 'fuzzynav[plot]'"]
+    assert not any(tmp_path.iterdir())

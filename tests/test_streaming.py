@@ -176,9 +176,9 @@ def test_the_keeper_weighs_its_rows_to_score_stops_as_every_sample():
     for a, b in ((0, 1234), (1234, 1235), (1235, 4000), (4000, n)):
         keeper.add(frame.iloc[a:b])
     kept, index, weights = keeper.kept()
-    assert weights.sum() == n and len(kept) < n / 10
+    assert weights.sum() == n and len(kept["t"]) == len(index) < n / 10
     full = stop_scores(t, slow, moving == 0)
-    part = stop_scores(kept["t"].to_numpy(), slow[index], kept["moving"].to_numpy() == 0, weights)
+    part = stop_scores(kept["t"], slow[index], kept["moving"] == 0, weights)
     assert part == full
 
 

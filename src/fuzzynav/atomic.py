@@ -8,7 +8,7 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 
@@ -43,3 +43,11 @@ def write_text_atomic(target: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``target`` atomically."""
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def write_pieces_atomic(target: str | os.PathLike[str], pieces: Iterable[str]) -> None:
+    """Write the strings ``pieces`` (UTF-8) one after another to ``target`` atomically, so a
+    long file is never one string in memory."""
+    with atomic_path(target) as tmp, open(tmp, "w", encoding="utf-8") as handle:
+        for piece in pieces:
+            handle.write(piece)

@@ -90,9 +90,6 @@ class Evaluation:
     def errors_table(self) -> pd.DataFrame:
         """errors.csv: the reference and the errors at each reference epoch, in the units a person
         reads (heading in degrees, speed m/s, position m), fused and ``baseline_``."""
-        out = self.series.copy()
-        for column in [c for c in out.columns if c.startswith(("heading", "baseline_heading"))]:
-            out[column] = np.degrees(out[column])
         names = {
             "t": "t_s",
             "heading_ref": "heading_ref_deg",
@@ -106,7 +103,12 @@ class Evaluation:
                 f"{prefix}speed_error": f"{prefix}speed_error_mps",
                 f"{prefix}position_error": f"{prefix}position_error_m",
             }
-        return out.rename(columns=names)
+        columns = {}
+        for name, values in self.series.items():
+            values = values.to_numpy()
+            angle = name.startswith(("heading", "baseline_heading"))
+            columns[names.get(name, name)] = np.degrees(values) if angle else values
+        return pd.DataFrame(columns, copy=False)  # the series' own arrays, but the angles
 
 
 UNITS = {
@@ -241,7 +243,8 @@ class Evaluator:
         self.speed_ref = np.interp(self.epochs, self.speed_t, self.speed_v)
         self._last_t = -np.inf
         self._last: dict[str, pd.DataFrame] = {}
-        self._used: list[NDArray[np.intp]] = []
+        self._first: int | None = None  # the epochs compared so far: first to stop - 1
+        self._stop = 0
         self._errors: dict[str, list[dict[str, NDArray]]] = {"": [], "baseline_": []}
 
     def slow(self, t: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -258,8 +261,11 @@ class Evaluator:
             np.searchsorted(self.epochs, self.t0, "left"),
             np.searchsorted(self.epochs, self._last_t, "right"),
         )
-        used = np.arange(first, max(first, np.searchsorted(self.epochs, t[-1], "right")))
-        self._used.append(used)
+        stop = max(first, np.searchsorted(self.epochs, t[-1], "right"))
+        used = slice(first, stop)  # each part's epochs follow the last part's
+        if self._first is None:
+            self._first = first
+        self._stop = stop
         refs = (self.heading_ref[used], self.speed_ref[used], self.position_ref[used])
         for prefix, solution in (("", estimates), ("baseline_", baseline)):
             if solution is None:
@@ -278,14 +284,16 @@ class Evaluator:
     ) -> Evaluation:
         """The evaluation, with the stops scored at the times ``t`` (s) where the estimate
         says ``detected`` (stopped); ``weights`` as :func:`~fuzzynav.scoring.stop_scores`.
+        Call it once: it lets go of the parts' errors as it joins them.
 
         Raises
         ------
         FuzzynavError
             Fewer than two reference epochs fell within the estimate.
         """
-        used = np.concatenate(self._used) if self._used else np.empty(0, np.intp)
-        if used.size < 2:
+        first = self._first if self._first is not None else 0
+        used = slice(first, self._stop)  # views of the reference's arrays, not copies
+        if self._stop - first < 2:
             ref = self.log.reference
             raise FuzzynavError(
                 f"{self.log.metadata.source}: the reference "
@@ -306,9 +314,10 @@ class Evaluator:
         for prefix, parts in self._errors.items():
             if parts:
                 errors = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+                parts.clear()  # the parts' arrays go as their joins arrive
                 solutions[prefix] = _metrics(errors, heading_ref, distance)
                 columns.update((prefix + name, values) for name, values in errors.items())
-        series = pd.DataFrame(columns)  # in one go: a column at a time copies the table
+        series = pd.DataFrame(columns, copy=False)  # in one go, each column's array kept
         # stops at the estimates' rate against the reference speed
         slow = self.slow(t)
         true_stopped = np.zeros_like(slow)

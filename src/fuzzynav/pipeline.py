@@ -550,9 +550,9 @@ def draw_report(
     a note saying how to get them. ``apart`` draws them in a child process, whose memory is
     not added to this one's (a run read in parts)."""
     progress = progress or Progress()
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
+    from importlib.util import find_spec
+
+    if find_spec("matplotlib") is None:  # looked for, not imported: drawn apart, it stays out
         progress.note("no report (matplotlib missing): pip install 'fuzzynav[plot]'")
         return []
     from fuzzynav.report import write_report, write_report_apart

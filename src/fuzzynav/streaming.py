@@ -98,9 +98,17 @@ class ColumnStore:
         for name in frame.columns:
             self._columns.setdefault(name, []).append(frame[name].to_numpy().copy())
 
+    def columns(self) -> dict[str, NDArray]:
+        """Every row kept: one array per column, the parts let go as each is joined."""
+        joined = {}
+        while self._columns:
+            name, parts = self._columns.popitem()
+            joined[name] = np.concatenate(parts)
+        return dict(reversed(joined.items()))
+
     def frame(self) -> pd.DataFrame:
-        """Every row kept, as one table."""
-        return pd.DataFrame({name: np.concatenate(parts) for name, parts in self._columns.items()})
+        """Every row kept, as one table (of the joined arrays themselves)."""
+        return pd.DataFrame(self.columns(), copy=False)
 
 
 class RowKeeper:
@@ -172,12 +180,13 @@ class RowKeeper:
         self.rows += m
         self.last_t, self._last_code = float(t[-1]), int(code[-1])
 
-    def kept(self) -> tuple[pd.DataFrame, NDArray[np.intp], NDArray[np.float64]]:
-        """The kept rows, their indices among all rows, and the samples each stands for."""
+    def kept(self) -> tuple[dict[str, NDArray], NDArray[np.intp], NDArray[np.float64]]:
+        """The kept rows (one array per column), their indices among all rows, and the samples
+        each stands for."""
         index = np.concatenate(self._index) if self._index else np.empty(0, np.intp)
-        frame, self._store = self._store.frame(), ColumnStore()
+        columns, self._store = self._store.columns(), ColumnStore()
         weights = np.diff(np.append(index, self.rows)).astype(float)
-        return frame, index, weights
+        return columns, index, weights
 
     def second_rows(self, t0: float) -> NDArray[np.intp]:
         """Indices (among all rows) of the rows at whole seconds from ``t0`` (s, the first
@@ -326,12 +335,15 @@ def run_streamed(
     seconds = time.perf_counter() - start
     release_free_memory()  # before the kept rows are joined and evaluated
     kept, index, weights = keeper.kept()
-    estimates = kept[[c for c in kept.columns if not c.startswith("baseline_")]]
-    baseline = kept[["t", *(f"baseline_{c}" for c in BASELINE_KEPT)]]
-    baseline = baseline.rename(columns=lambda c: c.removeprefix("baseline_"))
+    estimates = pd.DataFrame(
+        {c: v for c, v in kept.items() if not c.startswith("baseline_")}, copy=False
+    )
+    baseline = pd.DataFrame(
+        {"t": kept["t"], **{c: kept[f"baseline_{c}"] for c in BASELINE_KEPT}}, copy=False
+    )
     result = Result(
-        estimates=estimates.reset_index(drop=True),
-        baseline=baseline.reset_index(drop=True),
+        estimates=estimates,
+        baseline=baseline,
         stops=stops,
         diagnostic_columns={c: estimates[c].to_numpy() for c in ("t", "rating", "moving")},
         notes=notes,

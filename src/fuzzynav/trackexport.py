@@ -11,13 +11,14 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from xml.sax.saxutils import escape
 
 import numpy as np
 import pandas as pd
 
-from fuzzynav.atomic import write_text_atomic
+from fuzzynav.atomic import write_pieces_atomic
 from fuzzynav.runs import intervals
 
 #: Seconds between exported points.
@@ -41,29 +42,40 @@ def _time(t: float) -> str | None:
     return stamp.isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
+#: Points formatted at a time, so a day's track is never one string or list in memory.
+CHUNK_POINTS = 10_000
+
+
+def _coordinates(points: pd.DataFrame) -> Iterator[str]:
+    """The points' ``[lon, lat]`` pairs as the JSON a list of them would give, in pieces."""
+    lon, lat = points["lon"].to_numpy(), points["lat"].to_numpy()
+    for a in range(0, len(points), CHUNK_POINTS):
+        pairs = [
+            [round(x, DIGITS), round(y, DIGITS)]
+            for x, y in zip(
+                lon[a : a + CHUNK_POINTS].tolist(), lat[a : a + CHUNK_POINTS].tolist(), strict=True
+            )
+        ]
+        yield (", " if a else "") + json.dumps(pairs)[1:-1]
+
+
 def write_geojson(estimates: pd.DataFrame, path: str | os.PathLike[str], name: str) -> Path:
     """The fused track and its stops as a GeoJSON FeatureCollection (lon, lat order)."""
-    points = _points(estimates)
-    line = [
-        [round(lon, DIGITS), round(lat, DIGITS)]
-        for lat, lon in zip(points["lat"], points["lon"], strict=True)
-    ]
-    features = [
-        {
-            "type": "Feature",
-            "geometry": {"type": "LineString", "coordinates": line},
-            "properties": {
-                "name": name,
-                "t_start_s": float(estimates["t"].iloc[0]),
-                "t_end_s": float(estimates["t"].iloc[-1]),
-                "source": "fuzzynav fused estimate",
-            },
-        }
-    ]
+    line = {
+        "type": "Feature",
+        "geometry": {"type": "LineString", "coordinates": []},
+        "properties": {
+            "name": name,
+            "t_start_s": float(estimates["t"].iloc[0]),
+            "t_end_s": float(estimates["t"].iloc[-1]),
+            "source": "fuzzynav fused estimate",
+        },
+    }
+    stops = []
     moving = estimates["moving"].to_numpy()
     for a, b in intervals(moving == 0):
         row = estimates.iloc[a]
-        features.append(
+        stops.append(
             {
                 "type": "Feature",
                 "geometry": {
@@ -77,25 +89,39 @@ def write_geojson(estimates: pd.DataFrame, path: str | os.PathLike[str], name: s
                 },
             }
         )
-    text = json.dumps({"type": "FeatureCollection", "features": features})
-    write_text_atomic(path, text + "\n")
+    # the line's coordinates go in where its JSON has an empty list, the first in the text
+    head, tail = json.dumps(line).split('"coordinates": []', 1)
+
+    def pieces() -> Iterator[str]:
+        yield '{"type": "FeatureCollection", "features": [' + head + '"coordinates": ['
+        yield from _coordinates(_points(estimates))
+        yield "]" + tail + "".join(", " + json.dumps(stop) for stop in stops) + "]}\n"
+
+    write_pieces_atomic(path, pieces())
     return Path(path)
 
 
 def write_gpx(estimates: pd.DataFrame, path: str | os.PathLike[str], name: str) -> Path:
     """The fused track as a GPX 1.1 track."""
     points = _points(estimates)
-    rows = []
-    for t, lat, lon in zip(points["t"], points["lat"], points["lon"], strict=True):
-        when = _time(float(t))
-        inner = f"<time>{when}</time>" if when else ""
-        rows.append(f'<trkpt lat="{lat:.{DIGITS}f}" lon="{lon:.{DIGITS}f}">{inner}</trkpt>')
-    text = (
-        '<?xml version="1.0" encoding="UTF-8"?>\n'
-        '<gpx version="1.1" creator="fuzzynav" xmlns="http://www.topografix.com/GPX/1/1">\n'
-        f"<trk><name>{escape(name)}</name><trkseg>\n"
-        + "\n".join(rows)
-        + "\n</trkseg></trk>\n</gpx>\n"
-    )
-    write_text_atomic(path, text)
+
+    def pieces() -> Iterator[str]:
+        yield (
+            '<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<gpx version="1.1" creator="fuzzynav" xmlns="http://www.topografix.com/GPX/1/1">\n'
+            f"<trk><name>{escape(name)}</name><trkseg>\n"
+        )
+        t, lat, lon = (points[c].to_numpy() for c in ("t", "lat", "lon"))
+        for a in range(0, len(points), CHUNK_POINTS):
+            rows = []
+            for when, y, x in zip(
+                *(v[a : a + CHUNK_POINTS].tolist() for v in (t, lat, lon)), strict=True
+            ):
+                stamp = _time(when)
+                inner = f"<time>{stamp}</time>" if stamp else ""
+                rows.append(f'<trkpt lat="{y:.{DIGITS}f}" lon="{x:.{DIGITS}f}">{inner}</trkpt>\n')
+            yield "".join(rows)
+        yield "</trkseg></trk>\n</gpx>\n"
+
+    write_pieces_atomic(path, pieces())
     return Path(path)
