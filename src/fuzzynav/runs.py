@@ -1,8 +1,12 @@
-"""Runs of a boolean series: the stops, turns and gaps of a drive as index intervals; the
-whole-second blocks of a time series; durations as sample counts, with one rounding rule; a
-series' nominal rate, measured one way; and centred moving averages."""
+"""Runs of a boolean series: the stops, turns and gaps of a drive as index intervals, and a
+drive's stop/move segmentation made once (:class:`Segments`); the whole-second blocks of a time
+series; durations as sample counts, with one rounding rule; a series' nominal rate, measured one
+way; and centred moving averages."""
 
 from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,6 +29,34 @@ def intervals(mask: ArrayLike) -> list[tuple[int, int]]:
     padded = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(np.int8)
     edges = np.flatnonzero(np.diff(padded))
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+@dataclass(frozen=True, eq=False)
+class Segments:
+    """A drive's stop/move segmentation, made once from its stopped mask and carried along.
+
+    Attributes
+    ----------
+    stopped : ndarray of bool, shape (n,)
+        The samples at rest.
+    """
+
+    stopped: NDArray[np.bool_]
+
+    @property
+    def moving(self) -> NDArray[np.bool_]:
+        """The samples that move."""
+        return ~self.stopped
+
+    @functools.cached_property
+    def stops(self) -> list[tuple[int, int]]:
+        """Each stop's ``(first, last)`` sample (inclusive), in order."""
+        return intervals(self.stopped)
+
+    @functools.cached_property
+    def moves(self) -> list[tuple[int, int]]:
+        """Each moving segment's ``(first, last)`` sample (inclusive), in order."""
+        return intervals(~self.stopped)
 
 
 def second_means(t: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from fuzzynav.estimator.deadreckoning import dead_reckon
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.frames import estimates_frame
+from fuzzynav.runs import Segments
 
 
 def gyro_only(
@@ -43,7 +44,7 @@ def gyro_only(
         Clamp the speed at 0.
     """
     n = len(t)
-    never = np.zeros(n, bool)
+    never = Segments(np.zeros(n, bool))
     attitude = integrate_gyros(t, gyr, initial)
     speed, north, east = dead_reckon(
         t,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzynav.runs import intervals
+from fuzzynav.runs import Segments
 
 
 def dead_reckon(
@@ -19,19 +19,19 @@ def dead_reckon(
     pitch: NDArray[np.float64],
     yaw: NDArray[np.float64],
     gravity: NDArray[np.float64],
-    stopped: NDArray[np.bool_],
+    segments: Segments,
     non_negative: bool,
     initial_speed: float = 0.0,
     *,
     max_speed: float = np.inf,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Eq. 7-9: forward speed from V̇ = A_x − g sin θ, zero while stopped, ``initial_speed`` (m/s)
-    at the first sample of a log that starts moving, at most ``max_speed`` (m/s); north, east
-    from it."""
+    """Eq. 7-9: forward speed from V̇ = A_x − g sin θ, zero while ``segments`` (the stop/move
+    segmentation) says stopped, ``initial_speed`` (m/s) at the first sample of a log that starts
+    moving, at most ``max_speed`` (m/s); north, east from it."""
     accel = force_x - gravity * np.sin(pitch)
     speed = np.zeros_like(t)
     dt = np.diff(t)
-    for a, b in intervals(~stopped):
+    for a, b in segments.moves:
         start = max(a - 1, 0)
         v0 = initial_speed if a == 0 else 0.0
         inc = 0.5 * (accel[start + 1 : b + 1] + accel[start:b]) * dt[start:b]
@@ -39,7 +39,7 @@ def dead_reckon(
         v = _clamped_cumsum(inc, v0) if non_negative else v0 + np.cumsum(inc)
         speed[start] = v0 if a == 0 else speed[start]
         speed[start + 1 : b + 1] = v
-    speed[stopped] = 0.0
+    speed[segments.stopped] = 0.0
     np.minimum(speed, max_speed, out=speed)
     return (speed, *track(t, speed, pitch, yaw))
 

@@ -10,6 +10,7 @@ breakpoints are raised and Table 2 and the checks run once more (:func:`.adaptat
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -70,7 +71,7 @@ from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and
 from fuzzynav.estimator.speedaid import aid_speed, spin_rests, turn_speed_fixes
 from fuzzynav.estimator.startup import initial_attitude, initial_speed, moving_start_tilt
 from fuzzynav.estimator.static import StopSolution, solve_stop
-from fuzzynav.runs import intervals, moving_average, samples
+from fuzzynav.runs import Segments, intervals, moving_average, samples
 from fuzzynav.sensorlog import SensorLog
 
 
@@ -128,7 +129,7 @@ def estimate(
     stage.done()
     declination, expected = _field_context(log, calibration, notes)
     solutions, calibration, declination = _stop_solutions(  # eq. 4-6, 13 at each stop
-        log, stops.stopped, settings, calibration, declination, expected, notes
+        log, stops.segments, settings, calibration, declination, expected, notes
     )
     stage.done()
     initial, gravity0, start_notes = initial_attitude(
@@ -142,9 +143,9 @@ def estimate(
     v0, speed_note = initial_speed(log, bool(stops.moving[0]))
     if speed_note:
         notes.append(speed_note)
-    reckon = _Reckoning(log, stops.stopped, v0, settings)
+    reckon = _Reckoning(log, stops.segments, v0, settings)
     fused = _moving_solution(  # eq. 1-3 and 7-9 between the stops, closed on them
-        log, stops.stopped, solutions, initial, gravity0, settings, reckon, notes
+        log, stops.segments, solutions, initial, gravity0, settings, reckon, notes
     )
     stage.done()
     unusable = [
@@ -233,9 +234,10 @@ class _Stops:
     candidates: list[Candidate]
     moving: NDArray[np.bool_]
 
-    @property
-    def stopped(self) -> NDArray[np.bool_]:
-        return ~self.moving
+    @functools.cached_property
+    def segments(self) -> Segments:
+        """The stop/move segmentation every later stage takes, made here once."""
+        return Segments(~self.moving)
 
     @property
     def rejected(self) -> list[Candidate]:
@@ -311,7 +313,7 @@ def _field_context(
 
 def _stop_solutions(
     log: SensorLog,
-    stopped: NDArray[np.bool_],
+    segments: Segments,
     settings: EstimatorSettings,
     calibration: Calibration | None,
     declination: float,
@@ -338,7 +340,7 @@ def _stop_solutions(
                 rate=log.metadata.rate_hz,
                 full_euler=settings.attitude.full_euler,
             )
-            for a, b in intervals(stopped)
+            for a, b in segments.stops
         ]
         solutions, screened = screen_drift_rates(solutions, settings.integrity)
         solutions, combined = combine_drift_rates(
@@ -348,7 +350,9 @@ def _stop_solutions(
 
     solutions, rate_notes = solve(calibration, declination)
     if calibration is None:
-        own, note = self_calibrate(log, stopped, solutions, declination, settings.self_calibration)
+        own, note = self_calibrate(
+            log, segments.stopped, solutions, declination, settings.self_calibration
+        )
         if note:
             notes.append(note)
         if own is not None:
@@ -366,9 +370,9 @@ class _Reckoning:
     corrected."""
 
     def __init__(
-        self, log: SensorLog, stopped: NDArray[np.bool_], v0: float, settings: EstimatorSettings
+        self, log: SensorLog, segments: Segments, v0: float, settings: EstimatorSettings
     ) -> None:
-        self.log, self.stopped, self.v0, self.settings = log, stopped, v0, settings
+        self.log, self.segments, self.v0, self.settings = log, segments, v0, settings
         self.fixes: pd.DataFrame | None = None
         self.aided = np.zeros(len(log.t), bool)
 
@@ -389,7 +393,7 @@ class _Reckoning:
             attitude[:, 1],
             attitude[:, 2],
             gravity,
-            self.stopped,
+            self.segments,
             non_negative,
             self.v0,
             max_speed=max_speed,
@@ -397,7 +401,7 @@ class _Reckoning:
         if self.fixes is None or not len(self.fixes) or not non_negative:
             return speed, north, east
         speed, changed = aid_speed(
-            t, speed, self.stopped, self.fixes, settings.speed_aid, float(np.median(gravity))
+            t, speed, self.segments, self.fixes, settings.speed_aid, float(np.median(gravity))
         )
         self.aided[:] = changed
         speed = np.minimum(speed, max_speed)
@@ -421,7 +425,7 @@ class _Moving:
 
 def _moving_solution(
     log: SensorLog,
-    stopped: NDArray[np.bool_],
+    segments: Segments,
     solutions: list[StopSolution],
     initial: NDArray[np.float64],
     gravity0: float,
@@ -439,17 +443,17 @@ def _moving_solution(
     speed = None
     for _ in range(passes):  # the second pass removes ω_z·V (first-pass speed) from f_y
         attitude, turning, gravity, quality, applied = _fused_attitude(
-            t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate, speed
+            t, acc, gyr, segments, solutions, initial, gravity0, settings, rate, speed
         )
         if reckon.fixes is None and settings.speed_aid.enabled:  # the roll gyro less its drift
-            open_end = _unaided(t, stopped, 0.0)  # the only segment the fixes correct
+            open_end = _unaided(t, segments, 0.0)  # the only segment the fixes correct
             reckon.fixes = turn_speed_fixes(
                 t, acc, _roll_compensated(gyr, applied), open_end, settings.speed_aid, rate
             )
         speed, north, east = reckon(attitude, gravity)
     mag = log.mag
     if settings.integrity.enabled and mag is not None and not any(s.rate_used for s in solutions):
-        notes += _magnetic_drift(t, mag, stopped, attitude, applied, quality, settings)
+        notes += _magnetic_drift(t, mag, segments, attitude, applied, quality, settings)
         speed, north, east = reckon(attitude, gravity)
     if settings.attitude.pitch_speed_closure and solutions:
         arrivals = {s.start: s.pitch for s in solutions if s.used}
@@ -460,10 +464,10 @@ def _moving_solution(
             ]
 
         spins = spin_rests(
-            t, acc, _roll_compensated(gyr, applied), ~stopped, settings.speed_aid, rate
+            t, acc, _roll_compensated(gyr, applied), segments.moving, settings.speed_aid, rate
         )
         close_pitch_and_speed_on_stops(
-            t, attitude[:, 1], intervals(~stopped), arrivals, unclamped, gravity, anchors=spins
+            t, attitude[:, 1], segments.moves, arrivals, unclamped, gravity, anchors=spins
         )
         if spins:
             notes.append(
@@ -507,7 +511,7 @@ def _integrity_checks(
             f"{int(np.sum((fixes.t >= t[aided][0]) & (fixes.t <= t[aided][-1])))} speed "
             f"fixes from turns, f_y = V ω_z (quality bit 512)"
         )
-    unaided = _unaided(t, reckon.stopped, integrity.max_unaided_s)
+    unaided = _unaided(t, reckon.segments, integrity.max_unaided_s)
     quality[unaided] |= SPEED_UNAIDED
     if unaided.any():
         notes.append(
@@ -569,7 +573,7 @@ def _fused_attitude(
     t: NDArray[np.float64],
     acc: NDArray[np.float64],
     gyr: NDArray[np.float64],
-    stopped: NDArray[np.bool_],
+    segments: Segments,
     solutions: list[StopSolution],
     initial: tuple[float, float, float],
     gravity0: float,
@@ -582,7 +586,7 @@ def _fused_attitude(
     levelled bias) while moving, the whole rates while stopped (the attitude is held), stop by
     stop."""
     if settings.attitude.full_euler:
-        return _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate)
+        return _full_attitude(t, acc, gyr, segments, solutions, initial, gravity0, settings, rate)
     n = len(t)
     attitude = np.empty((n, 3))
     turning = np.zeros(n, bool)
@@ -598,8 +602,7 @@ def _fused_attitude(
     if speed is not None:  # what a land vehicle can do: no diverging speed feeds the roll
         speed = np.clip(speed, 0.0, settings.integrity.max_speed)
     pieces = sorted(
-        [(a, b, False) for a, b in intervals(~stopped)]
-        + [(s.start, s.end, True) for s in solutions]
+        [(a, b, False) for a, b in segments.moves] + [(s.start, s.end, True) for s in solutions]
     )
     for a, b, is_stop in pieces:
         if is_stop:
@@ -660,14 +663,14 @@ def _fused_attitude(
         applied[a : b + 1] = bias + np.asarray(rates)
         state = attitude[b].copy()
     if settings.attitude.heading_closure:
-        _close_heading(t, attitude, stopped, solutions)
+        _close_heading(t, attitude, segments, solutions)
     return attitude, turning, gravity, quality, applied
 
 
-def _unaided(t: NDArray[np.float64], stopped: NDArray[np.bool_], limit: float) -> NDArray[np.bool_]:
+def _unaided(t: NDArray[np.float64], segments: Segments, limit: float) -> NDArray[np.bool_]:
     """Samples more than ``limit`` s into a moving segment that no stop ends."""
     out = np.zeros(t.size, bool)
-    runs = intervals(~stopped)
+    runs = segments.moves
     if runs and runs[-1][1] == t.size - 1:
         a, b = runs[-1]
         start = t[a - 1] if a > 0 else t[0]
@@ -678,7 +681,7 @@ def _unaided(t: NDArray[np.float64], stopped: NDArray[np.bool_], limit: float) -
 def _magnetic_drift(
     t: NDArray[np.float64],
     mag: NDArray[np.float64],
-    stopped: NDArray[np.bool_],
+    segments: Segments,
     attitude: NDArray[np.float64],
     applied: NDArray[np.float64],
     quality: NDArray[np.int16],
@@ -687,7 +690,7 @@ def _magnetic_drift(
     """Each moving segment's yaw less the drift the magnetometer's trend shows
     (:mod:`.magdrift`), in place, with ``applied`` and ``quality`` updated; returns the notes."""
     notes = []
-    for a, b in intervals(~stopped):
+    for a, b in segments.moves:
         lo = max(a - 1, 0)
         span = slice(lo, b + 1)
         drift, note = magnetic_yaw_drift(
@@ -763,12 +766,12 @@ def _unusable_magnetometer_note(
 def _close_heading(
     t: NDArray[np.float64],
     attitude: NDArray[np.float64],
-    stopped: NDArray[np.bool_],
+    segments: Segments,
     solutions: list[StopSolution],
 ) -> None:
     """Heading closure of the moving segments on the used stops they arrive at (in place)."""
     arrivals = {s.start: s.heading for s in solutions if s.used}
-    close_heading_on_stops(t, attitude[:, 2], intervals(~stopped), arrivals)
+    close_heading_on_stops(t, attitude[:, 2], segments.moves, arrivals)
 
 
 def _segment_error_rate(
@@ -791,12 +794,12 @@ def _segment_error_rate(
     return tuple(float(v) for v in np.mean(rates, axis=0))
 
 
-def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings, rate):
+def _full_attitude(t, acc, gyr, segments, solutions, initial, gravity0, settings, rate):
     """Full eq. 1-3 integration with resets at stops (compiled kernel)."""
     from fuzzynav.estimator._kernels import integrate_full
 
     n = len(t)
-    reset = stopped.copy()
+    reset = segments.stopped.copy()
     values = np.full((n, 3), np.nan)
     error = np.zeros((n, 3))
     gravity = np.full(n, gravity0)
@@ -812,20 +815,20 @@ def _full_attitude(t, acc, gyr, stopped, solutions, initial, gravity0, settings,
     attitude = integrate_full(t, gyr, error, reset, values, np.array(initial, float))
     quality = np.zeros(n, np.int16)
     if settings.integrity.enabled:
-        for a, b in intervals(~stopped):
+        for a, b in segments.moves:
             lo = max(a - 1, 0)
             segment = attitude[lo : b + 1]  # a view: held in place
             held = hold_tilt(segment, settings.integrity.max_tilt, skip=a - lo)
             quality[lo : b + 1][held] |= TILT_HELD
     if not any(s.rate_used for s in solutions):
-        quality[~stopped] |= NO_DRIFT_RATE
+        quality[segments.moving] |= NO_DRIFT_RATE
     if settings.attitude.heading_closure:
-        _close_heading(t, attitude, stopped, solutions)
+        _close_heading(t, attitude, segments, solutions)
     rate_z = moving_average(
         gyr[:, 2] - error[:, 2], samples(settings.attitude.turn_smoothing_s, rate)
     )
     turning = np.abs(rate_z) > settings.attitude.turn_rate_threshold
-    return attitude, turning, gravity, quality, np.where(stopped[:, None], gyr, error)
+    return attitude, turning, gravity, quality, np.where(segments.stopped[:, None], gyr, error)
 
 
 def _roll_compensated(gyr: NDArray[np.float64], applied: NDArray[np.float64]) -> NDArray:

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from fuzzynav.calculus import cumulative_trapezoid
 from fuzzynav.conventions import STANDARD_GRAVITY
 from fuzzynav.estimator.euler import tilt_from_specific_force
-from fuzzynav.runs import intervals, moving_average, samples
+from fuzzynav.runs import Segments, intervals, moving_average, samples
 
 
 @dataclass(frozen=True)
@@ -178,18 +178,18 @@ def spin_rests(
 def aid_speed(
     t: NDArray[np.float64],
     speed: NDArray[np.float64],
-    stopped: NDArray[np.bool_],
+    segments: Segments,
     fixes: SpeedFixes,
     settings: SpeedAidSettings,
     gravity: float = STANDARD_GRAVITY,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Eq. 7's ``speed`` (m/s) corrected by the ``fixes`` (module docstring), never below 0, and
-    the samples it changed."""
+    """Eq. 7's ``speed`` (m/s) corrected by the ``fixes`` (module docstring) in the last of the
+    moving ``segments`` if no stop ends it, never below 0, and the samples it changed."""
     out = speed.copy()
     changed = np.zeros(t.size, bool)
     if not len(fixes):
         return out, changed
-    for a, b in intervals(~stopped):
+    for a, b in segments.moves:
         inside = (fixes.t >= t[a]) & (fixes.t <= t[b])
         if b < t.size - 1 or not inside.any():
             continue  # a segment that arrives at a stop is closed on it (pitch_speed_closure)
