@@ -186,3 +186,35 @@ def test_score_against_truth_at_1_hz_or_at_every_sample() -> None:
     assert every.heading_mean_deg == pytest.approx(10.0 / 9)
     assert every.speed_mean == pytest.approx(3.0 / 9)
     assert every.final_position == pytest.approx(0.0) and every.distance == pytest.approx(10.0)
+
+
+def test_metrics_json_is_strict_json_with_null_for_what_was_not_measured(tmp_path) -> None:
+    """A vehicle that never moves has no heading reference, no path to take a share of and no
+    move-off: metrics.json says null for those, which any JSON parser reads, where json.dumps
+    would write NaN, which strict ones refuse."""
+    import json
+
+    from fuzzynav.metrics import json_text
+    from fuzzynav.pipeline import write_metrics
+
+    t_ref = np.arange(0.0, 21.0)
+    ref = pd.DataFrame({"t": t_ref, "north": 0.0, "east": 0.0, "speed": 0.0, "course": 0.0})
+    log = _log(ref)
+    ev = evaluate(_estimates(log.t, 0.0, 0.0, 0.0, 0.0, 0), log)
+    assert np.isnan(ev.fused.heading_rms_deg) and np.isnan(ev.stops.onset_latency_s)
+    assert np.isnan(ev.fused.final_position_percent)
+    write_metrics(tmp_path, ev)
+
+    def refuse(constant: str) -> None:
+        raise AssertionError(f"{constant} in metrics.json")
+
+    metrics = json.loads((tmp_path / "metrics.json").read_text(), parse_constant=refuse)
+    assert (
+        metrics["fused"]["heading_rms_deg"] is None and metrics["stops"]["onset_latency_s"] is None
+    )
+    assert metrics["fused"]["speed_rms"] == pytest.approx(0.0) and metrics["fused"]["epochs"] == 21
+    assert "pitch_std_deg" not in metrics["fused"]  # a GNSS reference has no attitude
+    assert json.loads(json_text({"a": [np.float64(1.5), np.inf], "b": np.int64(3)})) == {
+        "a": [1.5, None],
+        "b": 3,
+    }

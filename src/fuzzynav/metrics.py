@@ -1,10 +1,14 @@
 """The errors of one solution, against a reference (GNSS, CAN) or against simulated truth: one
-type, :class:`Metrics`, made by one function, :func:`metrics`, and written by one method,
-:meth:`Metrics.as_dict`, with its units in :data:`UNITS`."""
+type, :class:`Metrics`, made by one function, :func:`metrics`, given by name by
+:meth:`Metrics.as_dict`, with its units in :data:`UNITS`; and metrics.json's text, strict JSON,
+from :func:`json_text`."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+import json
+import math
+from dataclasses import asdict, dataclass, fields, is_dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -108,3 +112,24 @@ def metrics(
         epochs=int(speed.size),
         **attitude,
     )
+
+
+def _plain(value: Any) -> Any:
+    if is_dataclass(value) and not isinstance(value, type):
+        value = value.as_dict() if hasattr(value, "as_dict") else asdict(value)
+    if isinstance(value, dict):
+        return {str(key): _plain(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(item) for item in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None  # a statistic of nothing (no stop, no heading reference): JSON has no NaN
+    return value
+
+
+def json_text(data: Any) -> str:
+    """``data`` (dicts, lists, numbers, strings, :class:`Metrics` and other dataclasses) as the
+    text of a strict JSON file such as metrics.json: numpy numbers as Python's, NaN and
+    infinities, which JSON cannot hold, as null."""
+    return json.dumps(_plain(data), indent=2, allow_nan=False) + "\n"

@@ -9,7 +9,6 @@ its memory does not grow with the log; every other run reads the log whole.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -23,7 +22,7 @@ from fuzzynav.estimator.result import Result
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.evaluation import Evaluation
 from fuzzynav.metrics import UNITS as METRIC_UNITS
-from fuzzynav.metrics import Metrics
+from fuzzynav.metrics import Metrics, json_text
 from fuzzynav.readers.rosbag import Topics
 from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
@@ -530,7 +529,7 @@ def write_metrics(
     if integrity:
         metrics["integrity"] = {**integrity, "units": "s for flagged_s, deg for *_deg"}
     if metrics:
-        write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2))
+        write_text_atomic(out / "metrics.json", json_text(metrics))
         files.append(out / "metrics.json")
     return files
 
