@@ -169,3 +169,21 @@ def test_settings_round_trip_and_bad_settings() -> None:
         )
     with pytest.raises(FuzzynavError, match="shape"):
         ENGINE.evaluate(np.zeros((4, 2)))
+
+
+def test_the_rating_alone_is_the_evaluations_rating() -> None:
+    """``rate`` writes no strengths but gives ``evaluate``'s rating bit for bit, NaN rows too,
+    across the kernel's blocks of 4,096 rows and with the same shape check."""
+    rng = np.random.default_rng(11)
+    samples = rng.uniform(0.0, 5.0, (20_000, 3))
+    samples[[3, 4096, 19_999], [0, 1, 2]] = np.nan
+    full = ENGINE.evaluate(samples)
+    alone = ENGINE.rate(samples)
+    np.testing.assert_array_equal(alone, full.rating)
+    assert (
+        np.isnan(alone[[3, 4096, 19_999]]).all()
+        and np.isfinite(np.delete(alone, [3, 4096, 19_999])).all()
+    )
+    assert full.rule_strength.shape == (20_000, len(TABLE_1))
+    with pytest.raises(FuzzynavError, match="shape"):
+        ENGINE.rate(np.zeros((4, 2)))
