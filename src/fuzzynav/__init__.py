@@ -24,6 +24,8 @@ _LAZY = {
     "OnlineEstimator": "fuzzynav.estimator.online",
     "run": "fuzzynav.pipeline",
     "Run": "fuzzynav.pipeline",
+    "demo": "fuzzynav.pipeline",
+    "Demo": "fuzzynav.pipeline",
     "ReadOptions": "fuzzynav.pipeline",
     "EstimatorSettings": "fuzzynav.estimator",
     "Calibration": "fuzzynav.estimator",

@@ -505,52 +505,18 @@ def _cmd_check(args: argparse.Namespace, console: Console) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
-    from fuzzynav.estimator import calibrate, estimate
-    from fuzzynav.evaluation import evaluate
     from fuzzynav.outdir import check_output_directory, final_paths, output_directory
-    from fuzzynav.pipeline import compared_at, draw_report, write_metrics, write_tables
-    from fuzzynav.scoring import score, stop_scores
-    from fuzzynav.sim import SimulationSettings, simulate
+    from fuzzynav.pipeline import demo
 
     check_output_directory(args.out, overwrite=True)  # a previous demo is replaced
     console.expect(5)
-    drives = {}
-    for name, seed in (("calibration", 2), ("paper", 1)):
-        console.progress(f"simulating the {name} drive (sensor seed 0, run seed {seed})")
-        drives[name] = simulate(name, SimulationSettings(seed=seed, sensor_seed=0))
-    console.progress("calibrating on the calibration drive")
-    cal_drive = drives["calibration"]
-    calibration = calibrate(cal_drive.log, stopped=cal_drive.truth["moving"].to_numpy() == 0)
-    console.progress("estimating the paper drive (fused and gyro-only baseline)")
-    drive = drives["paper"]
-    result = estimate(drive.log, calibration=calibration)
-    evaluation = evaluate(result.estimates, drive.log, baseline=result.baseline)
-    rate = None if args.full_rate else 1.0
-    fused = score(result.estimates, drive.truth, rate_hz=rate)
-    base = score(result.baseline, drive.truth, rate_hz=rate)
-    compared = compared_at(args.full_rate, drive.log.metadata.rate_hz)
+    done = demo(full_rate=args.full_rate, progress=console)
     with output_directory(args.out, overwrite=True, command="demo") as out:
-        for name, simulated in drives.items():
-            simulated.write(out / name)
-        calibration.save(out / "calibration.toml")
-        write_tables(result, out / "paper" / "estimates")
-        scores = (fused, base, compared)
-        report = draw_report(
-            out,
-            drive.log,
-            result,
-            evaluation,
-            drive.truth,
-            "fuzzynav demo: the paper's drive, simulated (mt9 grade)",
-            scores,
-            console,
-        )
-        write_metrics(out, evaluation, scores, result.integrity)
-        report = final_paths(out, args.out, report)
+        files = done.write(out, progress=console)
+        report = final_paths(out, args.out, [f for f in files if f.name == "report.html"])
+    drive, result, compared, stops = done.drive, done.result, done.compared, done.stops
+    fused, base = done.truth_scores
     t = drive.truth["t"].to_numpy()
-    stops = stop_scores(
-        t, drive.truth["moving"].to_numpy() == 0, result.estimates["moving"].to_numpy() == 0
-    )
     rows = [
         ("heading error mean", "deg", fused.heading_mean_deg, base.heading_mean_deg, -0.09),
         ("heading error std", "deg", fused.heading_std_deg, base.heading_std_deg, 1.677),

@@ -24,6 +24,7 @@ from fuzzynav.evaluation import Evaluation
 from fuzzynav.metrics import UNITS as METRIC_UNITS
 from fuzzynav.metrics import Metrics, json_text
 from fuzzynav.readers.rosbag import Topics
+from fuzzynav.scoring import StopScores
 from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 
@@ -318,6 +319,114 @@ def run(
         )
     compared = compared_at(full_rate, log.metadata.rate_hz)
     return Run(path, log, result, evaluation, truth, scores, compared, tuple(notes), (), len(log))
+
+
+@dataclass(frozen=True, eq=False)
+class Demo:
+    """The built-in job (:func:`demo`): the paper's drive simulated (mt9 grade), estimated with a
+    calibration from another drive of the same installation, evaluated against its GNSS and
+    scored against its truth.
+
+    Attributes
+    ----------
+    drives : dict
+        ``"calibration"`` and ``"paper"``, each a :class:`~fuzzynav.sim.SimulatedDrive`.
+    calibration : Calibration
+        From the calibration drive.
+    result : Result
+        The paper drive's estimate.
+    evaluation : Evaluation
+        Against its simulated GNSS.
+    truth_scores : (Metrics, Metrics)
+        Fused and gyro-only against its truth, ``compared`` as said.
+    compared : str
+    stops : StopScores
+        The detected stops against the truth's.
+    """
+
+    drives: dict
+    calibration: Calibration
+    result: Result
+    evaluation: Evaluation
+    truth_scores: tuple[Metrics, Metrics]
+    compared: str
+    stops: StopScores
+
+    TITLE = "fuzzynav demo: the paper's drive, simulated (mt9 grade)"
+
+    @property
+    def drive(self):
+        """The paper drive (:class:`~fuzzynav.sim.SimulatedDrive`)."""
+        return self.drives["paper"]
+
+    def write(
+        self,
+        directory: str | os.PathLike[str],
+        *,
+        report: bool = True,
+        progress: Progress | None = None,
+    ) -> list[Path]:
+        """Write each drive's folder, ``calibration.toml``, the paper drive's tables under
+        ``paper/estimates``, ``metrics.json``, ``errors.csv`` and, with matplotlib, the report
+        (its page first in what is returned); each atomically."""
+        directory = Path(directory)
+        for name, simulated in self.drives.items():
+            simulated.write(directory / name)
+        self.calibration.save(directory / "calibration.toml")
+        files = [directory / name for name in self.drives]
+        files += [directory / "calibration.toml"]
+        files += write_tables(self.result, directory / "paper" / "estimates")
+        scores = (*self.truth_scores, self.compared)
+        drawn = []
+        if report:
+            drawn = draw_report(
+                directory,
+                self.drive.log,
+                self.result,
+                self.evaluation,
+                self.drive.truth,
+                self.TITLE,
+                scores,
+                progress,
+            )
+        files += write_metrics(directory, self.evaluation, scores, self.result.integrity)
+        return drawn + files
+
+
+def demo(*, full_rate: bool = False, progress: Progress | None = None) -> Demo:
+    """The built-in job: simulate the paper's drive and a calibration drive of the same
+    installation (sensor seed 0, run seeds 1 and 2), calibrate on the second, estimate the
+    first (fused and gyro-only), evaluate it against its GNSS and score it against its truth at
+    1 Hz, or at every sample with ``full_rate``."""
+    from fuzzynav.estimator import calibrate, estimate
+    from fuzzynav.evaluation import evaluate
+    from fuzzynav.scoring import score, stop_scores
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    progress = progress or Progress()
+    drives = {}
+    for name, seed in (("calibration", 2), ("paper", 1)):
+        progress.stage(f"simulating the {name} drive (sensor seed 0, run seed {seed})")
+        drives[name] = simulate(name, SimulationSettings(seed=seed, sensor_seed=0))
+    progress.stage("calibrating on the calibration drive")
+    cal_drive = drives["calibration"]
+    calibration = calibrate(cal_drive.log, stopped=cal_drive.truth["moving"].to_numpy() == 0)
+    progress.stage("estimating the paper drive (fused and gyro-only baseline)")
+    drive = drives["paper"]
+    result = estimate(drive.log, calibration=calibration)
+    evaluation = evaluate(result.estimates, drive.log, baseline=result.baseline)
+    rate = None if full_rate else 1.0
+    scores = (
+        score(result.estimates, drive.truth, rate_hz=rate),
+        score(result.baseline, drive.truth, rate_hz=rate),
+    )
+    stops = stop_scores(
+        drive.truth["t"].to_numpy(),
+        drive.truth["moving"].to_numpy() == 0,
+        result.estimates["moving"].to_numpy() == 0,
+    )
+    compared = compared_at(full_rate, drive.log.metadata.rate_hz)
+    return Demo(drives, calibration, result, evaluation, scores, compared, stops)
 
 
 def compared_at(full_rate: bool, rate_hz: float) -> str:
