@@ -1042,13 +1042,18 @@ def _turn_fix(ring, f, fp, ip, k, last):
     n = length + 2
     w = np.empty(n)
     lateral = np.empty(n)
+    sw = sl = 0.0
+    lo = hi = max(first - 1 - sm // 2, 0)
     for m in range(n):  # centred means (as runs.moving_average), one sample beyond each end
-        j = first - 1 + m
-        lo, hi = max(j - sm // 2, 0), min(j - sm // 2 + sm, last + 1)
-        sw = sl = 0.0
-        for q in range(lo, hi):
+        j = first - 1 + m  # the window [lo, hi) slides: its ends never move back
+        start, stop = max(j - sm // 2, 0), min(j - sm // 2 + sm, last + 1)
+        for q in range(hi, stop):
             sw += ring[q & mask, GYR + 2]
             sl += ring[q & mask, ACC + 1]
+        for q in range(lo, start):
+            sw -= ring[q & mask, GYR + 2]
+            sl -= ring[q & mask, ACC + 1]
+        lo, hi = start, stop
         w[m], lateral[m] = sw / (hi - lo), sl / (hi - lo)
     spread = np.std(w[1:-1])
     if spread < fp[P_FIX_SPREAD]:
