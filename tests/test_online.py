@@ -260,3 +260,17 @@ def test_a_rough_idle_the_reference_shows_at_rest_is_a_stop():
     t = drive.truth["t"].to_numpy()
     assert result.stops["used"].iloc[0]
     assert stopped[(t > 1.0) & (t < 14.0)].all()  # the true stop: 0-15 s
+
+
+def test_online_rows_are_the_table_pandas_would_build(monkeypatch) -> None:
+    """``update``'s rows come from pandas' constructor from column arrays, unchecked (most of
+    a small chunk's cost was the checked one): the same table as ``pd.DataFrame``, strided
+    column views and ints included, and the public constructor where pandas lacks it."""
+    from fuzzynav.estimator import frames
+
+    block = np.arange(60.0).reshape(20, 3)
+    columns = {"t": block[:, 0], "roll": block[:, 1], "moving": block[:, 2].astype(np.int8)}
+    expected = pd.DataFrame(columns)
+    pd.testing.assert_frame_equal(frames.column_table(columns), expected)
+    monkeypatch.setattr(frames, "_FROM_ARRAYS", None)
+    pd.testing.assert_frame_equal(frames.column_table(columns), expected)

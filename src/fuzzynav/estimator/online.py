@@ -55,7 +55,7 @@ from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator import _online as core
 from fuzzynav.estimator.adaptation import high_onset
 from fuzzynav.estimator.calibration import Calibration
-from fuzzynav.estimator.frames import estimates_frame
+from fuzzynav.estimator.frames import column_table, estimates_frame
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.rotations import wrap_angle
@@ -475,7 +475,7 @@ class OnlineEstimator:
                 columns[name] = wrap_angle(columns[name])
         columns["moving"] = columns["moving"].astype(np.int8)
         columns["quality"] = columns["quality"].astype(np.int16)
-        return pd.DataFrame(columns, copy=False)
+        return column_table(columns)
 
 
 #: What two ``quality`` bits mean online, where no stop is known ahead.
