@@ -3,7 +3,7 @@
 The aggregated output μ(y) = max_j min(α_j, T_j(y)) is piecewise linear; between the trapezoid
 vertices, the pairwise intersections of their sides (fixed) and the points where a side reaches
 one of the clip levels α_k (per sample) it is linear, so its area and first moment are summed
-exactly segment by segment. numba compiles it once (cached on disk); samples run in parallel.
+exactly segment by segment. numba compiles it once (cached on disk).
 """
 
 from __future__ import annotations
@@ -161,11 +161,7 @@ def centroid_room(static: np.ndarray, output_traps: np.ndarray) -> int:
     return static.shape[0] + 2 * output_traps.shape[0] ** 2
 
 
-#: Samples each task of :func:`infer` rates with one set of work arrays.
-INFER_BLOCK = 4096
-
-
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def infer(
     inputs: np.ndarray,
     input_traps: np.ndarray,
@@ -191,8 +187,8 @@ def infer(
         Output trapezoids; ``static`` their fixed breakpoints in [lo, hi], sorted.
     strengths : bool
         Also return each rule's and output set's strength per sample; without, those arrays
-        have no rows and only the rating is written (each sample's strengths are then work
-        arrays the block reuses).
+        have no rows and only the rating is written (each sample's strengths then go to work
+        arrays used again for the next).
 
     Returns
     -------
@@ -205,27 +201,26 @@ def infer(
     rating = np.empty(n)
     rules = np.empty((kept, r))
     sets = np.empty((kept, m))
-    room = centroid_room(static, output_traps)
-    for block in numba.prange((n + INFER_BLOCK - 1) // INFER_BLOCK):
-        points = np.empty(room)
-        table, known = centroid_table(output_traps)
-        rule_work, set_work = np.empty(r), np.empty(m)
-        for i in range(block * INFER_BLOCK, min(n, (block + 1) * INFER_BLOCK)):
-            rating[i] = rate_one(
-                inputs[i],
-                input_traps,
-                rule_terms,
-                rule_output,
-                output_traps,
-                static,
-                lo,
-                hi,
-                rules[i] if strengths else rule_work,
-                sets[i] if strengths else set_work,
-                points,
-                table,
-                known,
-            )
+    points = np.empty(centroid_room(static, output_traps))
+    table, known = centroid_table(output_traps)
+    rule_work, set_work = np.empty(r), np.empty(m)
+    for i in range(n):  # one core: compiled for two, it took 2 s longer to compile (once per
+        # install) than two cores save on any log a person runs (36 ms an hour at 100 Hz)
+        rating[i] = rate_one(
+            inputs[i],
+            input_traps,
+            rule_terms,
+            rule_output,
+            output_traps,
+            static,
+            lo,
+            hi,
+            rules[i] if strengths else rule_work,
+            sets[i] if strengths else set_work,
+            points,
+            table,
+            known,
+        )
     return rating, rules, sets
 
 
