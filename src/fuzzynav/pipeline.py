@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -27,6 +28,9 @@ from fuzzynav.readers.rosbag import Topics
 from fuzzynav.scoring import StopScores
 from fuzzynav.sensorlog import InputChecks, SensorLog, SensorRanges
 from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
+
+if TYPE_CHECKING:
+    from fuzzynav.sim import SimulatedDrive
 
 MODES = ("smoothed", "online")
 #: The note of a run whose mounting comes from its calibration.
@@ -344,7 +348,7 @@ class Demo:
         The detected stops against the truth's.
     """
 
-    drives: dict
+    drives: dict[str, SimulatedDrive]
     calibration: Calibration
     result: Result
     evaluation: Evaluation
@@ -355,8 +359,8 @@ class Demo:
     TITLE = "fuzzynav demo: the paper's drive, simulated (mt9 grade)"
 
     @property
-    def drive(self):
-        """The paper drive (:class:`~fuzzynav.sim.SimulatedDrive`)."""
+    def drive(self) -> SimulatedDrive:
+        """The paper drive."""
         return self.drives["paper"]
 
     def write(
