@@ -243,8 +243,8 @@ class Evaluator:
         self.speed_ref = np.interp(self.epochs, self.speed_t, self.speed_v)
         self._last_t = -np.inf
         self._last: dict[str, pd.DataFrame] = {}
-        self._first: int | None = None  # the epochs compared so far: first to stop - 1
-        self._stop = 0
+        # the epochs compared so far, first to stop - 1: from t0 on, each part's after the last's
+        self._first = self._stop = int(np.searchsorted(self.epochs, t0, "left"))
         self._errors: dict[str, list[dict[str, NDArray]]] = {"": [], "baseline_": []}
 
     def slow(self, t: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -256,16 +256,10 @@ class Evaluator:
         if not len(estimates):
             return
         t = estimates["t"].to_numpy()
-        # the epochs in [t0, the rows' end] after the last part's (the reference's t increases)
-        first = max(
-            np.searchsorted(self.epochs, self.t0, "left"),
-            np.searchsorted(self.epochs, self._last_t, "right"),
-        )
-        stop = max(first, np.searchsorted(self.epochs, t[-1], "right"))
-        used = slice(first, stop)  # each part's epochs follow the last part's
-        if self._first is None:
-            self._first = first
-        self._stop = stop
+        # the epochs after the last part's, up to the rows' end (the reference's t increases)
+        first = self._stop
+        self._stop = max(first, int(np.searchsorted(self.epochs, t[-1], "right")))
+        used = slice(first, self._stop)
         refs = (self.heading_ref[used], self.speed_ref[used], self.position_ref[used])
         for prefix, solution in (("", estimates), ("baseline_", baseline)):
             if solution is None:
@@ -291,9 +285,8 @@ class Evaluator:
         FuzzynavError
             Fewer than two reference epochs fell within the estimate.
         """
-        first = self._first if self._first is not None else 0
-        used = slice(first, self._stop)  # views of the reference's arrays, not copies
-        if self._stop - first < 2:
+        used = slice(self._first, self._stop)  # views of the reference's arrays, not copies
+        if self._stop - self._first < 2:
             ref = self.log.reference
             raise FuzzynavError(
                 f"{self.log.metadata.source}: the reference "

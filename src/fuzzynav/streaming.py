@@ -100,11 +100,7 @@ class ColumnStore:
 
     def columns(self) -> dict[str, NDArray]:
         """Every row kept: one array per column, the parts let go as each is joined."""
-        joined = {}
-        while self._columns:
-            name, parts = self._columns.popitem()
-            joined[name] = np.concatenate(parts)
-        return dict(reversed(joined.items()))
+        return {name: np.concatenate(self._columns.pop(name)) for name in list(self._columns)}
 
     def frame(self) -> pd.DataFrame:
         """Every row kept, as one table (of the joined arrays themselves)."""

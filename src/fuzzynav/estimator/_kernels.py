@@ -204,8 +204,9 @@ def infer(
     points = np.empty(centroid_room(static, output_traps))
     table, known = centroid_table(output_traps)
     rule_work, set_work = np.empty(r), np.empty(m)
-    for i in range(n):  # one core: compiled for two, it took 2 s longer to compile (once per
-        # install) than two cores save on any log a person runs (36 ms an hour at 100 Hz)
+    # one core: compiled for two, it took 2 s longer to compile (once per install) than two
+    # cores save on any log a person runs (36 ms an hour at 100 Hz)
+    for i in range(n):
         rating[i] = rate_one(
             inputs[i],
             input_traps,
