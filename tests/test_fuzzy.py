@@ -115,8 +115,87 @@ def test_hand_computed_mixture_of_stop_and_uncertainty() -> None:
 
 
 def test_nan_inputs_give_nan() -> None:
-    out = ENGINE.evaluate(np.array([[np.nan, 1.0, 1.0]]))
-    assert np.isnan(out.rating[0]) and np.isnan(out.set_strength).all()
+    out = ENGINE.evaluate(np.array([[np.nan, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, np.nan]]))
+    assert np.isnan(out.rating[[0, 2]]).all() and np.isfinite(out.rating[1])
+    assert np.isnan(out.set_strength[[0, 2]]).all() and np.isnan(out.rule_strength[[0, 2]]).all()
+    assert np.isfinite(out.set_strength[1]).all() and np.isfinite(out.rule_strength[1]).all()
+
+
+def test_the_kernels_membership_is_the_trapezoids() -> None:
+    """The kernels' branch-free degree equals :class:`Trapezoid`'s on its breakpoints exactly,
+    around them and between, for sloped and vertical sides and for a shoulder."""
+    from fuzzynav.estimator._kernels import membership, membership_rows
+
+    shapes = [(0.0, 0.0, 2.2, 2.6), (1.8, 2.2, 3.0, 3.6), (2.6, 3.0, np.inf, np.inf)]
+    shapes += [(1.0, 1.0, 2.0, 2.0), (0.5, 1.5, 1.5, 2.5)]
+    x = np.concatenate(
+        [np.linspace(-1.0, 5.0, 6001), np.ravel(shapes)[np.isfinite(np.ravel(shapes))]]
+    )
+    x = np.concatenate([x, np.nextafter(x, -np.inf), np.nextafter(x, np.inf), [1e300]])
+    rows = membership_rows(np.array([shapes]))
+    for term, shape in enumerate(shapes):
+        ours = np.array([membership(v, rows, 0, term) for v in x])
+        np.testing.assert_allclose(ours, Trapezoid(*shape)(x), rtol=1e-15, atol=1e-15)
+
+
+def _chain_and_general(alpha: np.ndarray, traps: np.ndarray, universe=(0.0, 1.0)):
+    """Both centroids of the output sets ``traps`` clipped at each row of ``alpha``."""
+    from fuzzynav.estimator._kernels import _centroid, _chain_centroid, centroid_room
+    from fuzzynav.estimator.fuzzy import Variable, _static_points
+
+    terms = tuple((f"s{j}", Trapezoid(*row)) for j, row in enumerate(traps))
+    static = _static_points(Variable("rating", "1", terms, universe))
+    points = np.empty(centroid_room(static, traps))
+    general = [_centroid(a, traps, static, *universe, points) for a in alpha]
+    return np.array([_chain_centroid(a, traps) for a in alpha]), np.array(general)
+
+
+def test_the_closed_form_centroid_is_the_piecewise_one() -> None:
+    """The chain's centroid integrated over the height equals the sum along y to 1e-12, for
+    Table 1's output sets and 200 random chains of 2-5 sets, clip levels 0 to 1."""
+    from fuzzynav.estimator._kernels import is_chain
+
+    rng = np.random.default_rng(5)
+    cases = [ENGINE.arrays[3]]
+    while len(cases) < 200:
+        m = int(rng.integers(2, 6))
+        step = 1.0 / (m + 1)
+        a = np.arange(m) * step + rng.uniform(0.0, 0.3, m) * step
+        d = (np.arange(m) + 2) * step - rng.uniform(0.0, 0.3, m) * step
+        inner = np.sort(rng.uniform(a[:, None], d[:, None], (m, 2)), axis=1)
+        traps = np.column_stack([a, inner, d])
+        if is_chain(traps):
+            cases.append(traps)
+    for traps in cases:
+        alpha = rng.uniform(0.0, 1.0, (300, traps.shape[0]))
+        alpha[rng.uniform(size=alpha.shape) < 0.3] = 0.0
+        alpha[rng.uniform(size=alpha.shape) < 0.2] = 1.0
+        chain, general = _chain_and_general(alpha, traps)
+        np.testing.assert_array_equal(np.isnan(chain), np.isnan(general))
+        np.testing.assert_allclose(chain, general, atol=1e-12, equal_nan=True)
+
+
+def test_output_sets_that_are_no_chain_take_the_general_centroid() -> None:
+    """Sets listed out of order, or one overlapping beyond its neighbours, are no chain; they are
+    rated by the general centroid and still agree with scikit-fuzzy (NaN rows too)."""
+    from fuzzynav.estimator._kernels import is_chain
+
+    assert is_chain(ENGINE.arrays[3])
+    shuffled = {"Move": [0.9, 0.95, 0.95, 1.0], "Stop": [0, 0.05, 0.05, 0.1]}
+    wide = {"Stop": [0, 0.05, 0.05, 0.6], "Move": [0.4, 0.95, 0.95, 1.0]}
+    for output in (shuffled, wide):
+        custom = FuzzySettings.from_dict(
+            {"output": {**output, "Uncertainty": [0.05, 0.5, 0.5, 0.95]}}
+        )
+        engine = FuzzyEngine(custom)
+        assert not is_chain(engine.arrays[3])
+        samples = np.random.default_rng(9).uniform(0.0, 5.0, (2000, 3))
+        samples[7, 1] = np.nan
+        ours = engine.rate(samples)
+        assert np.isnan(ours[7]) and np.isfinite(np.delete(ours, 7)).all()
+        np.testing.assert_array_equal(ours, engine.evaluate(samples).rating)
+        reference = _skfuzzy_rating(np.delete(samples, 7, axis=0), custom)
+        assert np.abs(np.delete(ours, 7) - reference).max() < 1e-3
 
 
 aj = st.floats(min_value=0.0, max_value=8.0, allow_nan=False)
@@ -173,7 +252,7 @@ def test_settings_round_trip_and_bad_settings() -> None:
 
 def test_the_rating_alone_is_the_evaluations_rating() -> None:
     """``rate`` writes no strengths but gives ``evaluate``'s rating bit for bit, NaN rows too,
-    across the kernel's blocks of 4,096 rows and with the same shape check."""
+    with the same shape check."""
     rng = np.random.default_rng(11)
     samples = rng.uniform(0.0, 5.0, (20_000, 3))
     samples[[3, 4096, 19_999], [0, 1, 2]] = np.nan

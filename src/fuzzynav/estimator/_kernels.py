@@ -1,9 +1,12 @@
 """Compiled kernels: Mamdani inference with an exact centroid, and Table 2's state machine.
 
-The aggregated output μ(y) = max_j min(α_j, T_j(y)) is piecewise linear; between the trapezoid
-vertices, the pairwise intersections of their sides (fixed) and the points where a side reaches
-one of the clip levels α_k (per sample) it is linear, so its area and first moment are summed
-exactly segment by segment. numba compiles it once (cached on disk).
+The aggregated output μ(y) = max_j min(α_j, T_j(y)) is piecewise linear. For output sets that
+form a chain (Table 1's Stop, Uncertainty and Move: in order, each overlapping its neighbours
+alone) its area and first moment have a closed form in the clip levels α_j, integrated over the
+height (:func:`_chain_centroid`). For any other sets, between the trapezoid vertices, the pairwise
+intersections of their sides (fixed) and the points where a side reaches one of the clip levels
+(per sample) μ is linear, so its area and first moment are summed exactly segment by segment
+(:func:`_centroid`). numba compiles it once (cached on disk).
 """
 
 from __future__ import annotations
@@ -89,45 +92,128 @@ def _centroid(
 
 
 @numba.njit(cache=True, inline="always")
-def rate_one(
-    x: np.ndarray,
-    input_traps: np.ndarray,
-    rule_terms: np.ndarray,
-    rule_output: np.ndarray,
-    output_traps: np.ndarray,
-    static: np.ndarray,
-    lo: float,
-    hi: float,
-    rules: np.ndarray,
-    sets: np.ndarray,
-    points: np.ndarray,
-    table: np.ndarray,
-    known: np.ndarray,
-) -> float:
-    """Rate one input row ``x`` (p,): the rating, with each rule's strength written to ``rules``
-    (r,) and each output set's to ``sets`` (m,); ``points`` is the centroid's room
-    (:func:`centroid_room`), ``table`` and ``known`` those of :func:`centroid_table`: the
-    centroid of all-or-nothing strengths (most of a drive's samples: its stops and its certain
-    motion) is worked out once and looked up after. NaN throughout for a NaN input."""
-    p = x.shape[0]
+def _linear_integral(u0: float, u1: float, h: float) -> float:
+    """∫₀ʰ (u0 + u1·η) dη."""
+    return h * (u0 + 0.5 * u1 * h)
+
+
+@numba.njit(cache=True, inline="always")
+def _square_integral(u0: float, u1: float, h: float) -> float:
+    """∫₀ʰ (u0 + u1·η)² dη."""
+    return h * (u0 * u0 + h * (u0 * u1 + h * u1 * u1 / 3.0))
+
+
+@numba.njit(cache=True, inline="always")
+def _chain_centroid(alpha: np.ndarray, traps: np.ndarray) -> float:
+    """The centroid of the aggregated output of a chain of output sets (:func:`is_chain`), in
+    closed form: integrated over the height η instead of along y.
+
+    At height η ≤ α_j, set j's clipped trapezoid covers [l_j(η), r_j(η)] with
+    l_j = a + (b - a)·η and r_j = d - (d - c)·η. In a chain only neighbours overlap, on
+    [l_{j+1}, r_j], so the union's width is the sets' widths less their neighbours' overlaps;
+    area = ∫ width dη and first moment = ∫ (r² - l²)/2 dη over those intervals, each the
+    integral of a linear or a squared linear function of η up to a clip level (or to the height
+    where two neighbours' sides cross). The same area and moment as :func:`_centroid`'s sum along
+    y, with no breakpoints to find or sort."""
+    m = traps.shape[0]
+    area = 0.0
+    moment = 0.0  # twice the first moment
+    for j in range(m):
+        h = alpha[j]
+        if h > 0.0:
+            a, b, c, d = traps[j, 0], traps[j, 1], traps[j, 2], traps[j, 3]
+            area += _linear_integral(d - a, (c - d) - (b - a), h)
+            moment += _square_integral(d, c - d, h) - _square_integral(a, b - a, h)
+    for j in range(m - 1):
+        h = min(alpha[j], alpha[j + 1])
+        r0, r1 = traps[j, 3], traps[j, 2] - traps[j, 3]
+        l0, l1 = traps[j + 1, 0], traps[j + 1, 1] - traps[j + 1, 0]
+        gap, closing = r0 - l0, l1 - r1  # the overlap's width is gap - closing·η
+        if h > 0.0 and gap > 0.0:
+            if closing > 0.0:
+                h = min(h, gap / closing)
+            area -= _linear_integral(gap, -closing, h)
+            moment -= _square_integral(r0, r1, h) - _square_integral(l0, l1, h)
+    return 0.5 * moment / area if area > 0.0 else np.nan
+
+
+@numba.njit(cache=True)
+def is_chain(traps: np.ndarray) -> bool:
+    """Whether the output trapezoids (m, 4) form a chain, for :func:`_chain_centroid`: in order
+    along y (every vertex of a set at or left of its successor's) and each overlapping its
+    neighbours alone (a set ends where the one after its successor starts, or before). Table
+    1's Stop, Uncertainty and Move do."""
+    m = traps.shape[0]
+    chain = True
+    for j in range(m - 1):
+        for v in range(4):
+            chain &= traps[j, v] <= traps[j + 1, v]
+    for j in range(m - 2):
+        chain &= traps[j, 3] <= traps[j + 2, 0]
+    return chain
+
+
+@numba.njit(cache=True)
+def membership_rows(input_traps: np.ndarray) -> np.ndarray:
+    """The input trapezoids (p, t, 4) as :func:`rate_one` reads them (p, t, 6): a, b, c, d and
+    the slopes of the rising and the falling side, 1/(b - a) and 1/(d - c) (inf for a vertical
+    side or a shoulder)."""
+    p, t = input_traps.shape[0], input_traps.shape[1]
+    rows = np.empty((p, t, 6))
     for q in range(p):
-        if np.isnan(x[q]):
-            rules[:] = np.nan
-            sets[:] = np.nan
-            return np.nan
+        for term in range(t):
+            a, b, c, d = input_traps[q, term]
+            rows[q, term, :4] = input_traps[q, term]
+            rows[q, term, 4] = 1.0 / (b - a) if b > a else np.inf
+            rows[q, term, 5] = 1.0 / (d - c) if d > c else np.inf
+    return rows
+
+
+@numba.njit(cache=True, inline="always")
+def membership(x: float, rows: np.ndarray, q: int, term: int) -> float:
+    """The degree of ``x`` in the trapezoid of a :func:`membership_rows` row, without branches
+    (the inputs of a drive's rating jump around the breakpoints): each side's line, 1 from its
+    inner vertex on, and the lower of the two, not below 0. ``trapezoid``'s rule: 0 outside
+    [a, d], 1 on [b, c], and a vertical side is 1 from its point on."""
+    rise = (x - rows[q, term, 0]) * rows[q, term, 4]
+    fall = (rows[q, term, 3] - x) * rows[q, term, 5]
+    rise = 1.0 if x >= rows[q, term, 1] else rise
+    fall = 1.0 if x <= rows[q, term, 2] else fall
+    return max(0.0, min(rise, fall))
+
+
+@numba.njit(cache=True, inline="always")
+def _strengths(
+    x, input_rows, rule_terms, rule_output, memberships, rules, sets, inputs, terms, keep
+):
+    """Each rule's strength (written to ``rules`` with ``keep``) and each output set's (to
+    ``sets``) for the input row ``x``, its ``inputs`` × ``terms`` degrees worked out once into
+    ``memberships`` and shared by the rules. Returns whether an input is NaN."""
+    missing = False
+    for q in range(inputs):
+        missing |= np.isnan(x[q])
+        for term in range(terms):
+            memberships[q, term] = membership(x[q], input_rows, q, term)
     sets[:] = 0.0
     for rule in range(rule_terms.shape[0]):
         strength = 1.0
-        for q in range(p):
+        for q in range(inputs):
             term = rule_terms[rule, q]
             if term >= 0:
-                mf = input_traps[q, term]
-                strength = min(strength, trapezoid(x[q], mf[0], mf[1], mf[2], mf[3]))
-        rules[rule] = strength
+                strength = min(strength, memberships[q, term])
+        if keep:
+            rules[rule] = strength
         k = rule_output[rule]
         sets[k] = max(sets[k], strength)
+    return missing
+
+
+@numba.njit(cache=True)
+def _any_centroid(sets, output_traps, static, lo, hi, points, table, known):
+    """:func:`_centroid` of any output sets, each all-or-nothing pattern of strengths worked out
+    once into ``table`` (bit k: set k) and looked up after."""
     pattern = -1
-    if table.shape[0] > 0:  # every set all or nothing: its centroid is worked out once
+    if table.shape[0] > 0:
         pattern = 0
         for k in range(sets.shape[0]):
             if sets[k] == 1.0:
@@ -140,6 +226,60 @@ def rate_one(
     rating = _centroid(sets, output_traps, static, lo, hi, points)
     if pattern >= 0:
         table[pattern], known[pattern] = rating, True
+    return rating
+
+
+@numba.njit(cache=True)
+def _blank(rules: np.ndarray, sets: np.ndarray) -> None:
+    rules[:] = np.nan
+    sets[:] = np.nan
+
+
+@numba.njit(cache=True, inline="always")
+def rate_one(
+    x: np.ndarray,
+    input_rows: np.ndarray,
+    rule_terms: np.ndarray,
+    rule_output: np.ndarray,
+    output_traps: np.ndarray,
+    static: np.ndarray,
+    lo: float,
+    hi: float,
+    memberships: np.ndarray,
+    rules: np.ndarray,
+    sets: np.ndarray,
+    points: np.ndarray,
+    table: np.ndarray,
+    known: np.ndarray,
+    chain: bool,
+    keep: bool,
+) -> float:
+    """Rate one input row ``x`` (p,) on the input trapezoids ``input_rows``
+    (:func:`membership_rows`): the rating, with each output set's strength written to ``sets``
+    (m,) and, with ``keep``, each rule's to ``rules`` (r,); NaN (and NaN strengths) for a NaN
+    input. ``memberships`` (p, t) is room for the input's degrees; ``points``, ``table`` and
+    ``known`` are :func:`_any_centroid`'s (:func:`centroid_room`, :func:`centroid_table`), used
+    unless ``chain`` (:func:`is_chain`) takes the closed form.
+
+    Give ``chain`` and ``keep`` as constants where the loop is hot: this is inlined, and a branch
+    the compiler cannot drop costs a third of the time, even untaken."""
+    p, t = x.shape[0], input_rows.shape[1]
+    if p == 3 and t == 3:  # Table 1's shape, with bounds the compiler knows: it unrolls the loops
+        missing = _strengths(
+            x, input_rows, rule_terms, rule_output, memberships, rules, sets, 3, 3, keep
+        )
+    else:
+        missing = _strengths(
+            x, input_rows, rule_terms, rule_output, memberships, rules, sets, p, t, keep
+        )
+    if chain:
+        rating = _chain_centroid(sets, output_traps)
+    else:
+        rating = _any_centroid(sets, output_traps, static, lo, hi, points, table, known)
+    if missing:
+        rating = np.nan
+        if keep:
+            _blank(rules, sets)
     return rating
 
 
@@ -204,24 +344,31 @@ def infer(
     points = np.empty(centroid_room(static, output_traps))
     table, known = centroid_table(output_traps)
     rule_work, set_work = np.empty(r), np.empty(m)
-    # one core: compiled for two, it took 2 s longer to compile (once per install) than two
-    # cores save on any log a person runs (36 ms an hour at 100 Hz)
-    for i in range(n):
-        rating[i] = rate_one(
-            inputs[i],
-            input_traps,
-            rule_terms,
-            rule_output,
-            output_traps,
-            static,
-            lo,
-            hi,
-            rules[i] if strengths else rule_work,
-            sets[i] if strengths else set_work,
-            points,
-            table,
-            known,
-        )
+    input_rows = membership_rows(input_traps)
+    memberships = np.empty(input_traps.shape[:2])
+    chain = is_chain(output_traps)
+    # constants to rate_one for Table 1's kind of output sets (see there); one core: compiled
+    # for two, it took 2 s longer to compile (once per install) than two cores save on any log a
+    # person runs (36 ms an hour at 100 Hz)
+    if chain and strengths:
+        for i in range(n):
+            rating[i] = rate_one(
+                inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
+                memberships, rules[i], sets[i], points, table, known, True, True,
+            )  # fmt: skip
+    elif chain:
+        for i in range(n):
+            rating[i] = rate_one(
+                inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
+                memberships, rule_work, set_work, points, table, known, True, False,
+            )  # fmt: skip
+    else:
+        for i in range(n):
+            rating[i] = rate_one(
+                inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
+                memberships, rules[i] if strengths else rule_work,
+                sets[i] if strengths else set_work, points, table, known, False, strengths,
+            )  # fmt: skip
     return rating, rules, sets
 
 

@@ -19,6 +19,8 @@ from fuzzynav.estimator._kernels import (
     centroid_table,
     full_rates,
     heun_step,
+    is_chain,
+    membership_rows,
     rate_one,
 )
 
@@ -300,13 +302,20 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
     if ip[P_ADAPT] and i % ip[P_RATE] == 0:
         _adapt(f, s, hist, fp, ip)
     # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
-    x, rules, sets, points, table, known = work
+    x, rows, memberships, rules, sets, points, table, known, chain = work
     for c in range(3):
         x[c] = ring[row, AJ + c] / f[SCALE]
-    ring[row, RATING] = rate_one(
-        x, traps, rule_terms, rule_output, out_traps, static, fp[P_OUT_LO], fp[P_OUT_HI], rules,
-        sets, points, table, known,
-    )  # fmt: skip
+    lo, hi = fp[P_OUT_LO], fp[P_OUT_HI]
+    if chain:  # constants to rate_one: see there
+        ring[row, RATING] = rate_one(
+            x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules, sets,
+            points, table, known, True, False,
+        )  # fmt: skip
+    else:
+        ring[row, RATING] = rate_one(
+            x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules, sets,
+            points, table, known, False, False,
+        )  # fmt: skip
     _table2(ring, f, s, fp, ip, i)
 
 
@@ -1172,10 +1181,13 @@ def advance(
     n_out = n_stops = 0
     work = (
         np.empty(3),
+        membership_rows(traps),
+        np.empty(traps.shape[:2]),
         np.empty(rule_terms.shape[0]),
         np.empty(out_traps.shape[0]),
         np.empty(centroid_room(static, out_traps)),
         *centroid_table(out_traps),
+        is_chain(out_traps),
     )
     for j in range(t_new.shape[0]):
         i = s[N_SEEN]
