@@ -50,7 +50,8 @@ def _centroid(
     (``static.size + 2 m²`` of them)."""
     m = traps.shape[0]
     s = static.shape[0]
-    points[:s] = static
+    for p in range(s):  # a loop: a slice assignment compiles numba's shape-mismatch message (3 s)
+        points[p] = static[p]
     count = s
     for k in range(m):
         level = alpha[k]
@@ -162,8 +163,10 @@ def membership_rows(input_traps: np.ndarray) -> np.ndarray:
     rows = np.empty((p, t, 6))
     for q in range(p):
         for term in range(t):
-            a, b, c, d = input_traps[q, term]
-            rows[q, term, :4] = input_traps[q, term]
+            for v in range(4):
+                rows[q, term, v] = input_traps[q, term, v]
+            a, b = input_traps[q, term, 0], input_traps[q, term, 1]
+            c, d = input_traps[q, term, 2], input_traps[q, term, 3]
             rows[q, term, 4] = 1.0 / (b - a) if b > a else np.inf
             rows[q, term, 5] = 1.0 / (d - c) if d > c else np.inf
     return rows
@@ -251,6 +254,8 @@ def rate_one(
     points: np.ndarray,
     table: np.ndarray,
     known: np.ndarray,
+    inputs: int,
+    terms: int,
     chain: bool,
     keep: bool,
 ) -> float:
@@ -259,19 +264,15 @@ def rate_one(
     (m,) and, with ``keep``, each rule's to ``rules`` (r,); NaN (and NaN strengths) for a NaN
     input. ``memberships`` (p, t) is room for the input's degrees; ``points``, ``table`` and
     ``known`` are :func:`_any_centroid`'s (:func:`centroid_room`, :func:`centroid_table`), used
-    unless ``chain`` (:func:`is_chain`) takes the closed form.
+    unless ``chain`` (:func:`is_chain`) takes the closed form. ``inputs`` and ``terms`` are p and
+    t.
 
-    Give ``chain`` and ``keep`` as constants where the loop is hot: this is inlined, and a branch
-    the compiler cannot drop costs a third of the time, even untaken."""
-    p, t = x.shape[0], input_rows.shape[1]
-    if p == 3 and t == 3:  # Table 1's shape, with bounds the compiler knows: it unrolls the loops
-        missing = _strengths(
-            x, input_rows, rule_terms, rule_output, memberships, rules, sets, 3, 3, keep
-        )
-    else:
-        missing = _strengths(
-            x, input_rows, rule_terms, rule_output, memberships, rules, sets, p, t, keep
-        )
+    This is inlined: where the loop is hot, give ``inputs``, ``terms``, ``chain`` and ``keep`` as
+    constants (3, 3, True for Table 1). The compiler then unrolls the loops and drops the
+    branches, which take two thirds of the time otherwise, even untaken."""
+    missing = _strengths(
+        x, input_rows, rule_terms, rule_output, memberships, rules, sets, inputs, terms, keep
+    )
     if chain:
         rating = _chain_centroid(sets, output_traps)
     else:
@@ -347,29 +348,51 @@ def infer(
     input_rows = membership_rows(input_traps)
     memberships = np.empty(input_traps.shape[:2])
     chain = is_chain(output_traps)
-    # constants to rate_one for Table 1's kind of output sets (see there); one core: compiled
-    # for two, it took 2 s longer to compile (once per install) than two cores save on any log a
-    # person runs (36 ms an hour at 100 Hz)
-    if chain and strengths:
-        for i in range(n):
-            rating[i] = rate_one(
-                inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
-                memberships, rules[i], sets[i], points, table, known, True, True,
-            )  # fmt: skip
-    elif chain:
-        for i in range(n):
-            rating[i] = rate_one(
-                inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
-                memberships, rule_work, set_work, points, table, known, True, False,
-            )  # fmt: skip
-    else:
-        for i in range(n):
-            rating[i] = rate_one(
-                inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
-                memberships, rules[i] if strengths else rule_work,
-                sets[i] if strengths else set_work, points, table, known, False, strengths,
-            )  # fmt: skip
+    # one core: compiled for two, it took 2 s longer to compile (once per install) than two cores
+    # save on any log a person runs (36 ms an hour at 100 Hz)
+    p, t = input_traps.shape[0], input_traps.shape[1]
+    for i in range(n):
+        rating[i] = rate_one(
+            inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
+            memberships, rules[i] if strengths else rule_work, sets[i] if strengths else set_work,
+            points, table, known, p, t, chain, strengths,
+        )  # fmt: skip
     return rating, rules, sets
+
+
+@numba.njit(cache=True)
+def ratings(
+    inputs: np.ndarray,
+    input_traps: np.ndarray,
+    rule_terms: np.ndarray,
+    rule_output: np.ndarray,
+    output_traps: np.ndarray,
+    static: np.ndarray,
+    lo: float,
+    hi: float,
+) -> np.ndarray:
+    """The rating alone of each row of ``inputs`` (n, p), as :func:`infer` gives it. Table 1's
+    shape (three inputs of three terms, chained output sets) is rated by a loop compiled for it
+    (constants to :func:`rate_one`); any other by :func:`infer`. A kernel of its own, so that a
+    run that never asks for it (the batch keeps the strengths) does not compile it."""
+    p, t = input_traps.shape[0], input_traps.shape[1]
+    if not (is_chain(output_traps) and p == 3 and t == 3):
+        return infer(
+            inputs, input_traps, rule_terms, rule_output, output_traps, static, lo, hi, False
+        )[0]
+    n = inputs.shape[0]
+    rating = np.empty(n)
+    rule_work, set_work = np.empty(rule_terms.shape[0]), np.empty(output_traps.shape[0])
+    input_rows = membership_rows(input_traps)
+    memberships = np.empty((p, t))
+    points = np.empty(0)  # unused by chained sets, as the table
+    table, known = np.empty(0), np.zeros(0, np.bool_)
+    for i in range(n):
+        rating[i] = rate_one(
+            inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
+            memberships, rule_work, set_work, points, table, known, 3, 3, True, False,
+        )  # fmt: skip
+    return rating
 
 
 @numba.njit(cache=True)

@@ -306,15 +306,15 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
     for c in range(3):
         x[c] = ring[row, AJ + c] / f[SCALE]
     lo, hi = fp[P_OUT_LO], fp[P_OUT_HI]
-    if chain:  # constants to rate_one: see there
+    if chain and rows.shape[0] == 3 and rows.shape[1] == 3:  # Table 1's: constants (rate_one)
         ring[row, RATING] = rate_one(
             x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules, sets,
-            points, table, known, True, False,
+            points, table, known, 3, 3, True, False,
         )  # fmt: skip
     else:
         ring[row, RATING] = rate_one(
             x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules, sets,
-            points, table, known, False, False,
+            points, table, known, rows.shape[0], rows.shape[1], chain, False,
         )  # fmt: skip
     _table2(ring, f, s, fp, ip, i)
 

@@ -360,9 +360,9 @@ class FuzzyEngine:
         """The rating alone (n,) of ``accumulated`` (n, inputs) AJ values (m/s²): what
         :meth:`evaluate` gives, without writing each rule's and output set's strength per
         sample (the online pass rates this way)."""
-        from fuzzynav.estimator._kernels import infer
+        from fuzzynav.estimator._kernels import ratings
 
-        return infer(self._inputs(accumulated), *self.arrays, False)[0]
+        return ratings(self._inputs(accumulated), *self.arrays)
 
 
 def to_skfuzzy(settings: FuzzySettings, *, input_top: float = 12.0) -> tuple[Any, list[str]]:
