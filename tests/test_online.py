@@ -274,3 +274,28 @@ def test_online_rows_are_the_table_pandas_would_build(monkeypatch) -> None:
     pd.testing.assert_frame_equal(frames.column_table(columns), expected)
     monkeypatch.setattr(frames, "_FROM_ARRAYS", None)
     pd.testing.assert_frame_equal(frames.column_table(columns), expected)
+
+
+def test_the_kernels_small_numerics_are_numpys() -> None:
+    """The online kernel's own median, standard deviation and 3 × 3 inverse (numba compiles
+    numpy's for seconds each) give numpy's: the median exactly for odd and even lengths, ties
+    and a length past the Shell sort's largest gap; the inverse to 1e-12 of a normal matrix's,
+    and NaN for a singular one."""
+    from fuzzynav.estimator._online import _inverse3, _sample_median, _std
+
+    rng = np.random.default_rng(4)
+    for n in (1, 2, 3, 10, 11, 800, 801, 9000):
+        x = rng.normal(size=n)
+        assert _sample_median(x) == np.median(x)
+        tied = np.round(x, 1)
+        assert _sample_median(tied) == np.median(tied)
+        assert _std(x, 0, n) == pytest.approx(np.std(x), rel=1e-12)
+    assert np.isnan(_sample_median(np.empty(0)))
+    x = rng.normal(size=50)
+    assert _std(x, 1, 49) == pytest.approx(np.std(x[1:49]), rel=1e-12)
+    for _ in range(100):
+        design = np.column_stack([rng.normal(size=400), rng.normal(size=400), np.ones(400)])
+        normal = design.T @ design
+        np.testing.assert_allclose(_inverse3(normal), np.linalg.inv(normal), rtol=1e-12)
+    singular = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [3.0, 6.0, 9.0]])
+    assert np.isnan(_inverse3(singular)).all()

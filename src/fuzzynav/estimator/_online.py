@@ -199,6 +199,25 @@ def _median(hist: np.ndarray) -> float:
     return _quantile(hist, 0.5)
 
 
+@numba.njit(cache=True)
+def _sample_median(x):
+    """``np.median`` of the finite samples ``x``, by a Shell sort of a copy (Ciura's gaps):
+    numba compiles ``np.median`` (and ``np.sort``) for over a second, this for a tenth."""
+    y = x.copy()
+    n = y.shape[0]
+    for gap in (3937, 1750, 701, 301, 132, 57, 23, 10, 4, 1):
+        for i in range(gap, n):
+            value = y[i]
+            j = i
+            while j >= gap and y[j - gap] > value:
+                y[j] = y[j - gap]
+                j -= gap
+            y[j] = value
+    if n == 0:
+        return np.nan
+    return 0.5 * (y[(n - 1) // 2] + y[n // 2])
+
+
 @numba.njit(cache=True, inline="always")
 def _slide(f, at, value, old, has_old):
     f[at] += value
@@ -447,7 +466,7 @@ def _settle(ring, s, fp, ip, onset, end):
     force = np.empty(end + 1 - onset - longest)
     for k in range(onset + longest, end + 1):
         force[k - onset - longest] = ring[k & mask, ACC]
-    rest = np.median(force)
+    rest = _sample_median(force)
     for j in range(onset, onset + longest + 1):
         mean = 0.0
         for k in range(j, j + window):
@@ -501,7 +520,7 @@ def _rest_force(ring, k, n, block):
         for j in range(k + b * size, k + (b + 1) * size):
             for c in range(3):
                 means[c, b] += ring[j & mask, ACC + c] / size
-    return np.median(means[0]), np.median(means[1]), np.median(means[2])
+    return _sample_median(means[0]), _sample_median(means[1]), _sample_median(means[2])
 
 
 @numba.njit(cache=True)
@@ -537,8 +556,8 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
     for j in range(k + skip, end + 1):
         scatter_g[j - k - skip] = ring[j & mask, SCATTER_G]
         scatter_f[j - k - skip] = ring[j & mask, SCATTER_F]
-    sg = max(np.median(scatter_g), 1e-9)
-    sf = max(np.median(scatter_f), 1e-9)
+    sg = max(_sample_median(scatter_g), 1e-9)
+    sf = max(_sample_median(scatter_f), 1e-9)
     if s[HAS_REF_G]:
         for c in range(3):
             if abs(mean_g[c] - f[REF_G + c]) > fp[P_MAX_RESIDUAL]:
@@ -1015,21 +1034,69 @@ def _speed_update(f, fp, t, fix, sigma):
     """A speed fix (m/s, 1σ) at time t: the filter's covariance carried to t, the speed, and the
     acceleration error and its trend, corrected by their gains."""
     dt = t - f[KF_T]
-    F = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-    P = F @ f[KF_P : KF_P + 9].reshape(3, 3) @ F.T
+    half = 0.5 * dt * dt
+    # P = F P Fᵀ with F = [[1, dt, dt²/2], [0, 1, dt], [0, 0, 1]], in scalars (no matrix
+    # products: numba compiles those, with their shape checks, for seconds)
+    carried = np.empty((3, 3))  # F P
+    for j in range(3):
+        p0, p1, p2 = f[KF_P + j], f[KF_P + 3 + j], f[KF_P + 6 + j]
+        carried[0, j], carried[1, j], carried[2, j] = p0 + dt * p1 + half * p2, p1 + dt * p2, p2
+    P = np.empty((3, 3))
+    for i in range(3):
+        a, b, c = carried[i, 0], carried[i, 1], carried[i, 2]
+        P[i, 0], P[i, 1], P[i, 2] = a + dt * b + half * c, b + dt * c, c
     # a tilt error fixed in the navigation frame turns with the vehicle: through Δψ of turning
     # the bias-sized part of eq. 7's acceleration error changes by up to σ_a Δψ
     P[1, 1] += (fp[P_FIX_ACCEL] * f[TURNED]) ** 2
     f[TURNED] = 0.0
     z = f[SPEED] - fix
-    gain = P[:, 0] / (P[0, 0] + sigma * sigma)
-    f[SPEED] = max(f[SPEED] - gain[0] * z, 0.0)
-    f[CORR_A] = _correction(f, t) + gain[1] * z
-    f[CORR_J] += gain[2] * z
+    innovation = P[0, 0] + sigma * sigma
+    g0, g1, g2 = P[0, 0] / innovation, P[1, 0] / innovation, P[2, 0] / innovation
+    f[SPEED] = max(f[SPEED] - g0 * z, 0.0)
+    f[CORR_A] = _correction(f, t) + g1 * z
+    f[CORR_J] += g2 * z
     f[CORR_T] = t
-    P = P - np.outer(gain, P[0, :])
-    f[KF_P : KF_P + 9] = P.reshape(9)
+    gains = (g0, g1, g2)
+    for i in range(3):  # P - gain P[0, :]
+        for j in range(3):
+            f[KF_P + 3 * i + j] = P[i, j] - gains[i] * P[0, j]
     f[KF_T] = t
+
+
+@numba.njit(cache=True, inline="always")
+def _std(x, first, end):
+    """The standard deviation (ddof 0) of x[first:end], as ``np.std`` works it out."""
+    mean = 0.0
+    for j in range(first, end):
+        mean += x[j]
+    mean /= end - first
+    square = 0.0
+    for j in range(first, end):
+        square += (x[j] - mean) ** 2
+    return np.sqrt(square / (end - first))
+
+
+@numba.njit(cache=True)
+def _inverse3(a):
+    """The inverse of the symmetric 3 × 3 matrix ``a`` by its cofactors; NaN where it is
+    singular (to the precision of its entries)."""
+    c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    c01 = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    c02 = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    det = a[0, 0] * c00 + a[0, 1] * c01 + a[0, 2] * c02
+    out = np.empty((3, 3))
+    scale = abs(a[0, 0] * a[1, 1] * a[2, 2]) + 1e-300
+    if not abs(det) > 1e-13 * scale:
+        out[:, :] = np.nan
+        return out
+    out[0, 0], out[1, 0], out[2, 0] = c00 / det, c01 / det, c02 / det
+    out[0, 1] = (a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]) / det
+    out[1, 1] = (a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]) / det
+    out[2, 1] = (a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]) / det
+    out[0, 2] = (a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]) / det
+    out[1, 2] = (a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]) / det
+    out[2, 2] = (a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]) / det
+    return out
 
 
 @numba.njit(cache=True)
@@ -1064,7 +1131,7 @@ def _turn_fix(ring, f, fp, ip, k, last):
             sl -= ring[q & mask, ACC + 1]
         lo, hi = start, stop
         w[m], lateral[m] = sw / (hi - lo), sl / (hi - lo)
-    spread = np.std(w[1:-1])
+    spread = _std(w, 1, n - 1)
     if spread < fp[P_FIX_SPREAD]:
         return np.nan, np.nan
     design = np.empty((length, 3))
@@ -1082,11 +1149,26 @@ def _turn_fix(ring, f, fp, ip, k, last):
         design[m, 1] = (w[m + 2] - w[m]) / span
         design[m, 2] = 1.0
         y[m] = lateral[m + 1] + 9.80665 * rolled
-    normal = design.T @ design
-    inverse = np.linalg.pinv(normal)
-    solution = inverse @ (design.T @ y)
-    residual = y - design @ solution
-    sigma = np.std(residual) * np.sqrt(inverse[0, 0] * length / fp[P_FIX_INDEPENDENT])
+    normal = np.zeros((3, 3))  # the normal equations, in scalars (see _speed_update)
+    right = np.zeros(3)
+    for m in range(length):
+        for a in range(3):
+            right[a] += design[m, a] * y[m]
+            for b in range(3):
+                normal[a, b] += design[m, a] * design[m, b]
+    inverse = _inverse3(normal)
+    if not np.isfinite(inverse[0, 0]):
+        return np.nan, np.nan
+    solution = np.zeros(3)
+    for a in range(3):
+        for b in range(3):
+            solution[a] += inverse[a, b] * right[b]
+    residual = np.empty(length)
+    for m in range(length):
+        residual[m] = y[m] - (
+            design[m, 0] * solution[0] + design[m, 1] * solution[1] + design[m, 2] * solution[2]
+        )
+    sigma = _std(residual, 0, length) * np.sqrt(inverse[0, 0] * length / fp[P_FIX_INDEPENDENT])
     if not 0.0 < sigma <= fp[P_FIX_MAX_SIGMA]:
         return np.nan, np.nan
     return max(solution[0], 0.0), sigma
@@ -1178,7 +1260,7 @@ def advance(
     cap = ring.shape[0]
     mask = cap - 1
     latency = ip[P_LATENCY]
-    n_out = n_stops = 0
+    n_out = n_stops = np.int64(0)  # not the literal 0: numba would compile _finalize for it too
     work = (
         np.empty(3),
         membership_rows(traps),

@@ -457,6 +457,7 @@ class OnlineEstimator:
         room = t.size + waiting + 1  # every sample not yet final may become final now
         out = np.empty((room, len(core.OUT_COLUMNS)))
         stops = np.empty((room + 1, len(core.STOP_COLUMNS)))
+        t, acc, gyr, mag = (_read_only(a) for a in (t, acc, gyr, mag))
         n_out, n_stops = core.advance(
             self._ring, self._f, self._s, self._hist, c.fp, c.ip, *c.fuzzy,
             t, acc, gyr, mag, finish, out, stops,
@@ -476,6 +477,14 @@ class OnlineEstimator:
         columns["moving"] = columns["moving"].astype(np.int8)
         columns["quality"] = columns["quality"].astype(np.int16)
         return column_table(columns)
+
+
+def _read_only(array: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A read-only view of ``array``: the kernel is compiled for one kind of input (numba types
+    read-only and writable arrays apart, and each kind costs a compilation of seconds)."""
+    view = array.view()
+    view.flags.writeable = False
+    return view
 
 
 #: What two ``quality`` bits mean online, where no stop is known ahead.
