@@ -226,8 +226,8 @@ def _slide(f, at, value, old, has_old):
 
 
 @numba.njit(cache=True)
-def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i):
-    """The stages that need samples up to i alone: features, scatter, scale, rating, Table 2."""
+def _causal(ring, f, s, hist, fp, ip, i):
+    """The stages before the rating that need samples up to i alone: features, scatter, scale."""
     cap = ring.shape[0]
     mask = cap - 1
     row = i & mask
@@ -320,22 +320,6 @@ def _causal(ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps,
         s[ACTIVE_COUNT] += 1
     if ip[P_ADAPT] and i % ip[P_RATE] == 0:
         _adapt(f, s, hist, fp, ip)
-    # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
-    x, rows, memberships, rules, sets, points, table, known, chain = work
-    for c in range(3):
-        x[c] = ring[row, AJ + c] / f[SCALE]
-    lo, hi = fp[P_OUT_LO], fp[P_OUT_HI]
-    if chain and rows.shape[0] == 3 and rows.shape[1] == 3:  # Table 1's: constants (rate_one)
-        ring[row, RATING] = rate_one(
-            x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules, sets,
-            points, table, known, 3, 3, True, False,
-        )  # fmt: skip
-    else:
-        ring[row, RATING] = rate_one(
-            x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules, sets,
-            points, table, known, rows.shape[0], rows.shape[1], chain, False,
-        )  # fmt: skip
-    _table2(ring, f, s, fp, ip, i)
 
 
 @numba.njit(cache=True)
@@ -938,15 +922,13 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         rest = f[LAST_REST_T] if np.isfinite(f[LAST_REST_T]) else f[T0]
         if t - rest > fp[P_MAX_UNAIDED]:
             quality |= SPEED_UNAIDED
-    o = out[n_out]
-    o[0], o[1], o[2], o[3] = t, roll, pitch, yaw
-    o[4], o[5], o[6] = f[SPEED], f[NORTH], f[EAST]
-    o[7] = ring[row, RATING]
-    o[8] = 0.0 if at_rest else 1.0
-    o[9] = quality
-    o[10] = _heading_sigma(f, fp, t)
-    o[11], o[12], o[13] = f[BASE], f[BASE + 1], f[BASE + 2]
-    o[14], o[15], o[16] = f[B_SPEED], f[B_NORTH], f[B_EAST]
+    written = (  # into the row itself: a view of it is counted in and out per sample
+        t, roll, pitch, yaw, f[SPEED], f[NORTH], f[EAST], ring[row, RATING],
+        0.0 if at_rest else 1.0, float(quality), _heading_sigma(f, fp, t),
+        f[BASE], f[BASE + 1], f[BASE + 2], f[B_SPEED], f[B_NORTH], f[B_EAST],
+    )  # fmt: skip
+    for c in range(len(written)):
+        out[n_out, c] = written[c]
     s[N_FINAL] = k + 1
     return n_out + 1, n_stops
 
@@ -1261,16 +1243,16 @@ def advance(
     mask = cap - 1
     latency = ip[P_LATENCY]
     n_out = n_stops = np.int64(0)  # not the literal 0: numba would compile _finalize for it too
-    work = (
-        np.empty(3),
-        membership_rows(traps),
-        np.empty(traps.shape[:2]),
-        np.empty(rule_terms.shape[0]),
-        np.empty(out_traps.shape[0]),
-        np.empty(centroid_room(static, out_traps)),
-        *centroid_table(out_traps),
-        is_chain(out_traps),
-    )
+    # the rating's room, made once per call (unpacked from a tuple per sample, each of its arrays
+    # was counted in and out again: a tenth of the pass)
+    x = np.empty(3)
+    rows = membership_rows(traps)
+    memberships = np.empty(traps.shape[:2])
+    rules, sets = np.empty(rule_terms.shape[0]), np.empty(out_traps.shape[0])
+    points = np.empty(centroid_room(static, out_traps))
+    table, known = centroid_table(out_traps)
+    table1 = is_chain(out_traps) and rows.shape[0] == 3 and rows.shape[1] == 3
+    lo, hi = fp[P_OUT_LO], fp[P_OUT_HI]
     for j in range(t_new.shape[0]):
         i = s[N_SEEN]
         if i == 0:
@@ -1281,9 +1263,22 @@ def advance(
             ring[row, ACC + c] = acc_new[j, c]
             ring[row, GYR + c] = gyr_new[j, c]
             ring[row, MAG + c] = mag_new[j, c]
-        _causal(
-            ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static, work, i
-        )
+        _causal(ring, f, s, hist, fp, ip, i)
+        # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
+        for c in range(3):
+            x[c] = ring[row, AJ + c] / f[SCALE]
+        if table1:  # constants to rate_one (see there)
+            ring[row, RATING] = rate_one(
+                x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules,
+                sets, points, table, known, 3, 3, True, False,
+            )  # fmt: skip
+        else:
+            ring[row, RATING] = rate_one(
+                x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules,
+                sets, points, table, known, rows.shape[0], rows.shape[1], is_chain(out_traps),
+                False,
+            )  # fmt: skip
+        _table2(ring, f, s, fp, ip, i)
         s[N_SEEN] = i + 1
         if i - latency >= 0:
             n_out, n_stops = _finalize(
