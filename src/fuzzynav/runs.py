@@ -71,14 +71,26 @@ def second_means(t: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray
 
 
 def moving_average(values: NDArray[np.float64], length: int) -> NDArray[np.float64]:
-    """Centred moving average over ``length`` samples (shorter at the ends), along axis 0."""
+    """Centred moving average over ``length`` samples (shorter at the ends), along axis 0.
+
+    Sample i averages samples [i - length // 2, i - length // 2 + length) that exist. From
+    running sums: the samples whose window lies inside the log by slices, the ends by their
+    indices (a gather over the whole log took twice as long)."""
     if length <= 1:
         return np.asarray(values, float).copy()
     x = np.asarray(values, float)
     cumulative = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
     n = x.shape[0]
     half = length // 2
-    lo = np.clip(np.arange(n) - half, 0, n)
-    hi = np.clip(np.arange(n) - half + length, 0, n)
+    out = np.empty(x.shape)
+    first, last = half, n - length + half  # the samples whose whole window is in the log
+    if last >= first:
+        out[first : last + 1] = (cumulative[length:] - cumulative[: n - length + 1]) / length
+        ends = np.concatenate([np.arange(first), np.arange(last + 1, n)])
+    else:
+        ends = np.arange(n)
+    lo = np.clip(ends - half, 0, n)
+    hi = np.clip(ends - half + length, 0, n)
     count = (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
-    return (cumulative[hi] - cumulative[lo]) / count
+    out[ends] = (cumulative[hi] - cumulative[lo]) / count
+    return out

@@ -53,18 +53,9 @@ def track(
     """Eq. 8-9: north and east (m) from the forward speed (m/s), pitch and yaw (rad)."""
     dt = np.diff(t)
     ground = speed * np.cos(pitch)
-    north = np.concatenate(
-        [
-            [0.0],
-            np.cumsum(0.5 * (ground[1:] * np.cos(yaw[1:]) + ground[:-1] * np.cos(yaw[:-1])) * dt),
-        ]
-    )
-    east = np.concatenate(
-        [
-            [0.0],
-            np.cumsum(0.5 * (ground[1:] * np.sin(yaw[1:]) + ground[:-1] * np.sin(yaw[:-1])) * dt),
-        ]
-    )
+    north_rate, east_rate = ground * np.cos(yaw), ground * np.sin(yaw)  # m/s
+    north = np.concatenate([[0.0], np.cumsum(0.5 * (north_rate[1:] + north_rate[:-1]) * dt)])
+    east = np.concatenate([[0.0], np.cumsum(0.5 * (east_rate[1:] + east_rate[:-1]) * dt)])
     return north, east
 
 
