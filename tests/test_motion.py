@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fuzzynav.estimator.motion import MotionSettings, decide_motion
-from fuzzynav.runs import intervals
+from fuzzynav.runs import intervals, moving_average
 
 PLAIN = MotionSettings(backdate_onset=False)
 
@@ -128,3 +128,20 @@ def test_a_stop_onset_waits_for_the_brake_to_let_go() -> None:
     slow = np.where(t < 12.0, -0.6, -0.2)
     kept = decide_motion(t, rating, np.zeros_like(t), settle, slow)
     assert t[np.flatnonzero(~kept.moving)[0]] == 5.0
+
+
+def test_moving_average_is_the_centred_mean_of_the_samples_that_exist() -> None:
+    """Against its definition, sample by sample: logs shorter and longer than the window, even
+    and odd windows, one and three columns."""
+    rng = np.random.default_rng(8)
+    for n in (0, 1, 2, 5, 9, 10, 11, 60):
+        for length in (1, 2, 3, 4, 10, 11, 25):
+            for shape in ((n,), (n, 3)):
+                x = rng.normal(size=shape)
+                half = length // 2
+                expected = np.array(
+                    [x[max(i - half, 0) : i - half + length].mean(axis=0) for i in range(n)]
+                ).reshape(shape)
+                np.testing.assert_allclose(
+                    moving_average(x, length), expected, rtol=1e-12, atol=1e-12
+                )
