@@ -225,7 +225,7 @@ def _slide(f, at, value, old, has_old):
         f[at] -= old
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _causal(ring, f, s, hist, fp, ip, i):
     """The stages before the rating that need samples up to i alone: features, scatter, scale."""
     cap = ring.shape[0]
@@ -341,7 +341,7 @@ def _adapt(f, s, hist, fp, ip):
     f[SCALE] = scale
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _table2(ring, f, s, fp, ip, i):
     """Table 2 at sample i (the batch's :func:`._kernels.decide`, one step), with the look-back
     its rules take: an unconfirmed rule-4 start undone, a confirmed start backdated over the
@@ -1253,44 +1253,45 @@ def advance(
     table, known = centroid_table(out_traps)
     table1 = is_chain(out_traps) and rows.shape[0] == 3 and rows.shape[1] == 3
     lo, hi = fp[P_OUT_LO], fp[P_OUT_HI]
-    for j in range(t_new.shape[0]):
-        i = s[N_SEEN]
-        if i == 0:
-            f[T0] = t_new[j]
-        row = i & mask
-        ring[row, T] = t_new[j]
-        for c in range(3):
-            ring[row, ACC + c] = acc_new[j, c]
-            ring[row, GYR + c] = gyr_new[j, c]
-            ring[row, MAG + c] = mag_new[j, c]
-        _causal(ring, f, s, hist, fp, ip, i)
-        # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
-        for c in range(3):
-            x[c] = ring[row, AJ + c] / f[SCALE]
-        if table1:  # constants to rate_one (see there)
-            ring[row, RATING] = rate_one(
-                x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules,
-                sets, points, table, known, 3, 3, True, False,
-            )  # fmt: skip
+    arrived = t_new.shape[0]
+    for j in range(arrived + 1):  # the samples, then the end of the log: one place finalizes
+        if j < arrived:
+            i = s[N_SEEN]
+            if i == 0:
+                f[T0] = t_new[j]
+            row = i & mask
+            ring[row, T] = t_new[j]
+            for c in range(3):
+                ring[row, ACC + c] = acc_new[j, c]
+                ring[row, GYR + c] = gyr_new[j, c]
+                ring[row, MAG + c] = mag_new[j, c]
+            _causal(ring, f, s, hist, fp, ip, i)
+            # Table 1 on AJ / scale: the breakpoints scaled by the log's vibration
+            for c in range(3):
+                x[c] = ring[row, AJ + c] / f[SCALE]
+            if table1:  # constants to rate_one (see there)
+                ring[row, RATING] = rate_one(
+                    x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships,
+                    rules, sets, points, table, known, 3, 3, True, False,
+                )  # fmt: skip
+            else:
+                ring[row, RATING] = rate_one(
+                    x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships,
+                    rules, sets, points, table, known, rows.shape[0], rows.shape[1],
+                    is_chain(out_traps), False,
+                )  # fmt: skip
+            _table2(ring, f, s, fp, ip, i)
+            s[N_SEEN] = i + 1
+            known_until, final_until = i, i - latency
+        elif finish:  # every sample left is final, with what has arrived
+            known_until = final_until = s[N_SEEN] - 1
         else:
-            ring[row, RATING] = rate_one(
-                x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships, rules,
-                sets, points, table, known, rows.shape[0], rows.shape[1], is_chain(out_traps),
-                False,
-            )  # fmt: skip
-        _table2(ring, f, s, fp, ip, i)
-        s[N_SEEN] = i + 1
-        if i - latency >= 0:
+            break
+        while s[N_FINAL] <= final_until:
             n_out, n_stops = _finalize(
-                ring, f, s, hist, fp, ip, i - latency, i, out, n_out, stops, n_stops
+                ring, f, s, hist, fp, ip, s[N_FINAL], known_until, out, n_out, stops, n_stops
             )
-    if finish and s[N_SEEN] > 0:
-        last = s[N_SEEN] - 1
-        for k in range(s[N_FINAL], last + 1):
-            n_out, n_stops = _finalize(
-                ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops
-            )
-        if s[VERDICT] >= 0:
-            n_stops = _close_stop(ring, f, s, fp, ip, last + 1, stops, n_stops)
-            s[VERDICT] = -1
+    if finish and s[N_SEEN] > 0 and s[VERDICT] >= 0:
+        n_stops = _close_stop(ring, f, s, fp, ip, s[N_SEEN], stops, n_stops)
+        s[VERDICT] = -1
     return n_out, n_stops
