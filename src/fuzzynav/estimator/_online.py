@@ -922,13 +922,13 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         rest = f[LAST_REST_T] if np.isfinite(f[LAST_REST_T]) else f[T0]
         if t - rest > fp[P_MAX_UNAIDED]:
             quality |= SPEED_UNAIDED
-    written = (  # into the row itself: a view of it is counted in and out per sample
+    written = (  # into the columns themselves: a view of them is counted in and out per sample
         t, roll, pitch, yaw, f[SPEED], f[NORTH], f[EAST], ring[row, RATING],
         0.0 if at_rest else 1.0, float(quality), _heading_sigma(f, fp, t),
         f[BASE], f[BASE + 1], f[BASE + 2], f[B_SPEED], f[B_NORTH], f[B_EAST],
     )  # fmt: skip
     for c in range(len(written)):
-        out[n_out, c] = written[c]
+        out[c, n_out] = written[c]
     s[N_FINAL] = k + 1
     return n_out + 1, n_stops
 
@@ -1237,8 +1237,8 @@ def advance(
 ):  # fmt: skip
     """Feed the samples ``t_new`` (s), ``acc_new`` (m/s²), ``gyr_new`` (rad/s), ``mag_new``
     (µT, NaN without a magnetometer) and, with
-    ``finish``, end the log; rows of the samples now final go to ``out``, closed candidates to
-    ``stops``. Returns how many of each were written."""
+    ``finish``, end the log; the samples now final go to ``out`` (``OUT_COLUMNS``, room), one
+    column each, closed candidates to ``stops``. Returns how many of each were written."""
     cap = ring.shape[0]
     mask = cap - 1
     latency = ip[P_LATENCY]

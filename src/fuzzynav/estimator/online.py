@@ -370,7 +370,7 @@ class OnlineEstimator:
     def finish(self) -> pd.DataFrame:
         """End the log: return the rows of the samples still waiting for their look-ahead."""
         if self._finished:
-            return self._frame(np.empty((0, len(core.OUT_COLUMNS))))
+            return self._frame(np.empty((len(core.OUT_COLUMNS), 0)))
         self._finished = True
         empty = np.empty((0, 3))
         return self._advance(np.empty(0), empty, empty, empty, finish=True)
@@ -421,6 +421,8 @@ class OnlineEstimator:
                     f"{t.size} times"
                 )
         for name, values in (("t", t), ("acc", acc), ("gyr", gyr)):
+            if np.isfinite(values).all():  # one pass; the row only once something is wrong
+                continue
             bad = ~np.isfinite(values.reshape(t.size, -1)).all(axis=1)
             if bad.any():
                 k = int(np.flatnonzero(bad)[0])
@@ -455,7 +457,7 @@ class OnlineEstimator:
         c = self._compiled
         waiting = int(self._s[core.N_SEEN] - self._s[core.N_FINAL])
         room = t.size + waiting + 1  # every sample not yet final may become final now
-        out = np.empty((room, len(core.OUT_COLUMNS)))
+        out = np.empty((len(core.OUT_COLUMNS), room))  # by column: the table's own layout
         stops = np.empty((room + 1, len(core.STOP_COLUMNS)))
         t, acc, gyr, mag = (_read_only(a) for a in (t, acc, gyr, mag))
         n_out, n_stops = core.advance(
@@ -463,11 +465,12 @@ class OnlineEstimator:
             t, acc, gyr, mag, finish, out, stops,
         )  # fmt: skip
         self._stops.extend(stops[:n_stops].copy())
-        return self._frame(out[:n_out])
+        return self._frame(out[:, :n_out])
 
-    def _frame(self, rows: NDArray[np.float64]) -> pd.DataFrame:
+    def _frame(self, by_column: NDArray[np.float64]) -> pd.DataFrame:
+        """The table of the kernel's output (``OUT_COLUMNS``, n)."""
         names = core.OUT_COLUMNS if self._baseline else ONLINE_COLUMNS
-        columns = {name: rows[:, k] for k, name in enumerate(names)}
+        columns = {name: by_column[k] for k, name in enumerate(names)}
         if self.calibration is not None:
             columns["roll"] = columns["roll"] - self.calibration.level_roll
             columns["pitch"] = columns["pitch"] - self.calibration.level_pitch
