@@ -299,3 +299,24 @@ def test_the_kernels_small_numerics_are_numpys() -> None:
         np.testing.assert_allclose(_inverse3(normal), np.linalg.inv(normal), rtol=1e-12)
     singular = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [3.0, 6.0, 9.0]])
     assert np.isnan(_inverse3(singular)).all()
+
+
+def test_the_kernels_wrap_is_wrap_angles_bit_for_bit() -> None:
+    """The online output's yaw is wrapped in the kernel; it must equal ``wrap_angle`` exactly,
+    within a turn of π, many turns away, and on the multiples of π."""
+    from fuzzynav.estimator._online import _wrap
+    from fuzzynav.rotations import wrap_angle
+
+    rng = np.random.default_rng(12)
+    angles = np.concatenate(
+        [
+            rng.uniform(-4.0 * np.pi, 4.0 * np.pi, 20_000),
+            rng.uniform(-1e4, 1e4, 2000),
+            np.arange(-9, 10) * np.pi,
+            np.nextafter(np.arange(-9, 10) * np.pi, np.inf),
+            [0.0, -0.0, 3 * np.pi, -3 * np.pi, 1e-300],
+        ]
+    )
+    ours = np.array([_wrap(a) for a in angles])
+    expected = wrap_angle(angles)
+    assert np.array_equal(ours, expected) and np.array_equal(np.signbit(ours), np.signbit(expected))

@@ -24,6 +24,8 @@ from fuzzynav.estimator._kernels import (
     rate_one,
 )
 
+TWO_PI = 2.0 * np.pi  # rad
+
 
 def _layout(*names: str) -> tuple[int, ...]:
     """Consecutive indices for ``names``; a name ending in ``*k`` takes k slots."""
@@ -923,14 +925,26 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         if t - rest > fp[P_MAX_UNAIDED]:
             quality |= SPEED_UNAIDED
     written = (  # into the columns themselves: a view of them is counted in and out per sample
-        t, roll, pitch, yaw, f[SPEED], f[NORTH], f[EAST], ring[row, RATING],
+        t, roll, pitch, _wrap(yaw), f[SPEED], f[NORTH], f[EAST], ring[row, RATING],
         0.0 if at_rest else 1.0, float(quality), _heading_sigma(f, fp, t),
-        f[BASE], f[BASE + 1], f[BASE + 2], f[B_SPEED], f[B_NORTH], f[B_EAST],
+        f[BASE], f[BASE + 1], _wrap(f[BASE + 2]), f[B_SPEED], f[B_NORTH], f[B_EAST],
     )  # fmt: skip
     for c in range(len(written)):
         out[c, n_out] = written[c]
     s[N_FINAL] = k + 1
     return n_out + 1, n_stops
+
+
+@numba.njit(cache=True, inline="always")
+def _wrap(angle):
+    """``rotations.wrap_angle`` of one angle (rad) to (-π, π], bit for bit (numba's float % is
+    numpy's mod), without the remainder within a turn of π either way."""
+    x = np.pi - angle
+    if 0.0 <= x < TWO_PI:
+        return np.pi - x
+    if -TWO_PI <= x < 0.0:
+        return np.pi - (x + TWO_PI)
+    return np.pi - x % TWO_PI
 
 
 @numba.njit(cache=True)

@@ -58,7 +58,6 @@ from fuzzynav.estimator.calibration import Calibration
 from fuzzynav.estimator.frames import column_table, estimates_frame
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.settings import EstimatorSettings
-from fuzzynav.rotations import wrap_angle
 from fuzzynav.sensorlog import LogMetadata, SensorLog
 
 if TYPE_CHECKING:
@@ -474,9 +473,6 @@ class OnlineEstimator:
         if self.calibration is not None:
             columns["roll"] = columns["roll"] - self.calibration.level_roll
             columns["pitch"] = columns["pitch"] - self.calibration.level_pitch
-        for name in ("yaw", "baseline_yaw"):
-            if name in columns:
-                columns[name] = wrap_angle(columns[name])
         columns["moving"] = columns["moving"].astype(np.int8)
         columns["quality"] = columns["quality"].astype(np.int16)
         return column_table(columns)
