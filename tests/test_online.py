@@ -320,3 +320,18 @@ def test_the_kernels_wrap_is_wrap_angles_bit_for_bit() -> None:
     ours = np.array([_wrap(a) for a in angles])
     expected = wrap_angle(angles)
     assert np.array_equal(ours, expected) and np.array_equal(np.signbit(ours), np.signbit(expected))
+
+
+def test_the_kernel_has_one_signature_for_writable_and_read_only_input() -> None:
+    """Writable arrays (a user's) and read-only ones (a SensorLog's) reach the kernel as the
+    same type, so a first run compiles it once (each signature is a compilation of seconds)."""
+    from fuzzynav.estimator import _online as core
+
+    drive = simulate("paper", SimulationSettings(rate_hz=20.0, seed=3)).log
+    t, acc, gyr = drive.t[:400], drive.acc[:400], drive.gyr[:400]
+    assert not t.flags.writeable
+    for arrays in ((t, acc, gyr), (t.copy(), acc.copy(), gyr.copy())):
+        est = OnlineEstimator(rate_hz=20.0)
+        est.update(*arrays)
+        est.finish()
+    assert len(core.advance.signatures) == 1

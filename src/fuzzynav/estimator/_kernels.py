@@ -234,6 +234,7 @@ def _any_centroid(sets, output_traps, static, lo, hi, points, table, known):
 
 @numba.njit(cache=True)
 def _blank(rules: np.ndarray, sets: np.ndarray) -> None:
+    """NaN strengths, for a NaN input (compiled apart: inlined, it slowed the hot loop)."""
     rules[:] = np.nan
     sets[:] = np.nan
 
@@ -385,7 +386,7 @@ def ratings(
     rule_work, set_work = np.empty(rule_terms.shape[0]), np.empty(output_traps.shape[0])
     input_rows = membership_rows(input_traps)
     memberships = np.empty((p, t))
-    points = np.empty(0)  # unused by chained sets, as the table
+    points = np.empty(0)  # unused with chained sets, as is the table
     table, known = np.empty(0), np.zeros(0, np.bool_)
     for i in range(n):
         rating[i] = rate_one(

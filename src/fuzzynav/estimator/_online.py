@@ -924,7 +924,7 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         rest = f[LAST_REST_T] if np.isfinite(f[LAST_REST_T]) else f[T0]
         if t - rest > fp[P_MAX_UNAIDED]:
             quality |= SPEED_UNAIDED
-    written = (  # into the columns themselves: a view of them is counted in and out per sample
+    written = (  # straight into the output's columns (a view of a row was counted in and out)
         t, roll, pitch, _wrap(yaw), f[SPEED], f[NORTH], f[EAST], ring[row, RATING],
         0.0 if at_rest else 1.0, float(quality), _heading_sigma(f, fp, t),
         f[BASE], f[BASE + 1], _wrap(f[BASE + 2]), f[B_SPEED], f[B_NORTH], f[B_EAST],
@@ -1061,7 +1061,8 @@ def _speed_update(f, fp, t, fix, sigma):
 
 @numba.njit(cache=True, inline="always")
 def _std(x, first, end):
-    """The standard deviation (ddof 0) of x[first:end], as ``np.std`` works it out."""
+    """The standard deviation (ddof 0) of x[first:end] in two passes, as ``np.std`` (which sums
+    pairwise: equal to rounding)."""
     mean = 0.0
     for j in range(first, end):
         mean += x[j]
