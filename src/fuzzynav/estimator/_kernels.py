@@ -234,7 +234,7 @@ def _any_centroid(sets, output_traps, static, lo, hi, points, table, known):
 
 @numba.njit(cache=True)
 def _blank(rules: np.ndarray, sets: np.ndarray) -> None:
-    """NaN strengths, for a NaN input (compiled apart: inlined, it slowed the hot loop)."""
+    """NaN strengths, for a NaN input."""
     rules[:] = np.nan
     sets[:] = np.nan
 
@@ -285,13 +285,13 @@ def rate_one(
     return rating
 
 
-#: Output sets up to which :func:`rate_one` keeps the centroids of all-or-nothing strengths.
+#: Output sets up to which :func:`_any_centroid` keeps the centroids of all-or-nothing strengths.
 TABLE_SETS = 12
 
 
 @numba.njit(cache=True, inline="always")
 def centroid_table(output_traps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Room for :func:`rate_one`'s centroids of the output-set strengths that are all 0 or 1
+    """Room for :func:`_any_centroid`'s centroids of the output-set strengths that are all 0 or 1
     (bit k: set k), and which of them are known; empty beyond ``TABLE_SETS`` sets."""
     size = 1 << output_traps.shape[0] if output_traps.shape[0] <= TABLE_SETS else 0
     return np.empty(size), np.zeros(size, np.bool_)

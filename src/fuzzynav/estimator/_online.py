@@ -205,8 +205,10 @@ def _median(hist: np.ndarray) -> float:
 def _sample_median(x):
     """``np.median`` of the finite samples ``x``, by a Shell sort of a copy (Ciura's gaps):
     numba compiles ``np.median`` (and ``np.sort``) for over a second, this for a tenth."""
+    n = x.shape[0]
+    if n == 0:
+        return np.nan
     y = x.copy()
-    n = y.shape[0]
     for gap in (3937, 1750, 701, 301, 132, 57, 23, 10, 4, 1):
         for i in range(gap, n):
             value = y[i]
@@ -215,8 +217,6 @@ def _sample_median(x):
                 y[j] = y[j - gap]
                 j -= gap
             y[j] = value
-    if n == 0:
-        return np.nan
     return 0.5 * (y[(n - 1) // 2] + y[n // 2])
 
 
@@ -1266,7 +1266,8 @@ def advance(
     rules, sets = np.empty(rule_terms.shape[0]), np.empty(out_traps.shape[0])
     points = np.empty(centroid_room(static, out_traps))
     table, known = centroid_table(out_traps)
-    table1 = is_chain(out_traps) and rows.shape[0] == 3 and rows.shape[1] == 3
+    chain = is_chain(out_traps)
+    table1 = chain and rows.shape[0] == 3 and rows.shape[1] == 3
     lo, hi = fp[P_OUT_LO], fp[P_OUT_HI]
     arrived = t_new.shape[0]
     for j in range(arrived + 1):  # the samples, then the end of the log: one place finalizes
@@ -1293,7 +1294,7 @@ def advance(
                 ring[row, RATING] = rate_one(
                     x, rows, rule_terms, rule_output, out_traps, static, lo, hi, memberships,
                     rules, sets, points, table, known, rows.shape[0], rows.shape[1],
-                    is_chain(out_traps), False,
+                    chain, False,
                 )  # fmt: skip
             _table2(ring, f, s, fp, ip, i)
             s[N_SEEN] = i + 1
