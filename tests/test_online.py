@@ -114,6 +114,22 @@ def test_stops_table(drive):
     assert used["rate_used"].all()
 
 
+@pytest.mark.parametrize(("into_stop_s", "accepted"), [(0.3, False), (2.5, True)])
+def test_a_stop_the_log_s_end_cuts_short_is_judged_on_its_length(drive, into_stop_s, accepted):
+    """A candidate that the log's end cuts shorter than ``static.min_stop_s`` is too short to
+    judge, as is one that ends that soon: refused (the husky bag's last 0.27 s, while the robot
+    drove, had read as an accepted stop). One cut 2.5 s into the stop, at 80.4 s, is a stop."""
+    log = drive.log.between(0.0, 80.4 + into_stop_s)
+    est = OnlineEstimator(metadata=log.metadata)
+    rows = pd.concat([est.update(log.t, log.acc, log.gyr, log.mag), est.finish()])
+    last = est.stops.iloc[-1]
+    assert last["t_end"] == pytest.approx(log.t[-1]) and last["t_start"] > 79.0
+    assert bool(last["used"]) is accepted
+    assert bool(rows["moving"].iloc[-1] == 0) is accepted
+    if not accepted:
+        assert last["rejected_because"] == "shorter than static.min_stop_s"
+
+
 def test_estimate_online_mode(drive):
     result = estimate(drive.log, mode="online")
     assert list(result.estimates.columns) == list(ONLINE_COLUMNS)

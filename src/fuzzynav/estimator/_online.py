@@ -530,8 +530,8 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
     roll, pitch, g = _tilt(fx, fy, fz, fp[P_GRAVITY])
     f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY] = roll, pitch, g
     f[STOP_FORCE] = fx
-    if n < ip[P_MIN_STOP] and end < last:
-        return 1
+    if n < ip[P_MIN_STOP] and (end < last or last - k < ip[P_LATENCY]):
+        return 1  # too short: it ended, or the log's end cut it short (too little to judge)
     if not ip[P_CHECKS]:
         _stop_heading(ring, f, fp, ip, k, end, roll, pitch)
         return 0
