@@ -256,6 +256,21 @@ def test_a_stop_that_ends_in_a_crawl_keeps_its_onset():
     assert stopped[(t > 244.8) & (t < 247.0)].all()
 
 
+def test_a_stop_in_crawling_traffic_is_judged_on_its_quiet_part():
+    """Creep, seed 4, the sedan: it crawls, stops for 3 s at 51 s and crawls on. The candidate
+    Table 2 makes of all three shakes more than the log's stops over its first 8 s; it is judged
+    again from where it shakes like them, on that part alone. (It was refused, and the speed
+    then erred by up to 10 m/s over the 45 s to the next stop.)"""
+    drive, result, stopped = _online_stops("creep", "sedan", "mt9", 4, 100.0)
+    t = drive.truth["t"].to_numpy()
+    assert stopped[(t > 51.5) & (t < 53.5)].all()  # the true stop: 51.0-54.0 s
+    assert not stopped[(t > 40.0) & (t < 50.5)].any()
+    again = result.stops["rejected_because"].str.contains("judged again from where")
+    assert again.any()
+    speed = result.estimates["speed"].to_numpy() - drive.truth["speed"].to_numpy()
+    assert np.abs(speed[(t > 54.0) & (t < 98.0)]).max() < 3.0
+
+
 def test_a_van_s_idle_shake_does_not_tilt_its_stops():
     """Roundabout, seed 4: the van's 3-Hz idle shake moves the median of single force samples by
     0.1° of pitch over an 8-s look; the median of the stop's 1-s mean forces is its mean's

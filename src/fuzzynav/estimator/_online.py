@@ -71,11 +71,11 @@ def _layout(*names: str) -> tuple[int, ...]:
 (N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
  VERDICT, CAND_START, STOP_COUNT, BLOCK_COUNT, BLOCKS, RATED_STOPS, HAS_REF_G, ACCEPTED,
  DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, REST_COUNT, INITIAL_REST, SEEN_MOTION,
- I_SIZE) = _layout(
+ JUDGE_AT, I_SIZE) = _layout(
     "n_seen", "n_final", "motion", "fired", "confirmed", "prov_stop_start", "settle_onset",
     "active_count", "verdict", "cand_start", "stop_count", "block_count", "blocks",
     "rated_stops", "has_ref_g", "accepted", "decided", "stop_by_stop*3", "fixed",
-    "turn_count", "gyro_yaw", "rest_count", "initial_rest", "seen_motion",
+    "turn_count", "gyro_yaw", "rest_count", "initial_rest", "seen_motion", "judge_at",
 )  # fmt: skip
 
 # float parameters
@@ -131,8 +131,11 @@ REASONS = (
     "forward force changed, as in motion (the stop it ended is the row before); until it was "
     "still again for as long",  # a rejected candidate, too, is judged anew once it has moved
     # and is still again
+    "shaking more than the log's stops (stop_checks.max_relative_shake) at its start: judged "
+    "again from where it shakes like them",
 )
 MOVED = 8
+LATER = 9
 
 #: Columns of the final samples' rows.
 OUT_COLUMNS = (
@@ -173,7 +176,7 @@ def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     f[INITIAL_TILT] = f[INITIAL_TILT + 1] = np.nan
     s = np.zeros(I_SIZE, np.int64)
     s[MOTION] = s[FIRED] = s[PROV_STOP_START] = s[SETTLE_ONSET] = -1
-    s[VERDICT] = s[CAND_START] = s[DECIDED] = -1
+    s[VERDICT] = s[CAND_START] = s[DECIDED] = s[JUDGE_AT] = -1
     return ring, f, s, np.zeros((6, HIST_BINS))
 
 
@@ -521,6 +524,12 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
             end = j - 1
             break
     end = _still_until(ring, fp, ip, k, end, last)
+    again = s[JUDGE_AT] == k and f[SHAKE_W] > 0  # judged again from where it began to shake like
+    if again:  # the stops: once, and on its quiet part alone
+        ref_g, ref_f = np.exp(f[SHAKE_G] / f[SHAKE_W]), np.exp(f[SHAKE_F] / f[SHAKE_W])
+        end = _quiet_until(
+            ring, ip, k + ip[P_SCATTER_WINDOW], end, ref_g, ref_f, fp[P_MAX_RELATIVE]
+        )
     n = end - k + 1
     mean_g = np.zeros(3)
     for j in range(k, end + 1):
@@ -567,6 +576,10 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
         ref_f = np.exp(f[SHAKE_F] / f[SHAKE_W])
         limit = fp[P_MAX_RELATIVE_SHORT] if n < ip[P_SHORT] else fp[P_MAX_RELATIVE]
         if np.sqrt(sg / ref_g * sf / ref_f) > limit:
+            quiet = _quiet_from(ring, ip, k + skip, end, ref_g, ref_f, fp[P_MAX_RELATIVE])
+            if quiet > k and end + 1 - quiet >= ip[P_MIN_STOP] and not again:
+                s[JUDGE_AT] = quiet
+                return LATER
             return 5
     if k > 0:
         since = ring[k & mask, T] - (f[LAST_REST_T] if np.isfinite(f[LAST_REST_T]) else f[T0])
@@ -580,6 +593,40 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
     _stop_heading(ring, f, fp, ip, k, end, roll, pitch)
     s[ACCEPTED] += 1
     return 0
+
+
+@numba.njit(cache=True)
+def _quiet_from(ring, ip, first, end, ref_g, ref_f, limit):
+    """Where a candidate that shakes more than the log's stops begins to shake like them: the
+    start of the trailing scatter window of the first ``trim_still_s`` run in first..end whose
+    gyro and force scatter over the stops' (their geometric mean) stay within ``limit``; -1 where
+    there is none. A car crawling in traffic shakes on the road before it stops, and the
+    candidate's median scatter takes in the crawl (the batch trims the candidate's ends)."""
+    mask = ring.shape[0] - 1
+    run = 0
+    for j in range(first, end + 1):
+        row = j & mask
+        quiet = ring[row, SCATTER_G] / ref_g * ring[row, SCATTER_F] / ref_f <= limit * limit
+        run = run + 1 if quiet else 0
+        if run >= ip[P_EXIT_PERSIST]:  # judged from there, its skip lands on the run
+            return j - run + 1 - ip[P_SCATTER_WINDOW]
+    return -1
+
+
+@numba.njit(cache=True)
+def _quiet_until(ring, ip, first, end, ref_g, ref_f, limit):
+    """The last sample of first..end before a ``trim_still_s`` run whose scatter over the stops'
+    exceeds ``limit`` (:func:`_quiet_from`'s measure): where a car that stopped in traffic crawls
+    on again, whatever Table 2 reads."""
+    mask = ring.shape[0] - 1
+    run = 0
+    for j in range(first, end + 1):
+        row = j & mask
+        shakes = ring[row, SCATTER_G] / ref_g * ring[row, SCATTER_F] / ref_f > limit * limit
+        run = run + 1 if shakes else 0
+        if run >= ip[P_EXIT_PERSIST]:
+            return j - run
+    return end
 
 
 @numba.njit(cache=True)
@@ -803,6 +850,9 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
         s[VERDICT] = -1
     if candidate and s[VERDICT] < 0:
+        n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
+    elif candidate and s[VERDICT] == LATER and k >= s[JUDGE_AT]:  # it shakes like the stops
+        n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
         n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
     at_rest = candidate and s[VERDICT] == 0
     refused = s[VERDICT] >= 2  # moved off, or rejected by a check other than its length
