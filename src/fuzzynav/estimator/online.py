@@ -21,7 +21,10 @@ batch):
   arrival speed and tilt); an accepted stop ends where the vehicle moves off (gyro scatter,
   turning, or a push after rest, for ``stop_checks.trim_still_s``) though Table 2 still reads
   Stop; a refused candidate is judged anew once it has moved and is still again, or a window
-  later; a log known to start at rest (``starts_at_rest``) is a candidate from its first sample;
+  later; one that shakes more than the stops so far is judged again, once, from where it first
+  shakes like them, on that part alone (a stop in crawling traffic); one that the log's end cuts
+  shorter than ``static.min_stop_s`` is refused; a log known to start at rest
+  (``starts_at_rest``) is a candidate from its first sample;
 * at an accepted stop: eq. 4-5's tilt and the rest force from the medians of its judged window,
   the calibrated magnetometer's heading (eq. 6) where it is plausible, else the heading held,
   the speed zero; at its end eq. 13's rates (the mean Euler rates over the stop), screened and
