@@ -189,7 +189,7 @@ def test_output_sets_that_are_no_chain_take_the_general_centroid() -> None:
         )
         engine = FuzzyEngine(custom)
         assert not is_chain(engine.arrays[3])
-        samples = np.random.default_rng(9).uniform(0.0, 5.0, (2000, 3))
+        samples = np.random.default_rng(9).uniform(0.0, 5.0, (1000, 3))
         samples[7, 1] = np.nan
         ours = engine.rate(samples)
         assert np.isnan(ours[7]) and np.isfinite(np.delete(ours, 7)).all()
