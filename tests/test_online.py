@@ -64,6 +64,30 @@ def test_random_splits_equal_whole(drive, whole, cuts):
     _same(_run(drive.log, sorted(cuts)), whole)
 
 
+@pytest.mark.parametrize("size", [7, 1_000])
+def test_a_crawl_s_stops_are_the_same_whatever_the_chunking(size):
+    """Creep, seed 4, the sedan, where candidates are judged again from their quiet part (reason
+    9): chunked as one call, to 1e-9, and with the same stops table."""
+    log = simulate(
+        "creep", SimulationSettings(seed=4, vehicle="sedan", grade="mt9", rate_hz=100.0)
+    ).log.between(0.0, 120.0)
+
+    def run(cuts):
+        est = OnlineEstimator(metadata=log.metadata, baseline=True, starts_at_rest=True)
+        edges = [0, *cuts, len(log)]
+        rows = [
+            est.update(log.t[a:b], log.acc[a:b], log.gyr[a:b], log.mag[a:b])
+            for a, b in itertools.pairwise(edges)
+        ]
+        return pd.concat([*rows, est.finish()], ignore_index=True), est.stops
+
+    whole, stops = run([])
+    assert stops["rejected_because"].str.contains("judged again from where").any()
+    chunked, chunked_stops = run(list(range(size, len(log), size)))
+    _same(chunked, whole)
+    pd.testing.assert_frame_equal(chunked_stops, stops)
+
+
 def test_rows_are_final_after_the_latency(drive, whole):
     """After feeding m samples, the rows returned are those of samples 0..m-1-L, and they are
     the whole run's: no row depends on samples more than L after it."""
