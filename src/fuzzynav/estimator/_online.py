@@ -524,12 +524,15 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
             end = j - 1
             break
     end = _still_until(ring, fp, ip, k, end, last)
-    again = s[JUDGE_AT] == k and f[SHAKE_W] > 0  # judged again from where it began to shake like
-    if again:  # the stops: once, and on its quiet part alone
+    # the accepted stops' scatter, the reference of max_relative_shake (NaN before any)
+    ref_g = ref_f = np.nan
+    if f[SHAKE_W] > 0:
         ref_g, ref_f = np.exp(f[SHAKE_G] / f[SHAKE_W]), np.exp(f[SHAKE_F] / f[SHAKE_W])
-        end = _quiet_until(
-            ring, ip, k + ip[P_SCATTER_WINDOW], end, ref_g, ref_f, fp[P_MAX_RELATIVE]
-        )
+    again = s[JUDGE_AT] == k and f[SHAKE_W] > 0  # judged again from where it began to shake like
+    if again:  # the stops: once, and on its quiet part alone, to where it shakes more again
+        first = k + ip[P_SCATTER_WINDOW]
+        shakes = _shake_run(ring, ip, first, end, ref_g, ref_f, fp[P_MAX_RELATIVE], False)
+        end = end if shakes < 0 else shakes - 1
     n = end - k + 1
     mean_g = np.zeros(3)
     for j in range(k, end + 1):
@@ -572,12 +575,11 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
             return 4
     enough = s[ACCEPTED] >= ip[P_MIN_RELATIVE] or f[SHAKE_W] >= ip[P_MIN_RELATIVE_REST]
     if enough:  # shaking like the log's stops so far
-        ref_g = np.exp(f[SHAKE_G] / f[SHAKE_W])
-        ref_f = np.exp(f[SHAKE_F] / f[SHAKE_W])
         limit = fp[P_MAX_RELATIVE_SHORT] if n < ip[P_SHORT] else fp[P_MAX_RELATIVE]
         if np.sqrt(sg / ref_g * sf / ref_f) > limit:
-            quiet = _quiet_from(ring, ip, k + skip, end, ref_g, ref_f, fp[P_MAX_RELATIVE])
-            if quiet > k and end + 1 - quiet >= ip[P_MIN_STOP] and not again:
+            quiet = _shake_run(ring, ip, k + skip, end, ref_g, ref_f, fp[P_MAX_RELATIVE], True)
+            quiet -= ip[P_SCATTER_WINDOW]  # its trailing window's start: judged from there,
+            if quiet > k and end + 1 - quiet >= ip[P_MIN_STOP] and not again:  # skip lands on it
                 s[JUDGE_AT] = quiet
                 return LATER
             return 5
@@ -596,37 +598,21 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
 
 
 @numba.njit(cache=True)
-def _quiet_from(ring, ip, first, end, ref_g, ref_f, limit):
-    """Where a candidate that shakes more than the log's stops begins to shake like them: the
-    start of the trailing scatter window of the first ``trim_still_s`` run in first..end whose
-    gyro and force scatter over the stops' (their geometric mean) stay within ``limit``; -1 where
-    there is none. A car crawling in traffic shakes on the road before it stops, and the
-    candidate's median scatter takes in the crawl (the batch trims the candidate's ends)."""
+def _shake_run(ring, ip, first, end, ref_g, ref_f, limit, quiet):
+    """The first sample of the first ``trim_still_s`` run in first..end whose trailing gyro and
+    force scatter over the stops' (their geometric mean) stay within ``limit`` (``quiet``) or
+    exceed it (not ``quiet``); -1 where there is none. A car crawling in traffic shakes on the
+    road before it stops and after, and a candidate's median scatter takes in the crawls (the
+    batch trims the candidate's ends)."""
     mask = ring.shape[0] - 1
     run = 0
     for j in range(first, end + 1):
         row = j & mask
-        quiet = ring[row, SCATTER_G] / ref_g * ring[row, SCATTER_F] / ref_f <= limit * limit
-        run = run + 1 if quiet else 0
-        if run >= ip[P_EXIT_PERSIST]:  # judged from there, its skip lands on the run
-            return j - run + 1 - ip[P_SCATTER_WINDOW]
-    return -1
-
-
-@numba.njit(cache=True)
-def _quiet_until(ring, ip, first, end, ref_g, ref_f, limit):
-    """The last sample of first..end before a ``trim_still_s`` run whose scatter over the stops'
-    exceeds ``limit`` (:func:`_quiet_from`'s measure): where a car that stopped in traffic crawls
-    on again, whatever Table 2 reads."""
-    mask = ring.shape[0] - 1
-    run = 0
-    for j in range(first, end + 1):
-        row = j & mask
-        shakes = ring[row, SCATTER_G] / ref_g * ring[row, SCATTER_F] / ref_f > limit * limit
-        run = run + 1 if shakes else 0
+        within = ring[row, SCATTER_G] / ref_g * ring[row, SCATTER_F] / ref_f <= limit * limit
+        run = run + 1 if within == quiet else 0
         if run >= ip[P_EXIT_PERSIST]:
-            return j - run
-    return end
+            return j - run + 1
+    return -1
 
 
 @numba.njit(cache=True)
