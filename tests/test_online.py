@@ -25,15 +25,21 @@ def drive():
     return simulate("paper", SimulationSettings(seed=3, sensor_seed=0))
 
 
-def _run(log, cuts, **kwargs) -> pd.DataFrame:
-    """The online rows of ``log`` fed in the pieces that ``cuts`` (sample indices) separate."""
+def _feed(log, cuts, **kwargs) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The online rows of ``log`` fed in the pieces that ``cuts`` (sample indices) separate, and
+    the stops table."""
     est = OnlineEstimator(metadata=log.metadata, baseline=True, **kwargs)
     edges = [0, *cuts, len(log)]
     rows = [
         est.update(log.t[a:b], log.acc[a:b], log.gyr[a:b], log.mag[a:b])
         for a, b in itertools.pairwise(edges)
     ]
-    return pd.concat([*rows, est.finish()], ignore_index=True)
+    return pd.concat([*rows, est.finish()], ignore_index=True), est.stops
+
+
+def _run(log, cuts, **kwargs) -> pd.DataFrame:
+    """The online rows of ``log`` fed in the pieces that ``cuts`` (sample indices) separate."""
+    return _feed(log, cuts, **kwargs)[0]
 
 
 @pytest.fixture(scope="module")
@@ -71,19 +77,9 @@ def test_a_crawl_s_stops_are_the_same_whatever_the_chunking(size):
     log = simulate(
         "creep", SimulationSettings(seed=4, vehicle="sedan", grade="mt9", rate_hz=100.0)
     ).log.between(0.0, 120.0)
-
-    def run(cuts):
-        est = OnlineEstimator(metadata=log.metadata, baseline=True, starts_at_rest=True)
-        edges = [0, *cuts, len(log)]
-        rows = [
-            est.update(log.t[a:b], log.acc[a:b], log.gyr[a:b], log.mag[a:b])
-            for a, b in itertools.pairwise(edges)
-        ]
-        return pd.concat([*rows, est.finish()], ignore_index=True), est.stops
-
-    whole, stops = run([])
+    whole, stops = _feed(log, [], starts_at_rest=True)
     assert stops["rejected_because"].str.contains("judged again from where").any()
-    chunked, chunked_stops = run(list(range(size, len(log), size)))
+    chunked, chunked_stops = _feed(log, list(range(size, len(log), size)), starts_at_rest=True)
     _same(chunked, whole)
     pd.testing.assert_frame_equal(chunked_stops, stops)
 
