@@ -124,7 +124,8 @@ def test_nan_inputs_give_nan() -> None:
 def test_the_kernels_membership_is_the_trapezoids() -> None:
     """The kernels' branch-free degree equals :class:`Trapezoid`'s on its breakpoints exactly,
     around them and between, for sloped and vertical sides and for a shoulder."""
-    from fuzzynav.estimator._kernels import membership, membership_rows
+    from fuzzynav.estimator._kernels import membership
+    from fuzzynav.estimator.fuzzy import membership_rows
 
     shapes = [(0.0, 0.0, 2.2, 2.6), (1.8, 2.2, 3.0, 3.6), (2.6, 3.0, np.inf, np.inf)]
     shapes += [(1.0, 1.0, 2.0, 2.0), (0.5, 1.5, 1.5, 2.5)]
@@ -153,7 +154,7 @@ def _chain_and_general(alpha: np.ndarray, traps: np.ndarray, universe=(0.0, 1.0)
 def test_the_closed_form_centroid_is_the_piecewise_one() -> None:
     """The chain's centroid integrated over the height equals the sum along y to 1e-12, for
     Table 1's output sets and 200 random chains of 2-5 sets, clip levels 0 to 1."""
-    from fuzzynav.estimator._kernels import is_chain
+    from fuzzynav.estimator.fuzzy import is_chain
 
     rng = np.random.default_rng(5)
     cases = [ENGINE.arrays[3]]
@@ -178,7 +179,7 @@ def test_the_closed_form_centroid_is_the_piecewise_one() -> None:
 def test_output_sets_that_are_no_chain_take_the_general_centroid() -> None:
     """Sets listed out of order, or one overlapping beyond its neighbours, are no chain; they are
     rated by the general centroid and still agree with scikit-fuzzy (NaN rows too)."""
-    from fuzzynav.estimator._kernels import is_chain
+    from fuzzynav.estimator.fuzzy import is_chain
 
     assert is_chain(ENGINE.arrays[3])
     shuffled = {"Move": [0.9, 0.95, 0.95, 1.0], "Stop": [0, 0.05, 0.05, 0.1]}

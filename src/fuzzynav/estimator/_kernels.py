@@ -106,8 +106,8 @@ def _square_integral(u0: float, u1: float, h: float) -> float:
 
 @numba.njit(cache=True, inline="always")
 def _chain_centroid(alpha: np.ndarray, traps: np.ndarray) -> float:
-    """The centroid of the aggregated output of a chain of output sets (:func:`is_chain`), in
-    closed form: integrated over the height η instead of along y.
+    """The centroid of the aggregated output of a chain of output sets (:func:`.fuzzy.is_chain`),
+    in closed form: integrated over the height η instead of along y.
 
     At height η ≤ α_j, set j's clipped trapezoid covers [l_j(η), r_j(η)] with
     l_j = a + (b - a)·η and r_j = d - (d - c)·η. In a chain only neighbours overlap, on
@@ -138,45 +138,11 @@ def _chain_centroid(alpha: np.ndarray, traps: np.ndarray) -> float:
     return 0.5 * moment / area if area > 0.0 else np.nan
 
 
-@numba.njit(cache=True)
-def is_chain(traps: np.ndarray) -> bool:
-    """Whether the output trapezoids (m, 4) form a chain, for :func:`_chain_centroid`: in order
-    along y (every vertex of a set at or left of its successor's) and each overlapping its
-    neighbours alone (a set ends where the one after its successor starts, or before). Table
-    1's Stop, Uncertainty and Move do."""
-    m = traps.shape[0]
-    chain = True
-    for j in range(m - 1):
-        for v in range(4):
-            chain &= traps[j, v] <= traps[j + 1, v]
-    for j in range(m - 2):
-        chain &= traps[j, 3] <= traps[j + 2, 0]
-    return chain
-
-
-@numba.njit(cache=True)
-def membership_rows(input_traps: np.ndarray) -> np.ndarray:
-    """The input trapezoids (p, t, 4) as :func:`rate_one` reads them (p, t, 6): a, b, c, d and
-    the slopes of the rising and the falling side, 1/(b - a) and 1/(d - c) (inf for a vertical
-    side or a shoulder)."""
-    p, t = input_traps.shape[0], input_traps.shape[1]
-    rows = np.empty((p, t, 6))
-    for q in range(p):
-        for term in range(t):
-            for v in range(4):
-                rows[q, term, v] = input_traps[q, term, v]
-            a, b = input_traps[q, term, 0], input_traps[q, term, 1]
-            c, d = input_traps[q, term, 2], input_traps[q, term, 3]
-            rows[q, term, 4] = 1.0 / (b - a) if b > a else np.inf
-            rows[q, term, 5] = 1.0 / (d - c) if d > c else np.inf
-    return rows
-
-
 @numba.njit(cache=True, inline="always")
 def membership(x: float, rows: np.ndarray, q: int, term: int) -> float:
-    """The degree of ``x`` in the trapezoid of a :func:`membership_rows` row, without branches
-    (the inputs of a drive's rating jump around the breakpoints): each side's line, 1 from its
-    inner vertex on, and the lower of the two, not below 0. ``trapezoid``'s rule: 0 outside
+    """The degree of ``x`` in the trapezoid of a :func:`.fuzzy.membership_rows` row, without
+    branches (the inputs of a drive's rating jump around the breakpoints): each side's line, 1
+    from its inner vertex on, and the lower of the two, not below 0. ``trapezoid``'s rule: 0 outside
     [a, d], 1 on [b, c], and a vertical side is 1 from its point on."""
     rise = (x - rows[q, term, 0]) * rows[q, term, 4]
     fall = (rows[q, term, 3] - x) * rows[q, term, 5]
@@ -261,12 +227,12 @@ def rate_one(
     keep: bool,
 ) -> float:
     """Rate one input row ``x`` (p,) on the input trapezoids ``input_rows``
-    (:func:`membership_rows`): the rating, with each output set's strength written to ``sets``
-    (m,) and, with ``keep``, each rule's to ``rules`` (r,); NaN (and NaN strengths) for a NaN
-    input. ``memberships`` (p, t) is room for the input's degrees; ``points``, ``table`` and
-    ``known`` are :func:`_any_centroid`'s (:func:`centroid_room`, :func:`centroid_table`), used
-    unless ``chain`` (:func:`is_chain`) takes the closed form. ``inputs`` and ``terms`` are p and
-    t.
+    (:func:`.fuzzy.membership_rows`): the rating, with each output set's strength written to
+    ``sets`` (m,) and, with ``keep``, each rule's to ``rules`` (r,); NaN (and NaN strengths) for
+    a NaN input. ``memberships`` (p, t) is room for the input's degrees; ``points``, ``table``
+    and ``known`` are :func:`_any_centroid`'s (:func:`centroid_room`, :func:`centroid_table`),
+    used unless ``chain`` (:func:`.fuzzy.is_chain`) takes the closed form. ``inputs`` and
+    ``terms`` are p and t.
 
     This is inlined: where the loop is hot, give ``inputs``, ``terms``, ``chain`` and ``keep`` as
     constants (3, 3, True for Table 1). The compiler then unrolls the loops and drops the
@@ -306,7 +272,7 @@ def centroid_room(static: np.ndarray, output_traps: np.ndarray) -> int:
 @numba.njit(cache=True)
 def infer(
     inputs: np.ndarray,
-    input_traps: np.ndarray,
+    input_rows: np.ndarray,
     rule_terms: np.ndarray,
     rule_output: np.ndarray,
     output_traps: np.ndarray,
@@ -315,12 +281,13 @@ def infer(
     hi: float,
     strengths: bool,
 ):
-    """Rate each row of ``inputs`` (n, p).
+    """Rate each row of ``inputs`` (n, p) with the general centroid (:func:`_centroid`): for
+    output sets that are no chain (:func:`infer_chained` rates a chain).
 
     Parameters
     ----------
-    input_traps : (p, t, 4)
-        Trapezoid of term ``t`` of input ``p``.
+    input_rows : (p, t, 6)
+        Trapezoid of term ``t`` of input ``p``, as :func:`.fuzzy.membership_rows` gives it.
     rule_terms : (r, p) int
         Term index per input of each rule, -1 where the rule ignores that input.
     rule_output : (r,) int
@@ -346,25 +313,55 @@ def infer(
     points = np.empty(centroid_room(static, output_traps))
     table, known = centroid_table(output_traps)
     rule_work, set_work = np.empty(r), np.empty(m)
-    input_rows = membership_rows(input_traps)
-    memberships = np.empty(input_traps.shape[:2])
-    chain = is_chain(output_traps)
+    memberships = np.empty(input_rows.shape[:2])
     # one core: compiled for two, it took 2 s longer to compile (once per install) than two cores
     # save on any log a person runs (36 ms an hour at 100 Hz)
-    p, t = input_traps.shape[0], input_traps.shape[1]
+    p, t = input_rows.shape[0], input_rows.shape[1]
     for i in range(n):
         rating[i] = rate_one(
             inputs[i], input_rows, rule_terms, rule_output, output_traps, static, lo, hi,
             memberships, rules[i] if strengths else rule_work, sets[i] if strengths else set_work,
-            points, table, known, p, t, chain, strengths,
+            points, table, known, p, t, False, strengths,
         )  # fmt: skip
+    return rating, rules, sets
+
+
+@numba.njit(cache=True)
+def infer_chained(
+    inputs: np.ndarray,
+    input_rows: np.ndarray,
+    rule_terms: np.ndarray,
+    rule_output: np.ndarray,
+    output_traps: np.ndarray,
+):
+    """:func:`infer` with the strengths, for output sets that form a chain
+    (:func:`.fuzzy.is_chain`, Table 1's): their centroid in closed form
+    (:func:`_chain_centroid`), bit for bit what :func:`infer` gives them. The batch's kernel: it
+    compiles in a third of :func:`infer`'s time (1.5 s against 4.5 s, once per install), as it
+    holds neither the general centroid nor the branches for the choice."""
+    n = inputs.shape[0]
+    rating = np.empty(n)
+    rules = np.empty((n, rule_terms.shape[0]))
+    sets = np.empty((n, output_traps.shape[0]))
+    memberships = np.empty(input_rows.shape[:2])
+    p, t = input_rows.shape[0], input_rows.shape[1]
+    for i in range(n):
+        missing = _strengths(
+            inputs[i], input_rows, rule_terms, rule_output, memberships, rules[i], sets[i], p, t,
+            True,
+        )  # fmt: skip
+        if missing:
+            rating[i] = np.nan
+            _blank(rules[i], sets[i])
+        else:
+            rating[i] = _chain_centroid(sets[i], output_traps)
     return rating, rules, sets
 
 
 @numba.njit(cache=True)
 def ratings(
     inputs: np.ndarray,
-    input_traps: np.ndarray,
+    input_rows: np.ndarray,
     rule_terms: np.ndarray,
     rule_output: np.ndarray,
     output_traps: np.ndarray,
@@ -372,20 +369,14 @@ def ratings(
     lo: float,
     hi: float,
 ) -> np.ndarray:
-    """The rating alone of each row of ``inputs`` (n, p), as :func:`infer` gives it. Table 1's
-    shape (three inputs of three terms, chained output sets) is rated by a loop compiled for it
-    (constants to :func:`rate_one`); any other by :func:`infer`. A kernel of its own, so that a
-    run that never asks for it (the batch keeps the strengths) does not compile it."""
-    p, t = input_traps.shape[0], input_traps.shape[1]
-    if not (is_chain(output_traps) and p == 3 and t == 3):
-        return infer(
-            inputs, input_traps, rule_terms, rule_output, output_traps, static, lo, hi, False
-        )[0]
+    """The rating alone of each row of ``inputs`` (n, p), as :func:`infer` gives it, for Table
+    1's shape (three inputs of three terms, chained output sets): a loop compiled for it
+    (constants to :func:`rate_one`). A kernel of its own, so that a run that never asks for it
+    (the batch keeps the strengths) does not compile it."""
     n = inputs.shape[0]
     rating = np.empty(n)
     rule_work, set_work = np.empty(rule_terms.shape[0]), np.empty(output_traps.shape[0])
-    input_rows = membership_rows(input_traps)
-    memberships = np.empty((p, t))
+    memberships = np.empty((3, 3))
     points = np.empty(0)  # unused with chained sets, as is the table
     table, known = np.empty(0), np.zeros(0, np.bool_)
     for i in range(n):

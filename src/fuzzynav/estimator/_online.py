@@ -19,8 +19,6 @@ from fuzzynav.estimator._kernels import (
     centroid_table,
     full_rates,
     heun_step,
-    is_chain,
-    membership_rows,
     rate_one,
 )
 
@@ -107,13 +105,13 @@ def _layout(*names: str) -> tuple[int, ...]:
  P_MIN_RELATIVE, P_RATE, P_CHECKS, P_ADAPT, P_BACKDATE, P_SETTLE, P_INTEGRITY, P_NON_NEGATIVE,
  P_USE_MAG, P_CALIBRATED, P_FIX, P_FIX_LENGTH, P_FIX_SMOOTH, P_TURN_LEN, P_ROLL_LEN, P_TURN_MARGIN,
  P_ACCEL_ROLL, P_ROLL_HOLD, P_CENTRIPETAL, P_GYRO_YAW, P_EXIT_PERSIST, P_MIN_RELATIVE_REST,
- P_STARTS_AT_REST, IP_SIZE) = _layout(
+ P_STARTS_AT_REST, P_CHAIN, IP_SIZE) = _layout(
     "latency", "lag", "window", "fwd_lag", "smooth", "scatter_window", "trim_end", "min_stop",
     "min_rate_stop", "settle_window", "max_settle", "max_backdate", "active", "short",
     "min_relative", "rate", "checks", "adapt", "backdate", "settle", "integrity", "non_negative",
     "use_mag", "calibrated", "fix", "fix_length", "fix_smooth", "turn_len", "roll_len",
     "turn_margin", "accel_roll", "roll_hold", "centripetal", "gyro_yaw", "exit_persist",
-    "min_relative_rest", "starts_at_rest",
+    "min_relative_rest", "starts_at_rest", "chain",
 )  # fmt: skip
 
 #: Why a candidate was rejected (index: the reason code; 0 accepted).
@@ -1283,7 +1281,7 @@ def _heading_sigma(f, fp, t):
 
 @numba.njit(cache=True)
 def advance(
-    ring, f, s, hist, fp, ip, traps, rule_terms, rule_output, out_traps, static,
+    ring, f, s, hist, fp, ip, rows, rule_terms, rule_output, out_traps, static,
     t_new, acc_new, gyr_new, mag_new, finish, out, stops,
 ):  # fmt: skip
     """Feed the samples ``t_new`` (s), ``acc_new`` (m/s²), ``gyr_new`` (rad/s), ``mag_new``
@@ -1297,12 +1295,11 @@ def advance(
     # the rating's room, made once per call (unpacked from a tuple per sample, each of its arrays
     # was counted in and out again: a tenth of the pass)
     x = np.empty(3)
-    rows = membership_rows(traps)
-    memberships = np.empty(traps.shape[:2])
+    memberships = np.empty(rows.shape[:2])
     rules, sets = np.empty(rule_terms.shape[0]), np.empty(out_traps.shape[0])
     points = np.empty(centroid_room(static, out_traps))
     table, known = centroid_table(out_traps)
-    chain = is_chain(out_traps)
+    chain = ip[P_CHAIN] != 0
     table1 = chain and rows.shape[0] == 3 and rows.shape[1] == 3
     lo, hi = fp[P_OUT_LO], fp[P_OUT_HI]
     arrived = t_new.shape[0]

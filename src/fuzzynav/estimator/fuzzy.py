@@ -297,6 +297,30 @@ def _static_points(output: Variable) -> NDArray[np.float64]:
     return np.array(sorted(points))
 
 
+def membership_rows(input_traps: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The input trapezoids (p, t, 4) as the kernels read them (p, t, 6): a, b, c, d and the
+    slopes of the rising and the falling side, 1/(b - a) and 1/(d - c) (inf for a vertical side
+    or a shoulder)."""
+    a, b, c, d = np.moveaxis(np.asarray(input_traps, dtype=float), -1, 0)
+    rows = np.empty((*a.shape, 6))
+    rows[..., :4] = input_traps
+    rows[..., 4:] = np.inf
+    with np.errstate(invalid="ignore"):  # a shoulder's inf - inf, masked out
+        np.divide(1.0, b - a, out=rows[..., 4], where=b > a)
+        np.divide(1.0, d - c, out=rows[..., 5], where=d > c)
+    return rows
+
+
+def is_chain(output_traps: NDArray[np.float64]) -> bool:
+    """Whether the output trapezoids (m, 4) form a chain, whose centroid has a closed form
+    (:func:`._kernels.infer_chained`): in order along y (every vertex of a set at or left of its
+    successor's) and each overlapping its neighbours alone (a set ends where the one after its
+    successor starts, or before). Table 1's Stop, Uncertainty and Move do."""
+    traps = np.asarray(output_traps, dtype=float)
+    ordered = bool(np.all(traps[:-1] <= traps[1:]))
+    return ordered and bool(np.all(traps[:-2, 3] <= traps[2:, 0]))
+
+
 class FuzzyEngine:
     """A compiled :class:`FuzzySettings`: evaluates whole arrays of AJ triples."""
 
@@ -323,15 +347,19 @@ class FuzzyEngine:
         self._rule_output = np.array(
             [out.term_names.index(rule.then) for rule in settings.rules], dtype=np.int64
         )
+        self._input_rows = membership_rows(self._input_traps)
+        #: Whether the output sets form a chain (:func:`is_chain`), rated in closed form.
+        self.chain = is_chain(self._output_traps)
 
     @property
     def arrays(self) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, float, float]:
-        """The compiled system for the kernels: input trapezoids (p, t, 4), each rule's term per
-        input (r, p; -1 ignores it), each rule's output set (r,), the output trapezoids (m, 4),
-        their fixed breakpoints, and the output universe's ends."""
+        """The compiled system for the kernels: the input trapezoids as
+        :func:`membership_rows` (p, t, 6), each rule's term per input (r, p; -1 ignores it), each
+        rule's output set (r,), the output trapezoids (m, 4), their fixed breakpoints, and the
+        output universe's ends."""
         lo, hi = self.settings.output.universe
         return (
-            self._input_traps,
+            self._input_rows,
             self._rule_terms,
             self._rule_output,
             self._output_traps,
@@ -351,18 +379,28 @@ class FuzzyEngine:
     def evaluate(self, accumulated: NDArray[np.float64]) -> FuzzyOutput:
         """Rate ``accumulated`` (n, inputs) AJ values (m/s²), with every rule's and output set's
         strength."""
-        from fuzzynav.estimator._kernels import infer
+        from fuzzynav.estimator._kernels import infer, infer_chained
 
-        rating, rules, sets = infer(self._inputs(accumulated), *self.arrays, True)
+        x = self._inputs(accumulated)
+        if self.chain:
+            rating, rules, sets = infer_chained(x, *self.arrays[:4])
+        else:
+            rating, rules, sets = infer(x, *self.arrays, True)
         return FuzzyOutput(rating=rating, rule_strength=rules, set_strength=sets)
 
     def rate(self, accumulated: NDArray[np.float64]) -> NDArray[np.float64]:
         """The rating alone (n,) of ``accumulated`` (n, inputs) AJ values (m/s²): what
-        :meth:`evaluate` gives, without writing each rule's and output set's strength per
-        sample (the online pass rates this way)."""
-        from fuzzynav.estimator._kernels import ratings
+        :meth:`evaluate` gives, bit for bit. Table 1's shape (three inputs of three terms,
+        chained output sets) is rated by a loop compiled for it, which writes no strengths; sets
+        that are no chain by the general kernel without them."""
+        from fuzzynav.estimator._kernels import infer, ratings
 
-        return ratings(self._inputs(accumulated), *self.arrays)
+        x = self._inputs(accumulated)
+        if self.chain and self._input_rows.shape[:2] == (3, 3):
+            return ratings(x, *self.arrays)
+        if self.chain:
+            return self.evaluate(x).rating
+        return infer(x, *self.arrays, False)[0]
 
 
 def to_skfuzzy(settings: FuzzySettings, *, input_top: float = 12.0) -> tuple[Any, list[str]]:

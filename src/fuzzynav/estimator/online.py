@@ -138,7 +138,8 @@ def _compile(
     at = settings.at_rate(rate_hz)
     motion, checks, integrity = settings.motion, settings.stop_checks, settings.integrity
     vibration, aid, attitude = settings.vibration, settings.speed_aid, settings.attitude
-    traps, terms, outputs, out_traps, static, lo, hi = FuzzyEngine(settings.fuzzy).arrays
+    engine = FuzzyEngine(settings.fuzzy)
+    rows, terms, outputs, out_traps, static, lo, hi = engine.arrays
     fp = np.zeros(core.FP_SIZE)
     values = {
         core.P_MOVE_LEVEL: motion.move_rating - motion.rating_tolerance,
@@ -234,10 +235,11 @@ def _compile(
         core.P_EXIT_PERSIST: at.exit_persist,
         core.P_MIN_RELATIVE_REST: at.min_relative_rest,
         core.P_STARTS_AT_REST: starts_at_rest,
+        core.P_CHAIN: engine.chain,
     }
     for key, value in counts.items():
         ip[key] = int(value)
-    fuzzy = (traps, terms, outputs, out_traps, static)
+    fuzzy = (rows, terms, outputs, out_traps, static)
     return _Compiled(fp, ip, fuzzy, at.ring, at.latency)
 
 
