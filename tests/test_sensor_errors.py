@@ -8,7 +8,7 @@ from scipy.optimize import least_squares
 
 from fuzzynav.allan import allan_variance, cluster_times, gauss_markov_allan_variance
 from fuzzynav.sim import GRADES, SimulationSettings, simulate
-from fuzzynav.sim.noise import gauss_markov
+from fuzzynav.sim.noise import gauss_markov, linear_filter
 from fuzzynav.sim.sensors import draw_installation
 
 
@@ -83,6 +83,28 @@ def test_gauss_markov_process_is_stationary_with_the_set_statistics() -> None:
     lag = 20  # 10 s = one correlation time
     corr = np.mean(x[:-lag] * x[lag:], axis=0) / x.var(axis=0)
     assert corr == pytest.approx([np.exp(-1.0)] * 4, abs=0.05)
+
+
+def test_the_simulators_linear_filter_is_scipys_lfilter_bit_for_bit() -> None:
+    """``linear_filter`` (a kernel, so that a simulation does not import scipy.signal) gives
+    lfilter's output exactly: 120 random recursive filters of orders 1-4 (a[0] not 1 in half of
+    them), with and without an initial state, on a vector and on 3 columns; an FIR filter is
+    refused (lfilter convolves it)."""
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(3)
+    for trial in range(120):
+        b, a = rng.normal(size=rng.integers(1, 6)), rng.normal(size=rng.integers(2, 6))
+        a[0] = 1.0 if trial % 2 else rng.uniform(0.5, 2.0)
+        x = rng.normal(size=(300, 3)) if trial % 4 else rng.normal(size=300)
+        if trial % 3:
+            np.testing.assert_array_equal(linear_filter(b, a, x), lfilter(b, a, x, axis=0))
+        else:
+            zi = rng.normal(size=(max(a.size, b.size) - 1, *x.shape[1:]))
+            ours = linear_filter(b, a, x, zi.reshape(zi.shape[0], -1))
+            np.testing.assert_array_equal(ours, lfilter(b, a, x, axis=0, zi=zi)[0])
+    with pytest.raises(ValueError, match="two or more"):
+        linear_filter([1.0, 0.5], [2.0], np.zeros(5))
 
 
 def test_allan_variance_of_white_noise_falls_as_one_over_tau() -> None:

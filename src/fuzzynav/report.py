@@ -62,9 +62,22 @@ def _decimated(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.iloc[:: _step(len(frame))]
 
 
+def _place(fig, *, left: float = 0.85, right: float = 0.2, top: float = 0.35, bottom: float = 0.5):
+    """Margins around the axes (inches): room for the tick labels, the axis labels and the
+    title, so that a figure is drawn once (``bbox_inches="tight"`` draws it twice, to measure)."""
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=left / width,
+        right=1.0 - right / width,
+        top=1.0 - top / height,
+        bottom=bottom / height,
+        hspace=0.12,
+    )
+
+
 def _save(fig, path: Path) -> Path:
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+        fig.savefig(tmp, format="png", dpi=110)
     return path
 
 
@@ -92,8 +105,9 @@ def write_report(
     moving = est["moving"].to_numpy()
     figures: list[tuple[str, str, Path]] = []
 
-    def figure(name: str, caption: str, rows: int = 1, height: float = 3.2):
+    def figure(name: str, caption: str, rows: int = 1, height: float = 3.2, right: float = 0.2):
         fig, axes = plt.subplots(rows, 1, figsize=(9, height * rows), sharex=True, squeeze=False)
+        _place(fig, right=right)
         return fig, axes[:, 0], name, caption
 
     def done(fig, name: str, caption: str) -> None:
@@ -135,7 +149,9 @@ def write_report(
         axes[0].set_title(caption + " - grey: detected stops")
         done(fig, name, caption)
 
-    fig, axes, name, caption = figure("fig8_dynamics", "Fig. 8 - vehicle dynamics identification")
+    fig, axes, name, caption = figure(
+        "fig8_dynamics", "Fig. 8 - vehicle dynamics identification", right=0.8
+    )
     ax = axes[0]
     ax.plot(t, est["rating"], lw=0.8, color=_COLORS["fused"], label="dynamics rating")
     ax.step(t, moving, lw=1.0, color="k", where="post", label="decision (1 moving, 0 stopped)")
@@ -256,6 +272,7 @@ def write_report(
         done(fig, name, caption)
 
     fig, ax = plt.subplots(figsize=(7, 7))
+    _place(fig, left=0.9)
     if evaluation is not None:
         s = evaluation.series
         ax.plot(

@@ -36,7 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm, solve_continuous_lyapunov
-from scipy.signal import lfilter
+
+from fuzzynav.sim.noise import linear_filter
 
 
 @dataclass(frozen=True)
@@ -138,7 +139,7 @@ def unit_oscillator(
     displacement = np.zeros((warm_up + count + 1, axes))
     for j in range(2):
         numerator = [0.0, chol[0, j], phi[0, 1] * chol[1, j] - phi[1, 1] * chol[0, j]]
-        displacement += lfilter(numerator, denominator, noise[:, j, :], axis=0)
+        displacement += linear_filter(numerator, denominator, noise[:, j, :])
     return displacement[warm_up:] * scale
 
 
