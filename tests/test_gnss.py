@@ -56,3 +56,20 @@ def test_course_is_held_while_stopped(drive) -> None:
     held = slow[1:] & slow[:-1]
     assert np.all(course[1:][held] == course[:-1][held])
     assert np.isfinite(course).all()
+
+
+def test_the_hermite_interpolant_is_scipys_bit_for_bit() -> None:
+    """``hermite`` (so that a simulation does not import scipy.interpolate) gives
+    CubicHermiteSpline's values exactly, at random times, at the knots and at both ends, on
+    uneven knots."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    from fuzzynav.sim.gnss import hermite
+
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        t = np.cumsum(rng.uniform(0.001, 0.05, 400))
+        y, slope = rng.normal(size=(400, 3)) * 100.0, rng.normal(size=(400, 3))
+        at = np.concatenate([rng.uniform(t[0], t[-1], 500), t, [t[0], t[-1]]])
+        expected = CubicHermiteSpline(t, y, slope, axis=0)(at)
+        np.testing.assert_array_equal(hermite(t, y, slope, at), expected)

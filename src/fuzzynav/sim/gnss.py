@@ -8,7 +8,6 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy.interpolate import CubicHermiteSpline
 
 from fuzzynav.rotations import wrap_angle
 from fuzzynav.sensorlog import Place
@@ -46,6 +45,27 @@ class GnssModel:
     course_min_speed: float = 0.5
 
 
+def hermite(
+    t: NDArray[np.float64],
+    y: NDArray[np.float64],
+    slope: NDArray[np.float64],
+    at: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The cubic Hermite interpolant of ``y`` (n, k) with the derivative ``slope`` (n, k) at the
+    increasing times ``t`` (n,), at the times ``at`` within [t[0], t[-1]]: per interval
+    c₃ + c₂s + c₁s² + c₀s³ with s from the interval's start, the coefficients and the sum in
+    ``scipy.interpolate.CubicHermiteSpline``'s order (its result, bit for bit, without importing
+    scipy.interpolate: half a second)."""
+    dt = np.diff(t)[:, None]
+    secant = np.diff(y, axis=0) / dt
+    bend = (slope[:-1] + slope[1:] - 2 * secant) / dt
+    i = np.clip(np.searchsorted(t, at, side="right") - 1, 0, t.size - 2)
+    s = (at - t[i])[:, None]
+    s2 = s * s
+    cubic, quadratic = (bend / dt)[i], ((secant - slope[:-1]) / dt - bend)[i]
+    return y[i] + slope[i] * s + quadratic * s2 + cubic * (s2 * s)
+
+
 def simulate_gnss(
     t: NDArray[np.float64],
     position_n: NDArray[np.float64],
@@ -74,8 +94,7 @@ def simulate_gnss(
     t_ref = (
         np.arange(math.ceil(t[0] / period - 1e-9), math.floor(t[-1] / period + 1e-9) + 1) * period
     )
-    spline = CubicHermiteSpline(t, position_n, vel_n, axis=0)
-    pos = spline(t_ref)
+    pos = hermite(t, position_n, vel_n, t_ref)
     vel = np.stack([np.interp(t_ref, t, vel_n[:, k]) for k in range(3)], axis=1)
     count = t_ref.size
     scale = np.array([1.0, 1.0, model.vertical_factor])
