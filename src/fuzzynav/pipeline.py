@@ -36,7 +36,7 @@ MODES = ("smoothed", "online")
 #: The note of a run whose mounting comes from its calibration.
 CALIBRATION_MOUNTING = "mounting from the calibration applied"
 #: What a person waiting for the first online run should know.
-FIRST_ONLINE_RUN = "the first online run after an install compiles the estimator: 30-35 s"
+FIRST_ONLINE_RUN = "the first online run after an install compiles the estimator: 30-50 s"
 
 
 @dataclass(frozen=True)
