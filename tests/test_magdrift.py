@@ -31,6 +31,21 @@ def test_a_gyro_that_never_stops_takes_its_drift_from_the_magnetometer(grade: st
     assert fused < 5.0 < 50.0 < gyros
 
 
+@pytest.mark.parametrize("seed", [7, 13])
+def test_passing_disturbances_do_not_hide_the_drives_own_circle(seed: int) -> None:
+    """Seeds on which a few magnetic disturbances put the hard-iron circle's RMS residual over
+    its limit (0.107-0.122 of the radius): the circle, refitted without them at 3σ, takes the
+    phone's hard iron out and the trend gives the drift. Before, the magnetometer was refused
+    as pinned (gain -0.18) and the fused heading was 98-117° off, up to 6° worse than the
+    gyros'. Unseen seeds of the robustness matrix found it (a compact's 20-Hz phone)."""
+    settings = SimulationSettings(grade="phone", vehicle="compact", rate_hz=20.0, seed=seed)
+    drive = simulate("cruise", settings)
+    result = estimate(drive.log)
+    assert any("from the magnetometer's trend" in n and "±" in n for n in result.notes)
+    fused = aligned_heading_rms(result.estimates, drive.truth)
+    assert fused < 5.0 < 50.0 < aligned_heading_rms(result.baseline, drive.truth)
+
+
 def test_the_magnetometer_is_left_out_where_it_cannot_tell() -> None:
     """A tactical gyro's 0.003 °/s is below what the magnetometer's trend can tell."""
     result, _, _ = _cruise("tactical")

@@ -62,7 +62,9 @@ def _decimated(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.iloc[:: _step(len(frame))]
 
 
-def _place(fig, *, left: float = 0.85, right: float = 0.2, top: float = 0.35, bottom: float = 0.5):
+def _place(
+    fig, *, left: float = 0.85, right: float = 0.2, top: float = 0.35, bottom: float = 0.5
+) -> None:
     """Margins around the axes (inches): room for the tick labels, the axis labels and the
     title, so that a figure is drawn once (``bbox_inches="tight"`` draws it twice, to measure)."""
     width, height = fig.get_size_inches()

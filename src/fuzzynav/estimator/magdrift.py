@@ -21,7 +21,7 @@ Two tests keep it honest:
 
 The compass is the raw field's, tilt-compensated, less the hard iron the drive's own arc shows
 where its circle is well determined (:func:`_compass`). Disturbances (a passing truck, a bridge)
-are clipped from the fit at 3σ.
+are clipped at 3σ, from the circle and from the trend's fit.
 """
 
 from __future__ import annotations
@@ -99,6 +99,27 @@ def _correlation_time(residual: NDArray[np.float64]) -> float:
     return float(below[0]) if below.size else float(r.size)
 
 
+def _circle(
+    xh: NDArray[np.float64], yh: NDArray[np.float64]
+) -> tuple[float, float, float, NDArray[np.bool_], float]:
+    """The least-squares circle (Kåsa) through the levelled horizontal field (µT), refitted
+    without the points beyond 3σ of its radial residual (disturbances: a passing truck, a
+    bridge) until they settle: its centre, radius, the points kept and their RMS residual."""
+    design = np.column_stack([2.0 * xh, 2.0 * yh, np.ones(xh.size)])
+    squares = xh**2 + yh**2
+    keep = np.ones(xh.size, bool)
+    for _ in range(5):
+        (cx, cy, c), *_ = np.linalg.lstsq(design[keep], squares[keep], rcond=None)
+        radius = math.sqrt(max(c + cx**2 + cy**2, 0.0))
+        residual = np.hypot(xh - cx, yh - cy) - radius
+        spread = float(np.sqrt(np.mean(residual[keep] ** 2)))
+        kept = np.abs(residual) <= 3.0 * spread
+        if np.array_equal(kept, keep) or kept.sum() < 3:
+            break
+        keep = kept
+    return float(cx), float(cy), radius, keep, spread
+
+
 def _compass(
     field: NDArray[np.float64],
     roll: NDArray[np.float64],
@@ -109,22 +130,23 @@ def _compass(
     own arc shows taken out where its circle is well determined.
 
     The levelled horizontal field traces a circle about the hard iron as the heading turns; a
-    least-squares circle (Kåsa) through the arc is used when the arc spans ``min_arc`` or more
-    about its centre and the points lie within ``max_circle_residual`` of it (fraction of the
-    radius): a phone's 50 µT of hard iron, which pins the raw heading, then no longer does.
+    least-squares circle (:func:`_circle`, disturbances left out at 3σ) through the arc is used
+    when the points it keeps, most of them, span ``min_arc`` or more about its centre and lie
+    within ``max_circle_residual`` of it (fraction of the radius): a phone's 50 µT of hard iron,
+    which pins the raw heading, then no longer does. Without leaving the disturbances out, a
+    few passing trucks put that residual over 0.1 on a cruise (0.107-0.122 against 0.019-0.030
+    without them) and the hard iron stayed in.
     """
     sf, cf, st, ct = np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch)
     xh = field[:, 0] * ct + field[:, 1] * sf * st + field[:, 2] * cf * st
     yh = field[:, 1] * cf - field[:, 2] * sf
-    design = np.column_stack([2.0 * xh, 2.0 * yh, np.ones(xh.size)])
-    (cx, cy, c), *_ = np.linalg.lstsq(design, xh**2 + yh**2, rcond=None)
-    radius = math.sqrt(max(c + cx**2 + cy**2, 0.0))
-    arc = np.unwrap(np.arctan2(yh - cy, xh - cx))
-    residual = np.hypot(xh - cx, yh - cy) - radius
+    cx, cy, radius, keep, spread = _circle(xh, yh)
+    arc = np.unwrap(np.arctan2(yh[keep] - cy, xh[keep] - cx))
     good = (
         radius > 0.0
+        and 2 * int(keep.sum()) > keep.size
         and float(arc.max() - arc.min()) >= settings.min_arc
-        and float(np.sqrt(np.mean(residual**2))) <= settings.max_circle_residual * radius
+        and spread <= settings.max_circle_residual * radius
     )
     if good:
         return np.arctan2(-(yh - cy), xh - cx)
