@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fuzzynav.estimator import estimate
 from fuzzynav.estimator.smoothing import close_pitch_and_speed_on_stops, pitch_correction
 
 G = 9.80665
@@ -78,3 +79,44 @@ def test_a_rest_inside_the_segment_closes_its_first_part_too() -> None:
     assert pitch[last] == pytest.approx(0.02, abs=1e-5)
     # each half's bump is closed on its own ends: less is left than with the stops alone
     assert np.abs(pitch - true_pitch)[moving].max() < 0.2 * np.radians(1.5)
+
+
+def test_the_speeds_quadratic_trend_is_the_pitch_drift() -> None:
+    """A pitch error growing as β·τ makes eq. 7's speed err by −g β τ²/2: on 10 minutes of a
+    speed that wanders by ±3 m/s (1-s steps of a random walk, smoothed) after an on-ramp from 0
+    to 30 m/s, β = 0.05 °/s comes back within 0.003 °/s; with no drift, nothing is applied."""
+    from fuzzynav.estimator.smoothing import speed_trend_pitch
+
+    rng = np.random.default_rng(8)
+    t = np.arange(0.0, 600.0, 0.1)
+    wander = np.convolve(np.cumsum(rng.normal(0.0, 0.1, t.size)), np.ones(50) / 50, "same")
+    true = np.minimum(t / 45.0 * 30.0, 30.0) + 3.0 * np.tanh(wander / 3.0)
+    beta = np.radians(0.05)
+    drift, sigma = speed_trend_pitch(t, true - 9.8 * beta * t**2 / 2.0, 9.8, 3.0)
+    assert abs(np.degrees(drift - beta)) < 0.003 and drift > 3.0 * sigma
+    assert speed_trend_pitch(t, true, 9.8, 3.0)[0] == 0.0
+
+
+@pytest.mark.parametrize("grade", ["mt9", "tactical"])
+def test_a_last_segment_no_stop_ends_is_levelled_on_its_speeds_trend(grade: str) -> None:
+    """`highway` (a stop, then 10 minutes at 28-33 m/s that no stop ends), compact at 20 Hz,
+    seed 1: the start stop's rates leave 10 minutes of in-run bias change. With the pitch drift
+    from the speed's trend the mt9's pitch error stays below 5° (16° before) and the tactical
+    speed RMS below 4 m/s (10.4 before); the heading is untouched. A drive that ends at a stop
+    is not levelled this way."""
+    from fuzzynav.scoring import robustness
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    settings = SimulationSettings(rate_hz=20.0, grade=grade, vehicle="compact", seed=1)
+    drive = simulate("highway", settings)
+    result = estimate(drive.log)
+    scores = robustness(result.estimates, result.baseline, drive.truth)
+    (note,) = [n for n in result.notes if "from the speed's trend" in n]
+    assert "which no stop ends (quality bit 1024)" in note
+    assert ((result.estimates["quality"] & 1024) > 0).mean() > 0.9
+    if grade == "mt9":
+        assert scores.pitch_max_deg < 5.0
+    else:
+        assert scores.speed_rms < 4.0
+    paper = estimate(simulate("paper", SimulationSettings(seed=1)).log)
+    assert not ((paper.estimates["quality"] & 1024) > 0).any()

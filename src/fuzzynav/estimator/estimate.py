@@ -51,6 +51,7 @@ from fuzzynav.estimator.integrity import (
     QUALITY_BITS,
     SPEED_AT_ZERO,
     SPEED_LIMITED,
+    SPEED_TREND,
     SPEED_UNAIDED,
     TILT_HELD,
     TURN_SPEED,
@@ -67,7 +68,11 @@ from fuzzynav.estimator.motion import MotionDecision, decide_motion
 from fuzzynav.estimator.result import STOP_COLUMNS, Result, check_estimable
 from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
-from fuzzynav.estimator.smoothing import close_heading_on_stops, close_pitch_and_speed_on_stops
+from fuzzynav.estimator.smoothing import (
+    close_heading_on_stops,
+    close_pitch_and_speed_on_stops,
+    speed_trend_pitch,
+)
 from fuzzynav.estimator.speedaid import aid_speed, spin_rests, turn_speed_fixes
 from fuzzynav.estimator.startup import initial_attitude, initial_speed, moving_start_tilt
 from fuzzynav.estimator.static import StopSolution, solve_stop
@@ -435,7 +440,8 @@ def _moving_solution(
 ) -> _Moving:
     """Eq. 1-3 between the stops and eq. 7-9 on it; a second pass takes ω_z V (the first pass's
     speed) off f_y; the magnetometer's drift where no stop gave a rate; pitch and speed closed on
-    the stops (and a skid-steer vehicle's spins in place)."""
+    the stops (and a skid-steer vehicle's spins in place); the pitch of a last segment that no
+    stop ends levelled on its speed's trend."""
     t, acc, gyr, rate = log.t, log.acc, log.gyr, log.metadata.rate_hz
     passes = (
         2 if settings.attitude.centripetal_correction and not settings.attitude.full_euler else 1
@@ -475,7 +481,52 @@ def _moving_solution(
                 "spinning: no speed, its tilt from the accelerometers)"
             )
         speed, north, east = reckon(attitude, gravity)
+    if settings.integrity.enabled and settings.integrity.speed_trend and solutions:
+        note = _level_open_end(t, segments, attitude, gravity, quality, reckon, settings)
+        if note:
+            notes.append(note)
+            speed, north, east = reckon(attitude, gravity)
     return _Moving(attitude, turning, gravity, quality, applied, speed, north, east)
+
+
+def _level_open_end(
+    t: NDArray[np.float64],
+    segments: Segments,
+    attitude: NDArray[np.float64],
+    gravity: NDArray[np.float64],
+    quality: NDArray[np.int16],
+    reckon: _Reckoning,
+    settings: EstimatorSettings,
+) -> str:
+    """The pitch of the log's last moving segment, if no stop ends it and it lasts
+    ``integrity.level_min_s`` or more, less the drift its speed's trend shows
+    (:func:`.smoothing.speed_trend_pitch`; in place, twice, for eq. 7's sin θ); a note, or "" if
+    nothing was applied."""
+    runs, integrity = segments.moves, settings.integrity
+    if not runs or runs[-1][1] != t.size - 1:
+        return ""
+    a, b = runs[-1]
+    origin = max(a - 1, 0)
+    if t[b] - t[origin] < integrity.level_min_s:
+        return ""
+    g = float(np.median(gravity[a : b + 1]))
+    total = sigma = 0.0
+    for _ in range(2):
+        speed = reckon(attitude, gravity, False)[0][origin : b + 1]
+        drift, sigma = speed_trend_pitch(
+            t[origin : b + 1], speed, g, integrity.speed_trend_significance
+        )
+        if not drift:
+            break
+        attitude[a : b + 1, 1] -= drift * (t[a : b + 1] - t[origin])
+        total += drift
+    if not total:
+        return ""
+    quality[a : b + 1] |= SPEED_TREND
+    return (
+        f"pitch drift {math.degrees(total):+.4f} ± {math.degrees(sigma):.4f} °/s from the speed's "
+        f"trend over the last {t[b] - t[origin]:.0f} s, which no stop ends (quality bit 1024)"
+    )
 
 
 def _integrity_checks(

@@ -54,9 +54,11 @@ QUALITY_BITS = {
     128: "roll and pitch levelled in circles: the tilt error that turns with the vehicle removed",
     256: "speed unaided: no stop to close on for more than integrity.max_unaided_s",
     512: "speed corrected by the speed fixes of turns (f_y = V ω_z) where no stop ends the segment",
+    1024: "pitch drift from the speed's trend where no stop ends the segment (after a rated stop)",
 }
 GYRO_ATTITUDE, TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE = 1, 2, 4, 8, 16
 LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED, SPEED_UNAIDED, TURN_SPEED = 32, 64, 128, 256, 512
+SPEED_TREND = 1024
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,16 @@ class IntegritySettings:
     level_tilt : float
         Largest change (rad) of a road's roll or pitch trend over a segment: a fitted trend whose
         change over the segment is below this is left alone (default 5°: a 9 % grade).
+    speed_trend : bool
+        Beyond the paper (batch): a moving segment of ``level_min_s`` or more that no stop ends,
+        after a stop gave the drift rates, has the pitch drift since that stop taken from its
+        eq. 7 speed's quadratic trend (:func:`.smoothing.speed_trend_pitch`; quality bit 1024).
+        The stop's rates leave the in-run bias change since (``highway``/mt9: pitch errors of
+        20-29° after 10 minutes); the speed's trend measures the pitch drift whatever the road's
+        grade, where a tilt level on average would assume the road is.
+    speed_trend_significance : float
+        That drift is applied only beyond this many of its σ (default 3, as the magnetometer's
+        trend): a trend the true speed's own wander could make is left alone.
     """
 
     enabled: bool = True
@@ -127,6 +139,8 @@ class IntegritySettings:
     max_unaided_s: float = 30.0
     level_min_s: float = 60.0
     level_tilt: float = math.radians(5.0)
+    speed_trend: bool = True
+    speed_trend_significance: float = 3.0
 
 
 def level_gyros(

@@ -119,3 +119,34 @@ def close_pitch_and_speed_on_stops(
                     pitch[end + 1 : last + 1] -= correction[-1]
                     speed = unclamped_speed(pitch)
                 start = end + 1
+
+
+def speed_trend_pitch(
+    t: NDArray[np.float64],
+    speed: NDArray[np.float64],
+    gravity: float,
+    significance: float,
+) -> tuple[float, float]:
+    """The pitch drift rate β (rad/s) that a segment's unclamped eq. 7 speed ``speed`` (m/s) at
+    times ``t`` (s) shows, and its σ: a pitch error growing as β·τ makes the speed err by
+    −g β τ²/2, so β = −2 p₂ / g for the quadratic term p₂ of a least-squares fit
+    p₀ + p₁τ + p₂τ². The true speed of a drive has no such trend over minutes (an on-ramp from
+    0 to 30 m/s in 45 s at the start of 10 minutes reads as 0.001 °/s); σ comes from the fit's
+    residuals with their correlation time. Returns (0, σ) when |β| is within ``significance``
+    σ."""
+    from fuzzynav.estimator.magdrift import _correlation_time
+
+    tau = t - t[0]
+    scale = float(tau[-1])
+    x = tau / scale
+    design = np.column_stack([np.ones(x.size), x, x * x])
+    solution, *_ = np.linalg.lstsq(design, speed, rcond=None)
+    residual = speed - design @ solution
+    lag = _correlation_time(residual)
+    covariance = np.linalg.pinv(design.T @ design)
+    sigma_p2 = float(np.std(residual)) * math.sqrt(max(lag, 1.0) * covariance[2, 2])
+    beta = -2.0 * float(solution[2]) / scale**2 / gravity
+    sigma = 2.0 * sigma_p2 / scale**2 / gravity
+    if abs(beta) <= significance * sigma:
+        return 0.0, sigma
+    return beta, sigma
