@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fuzzynav.estimator import estimate
-from fuzzynav.estimator.magdrift import _correlation_time
+from fuzzynav.runs import correlation_time
 from fuzzynav.scoring import aligned_heading_rms
 from fuzzynav.sensorlog import SensorLog
 from fuzzynav.sim import SimulationSettings, simulate
@@ -74,5 +74,5 @@ def test_the_correlation_time_is_that_of_the_residuals() -> None:
     noise = rng.standard_normal(5000)
     for k in range(1, series.size):
         series[k] = 0.9 * series[k - 1] + noise[k]
-    assert 8 <= _correlation_time(series) <= 12
-    assert _correlation_time(np.ones(10)) == 1.0
+    assert 8 <= correlation_time(series) <= 12
+    assert correlation_time(np.ones(10)) == 1.0

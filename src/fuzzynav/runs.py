@@ -1,11 +1,12 @@
 """Runs of a boolean series: the stops, turns and gaps of a drive as index intervals, and a
 drive's stop/move segmentation made once (:class:`Segments`); the whole-second blocks of a time
 series; durations as sample counts, with one rounding rule; a series' nominal rate, measured one
-way; and centred moving averages."""
+way; centred moving averages; and a series' correlation time."""
 
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +17,19 @@ def samples(seconds: float, rate_hz: float, least: int = 1) -> int:
     """The number of samples ``seconds`` (s) spans at ``rate_hz`` (Hz), rounded to the nearest,
     and at least ``least`` (a window of one sample is no average, of zero no window)."""
     return max(least, round(seconds * rate_hz))
+
+
+def correlation_time(residual: NDArray[np.float64]) -> float:
+    """Samples until the autocorrelation of ``residual`` falls below 1/e (FFT, O(n log n)); 1
+    for a constant series, the series' length if it never does."""
+    r = residual - residual.mean()
+    power = float(r @ r)
+    if r.size < 2 or power <= 0.0:
+        return 1.0
+    spectrum = np.fft.rfft(r, 2 * r.size)
+    correlation = np.fft.irfft(spectrum * np.conj(spectrum))[: r.size] / power
+    below = np.flatnonzero(correlation < math.exp(-1.0))
+    return float(below[0]) if below.size else float(r.size)
 
 
 def nominal_rate(t: ArrayLike) -> float:

@@ -502,10 +502,10 @@ def _level_open_end(
     ``integrity.level_min_s`` or more, less the drift its speed's trend shows
     (:func:`.smoothing.speed_trend_pitch`; in place, twice, for eq. 7's sin θ); a note, or "" if
     nothing was applied."""
-    runs, integrity = segments.moves, settings.integrity
-    if not runs or runs[-1][1] != t.size - 1:
+    integrity, open_end = settings.integrity, _open_end(segments, t.size)
+    if open_end is None:
         return ""
-    a, b = runs[-1]
+    a, b = open_end
     origin = max(a - 1, 0)
     if t[b] - t[origin] < integrity.level_min_s:
         return ""
@@ -718,12 +718,18 @@ def _fused_attitude(
     return attitude, turning, gravity, quality, applied
 
 
+def _open_end(segments: Segments, n: int) -> tuple[int, int] | None:
+    """The first and last sample of the moving segment that no stop ends (the log's last of
+    ``n`` samples ends it), if there is one."""
+    runs = segments.moves
+    return runs[-1] if runs and runs[-1][1] == n - 1 else None
+
+
 def _unaided(t: NDArray[np.float64], segments: Segments, limit: float) -> NDArray[np.bool_]:
     """Samples more than ``limit`` s into a moving segment that no stop ends."""
     out = np.zeros(t.size, bool)
-    runs = segments.moves
-    if runs and runs[-1][1] == t.size - 1:
-        a, b = runs[-1]
+    if (open_end := _open_end(segments, t.size)) is not None:
+        a, b = open_end
         start = t[a - 1] if a > 0 else t[0]
         out[a : b + 1] = t[a : b + 1] - start > limit
     return out

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fuzzynav.estimator.euler import magnetic_heading
-from fuzzynav.runs import second_means
+from fuzzynav.runs import correlation_time, second_means
 
 
 @dataclass(frozen=True)
@@ -84,19 +84,6 @@ class MagneticDriftSettings:
     significance: float = 3.0
     min_arc: float = math.radians(90.0)
     max_circle_residual: float = 0.1
-
-
-def _correlation_time(residual: NDArray[np.float64]) -> float:
-    """Samples until the autocorrelation of ``residual`` falls below 1/e (FFT, O(n log n)); 1
-    for a constant series, the series' length if it never does."""
-    r = residual - residual.mean()
-    power = float(r @ r)
-    if r.size < 2 or power <= 0.0:
-        return 1.0
-    spectrum = np.fft.rfft(r, 2 * r.size)
-    correlation = np.fft.irfft(spectrum * np.conj(spectrum))[: r.size] / power
-    below = np.flatnonzero(correlation < math.exp(-1.0))
-    return float(below[0]) if below.size else float(r.size)
 
 
 def _circle(
@@ -218,7 +205,7 @@ def magnetic_yaw_drift(
         residual = difference - design @ solution
         spread = float(np.std(residual[keep]))
         keep = np.abs(residual) <= 3.0 * spread  # disturbances out at 3σ
-    lag = _correlation_time(residual[keep])
+    lag = correlation_time(residual[keep])
     covariance = np.linalg.pinv(design[keep].T @ design[keep])
     sigma = spread * math.sqrt(max(lag, 1.0) * covariance[1, 1])
     sigma = max(sigma, math.sqrt(12.0) * settings.heading_error / float(times[-1] - times[0]))

@@ -24,6 +24,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from fuzzynav.runs import correlation_time
+
 
 def close_heading_on_stops(
     t: NDArray[np.float64],
@@ -134,15 +136,13 @@ def speed_trend_pitch(
     0 to 30 m/s in 45 s at the start of 10 minutes reads as 0.001 °/s); σ comes from the fit's
     residuals with their correlation time. Returns (0, σ) when |β| is within ``significance``
     σ."""
-    from fuzzynav.estimator.magdrift import _correlation_time
-
     tau = t - t[0]
     scale = float(tau[-1])
     x = tau / scale
     design = np.column_stack([np.ones(x.size), x, x * x])
     solution, *_ = np.linalg.lstsq(design, speed, rcond=None)
     residual = speed - design @ solution
-    lag = _correlation_time(residual)
+    lag = correlation_time(residual)
     covariance = np.linalg.pinv(design.T @ design)
     sigma_p2 = float(np.std(residual)) * math.sqrt(max(lag, 1.0) * covariance[2, 2])
     beta = -2.0 * float(solution[2]) / scale**2 / gravity
