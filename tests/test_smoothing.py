@@ -97,26 +97,39 @@ def test_the_speeds_quadratic_trend_is_the_pitch_drift() -> None:
     assert speed_trend_pitch(t, true, 9.8, 3.0)[0] == 0.0
 
 
-@pytest.mark.parametrize("grade", ["mt9", "tactical"])
-def test_a_last_segment_no_stop_ends_is_levelled_on_its_speeds_trend(grade: str) -> None:
+def test_a_last_segment_no_stop_ends_is_levelled_on_its_speeds_trend() -> None:
     """`highway` (a stop, then 10 minutes at 28-33 m/s that no stop ends), compact at 20 Hz,
-    seed 1: the start stop's rates leave 10 minutes of in-run bias change. With the pitch drift
-    from the speed's trend the mt9's pitch error stays below 5° (16° before) and the tactical
-    speed RMS below 4 m/s (10.4 before); the heading is untouched. A drive that ends at a stop
-    is not levelled this way."""
+    seed 1: the start stop's rates leave 10 minutes of the mt9's in-run bias change, and eq. 7
+    runs to -595 m/s. With the pitch drift from the speed's trend its pitch error stays below 5°
+    (16° before); the heading is untouched."""
     from fuzzynav.scoring import robustness
     from fuzzynav.sim import SimulationSettings, simulate
 
-    settings = SimulationSettings(rate_hz=20.0, grade=grade, vehicle="compact", seed=1)
+    settings = SimulationSettings(rate_hz=20.0, grade="mt9", vehicle="compact", seed=1)
     drive = simulate("highway", settings)
     result = estimate(drive.log)
-    scores = robustness(result.estimates, result.baseline, drive.truth)
     (note,) = [n for n in result.notes if "from the speed's trend" in n]
     assert "which no stop ends (quality bit 1024)" in note
     assert ((result.estimates["quality"] & 1024) > 0).mean() > 0.9
-    if grade == "mt9":
-        assert scores.pitch_max_deg < 5.0
-    else:
-        assert scores.speed_rms < 4.0
-    paper = estimate(simulate("paper", SimulationSettings(seed=1)).log)
-    assert not ((paper.estimates["quality"] & 1024) > 0).any()
+    assert robustness(result.estimates, result.baseline, drive.truth).pitch_max_deg < 5.0
+
+
+def test_a_speed_that_stays_physical_is_not_levelled() -> None:
+    """Where eq. 7 stays within ± integrity.max_speed nothing shows a pitch drift, and the true
+    speed's own curve could outweigh one: the tactical `highway` (its speed stays below 30 m/s)
+    and a `calibration` drive cut 65 s into its longest motion (levelled, its speed RMS went from
+    0.08 to 1.6 m/s) are left alone."""
+    from fuzzynav.runs import intervals
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    highway = simulate(
+        "highway", SimulationSettings(rate_hz=20.0, grade="tactical", vehicle="compact", seed=1)
+    )
+    drive = simulate("calibration", SimulationSettings(rate_hz=50.0, grade="tactical", seed=1))
+    t = drive.truth["t"].to_numpy()
+    a, _ = max(intervals(drive.truth["moving"].to_numpy() == 1), key=lambda r: t[r[1]] - t[r[0]])
+    cut = drive.log.between(t[0], t[a] + 65.0)
+    for log in (highway.log, cut):
+        result = estimate(log)
+        assert not ((result.estimates["quality"] & 1024) > 0).any()
+        assert not any("from the speed's trend" in n for n in result.notes)

@@ -498,10 +498,14 @@ def _level_open_end(
     reckon: _Reckoning,
     settings: EstimatorSettings,
 ) -> str:
-    """The pitch of the log's last moving segment, if no stop ends it and it lasts
-    ``integrity.level_min_s`` or more, less the drift its speed's trend shows
-    (:func:`.smoothing.speed_trend_pitch`; in place, twice, for eq. 7's sin θ); a note, or "" if
-    nothing was applied."""
+    """The pitch of the log's last moving segment, if no stop ends it, it lasts
+    ``integrity.level_min_s`` or more and its unclamped eq. 7 speed leaves what a land vehicle
+    can do (beyond ± ``integrity.max_speed``: proof of a pitch drift), less the drift the speed's
+    trend shows (:func:`.smoothing.speed_trend_pitch`; in place, twice, for eq. 7's sin θ); a
+    note, or "" if nothing was applied. The trend assumes the true speed has no quadratic trend
+    of its own, which a highway cruise's has not but a drive cut in mid-traffic may: where eq. 7
+    is still physical, the true speed's own curve can outweigh the drift (a `calibration` drive
+    cut 65 s into its motion: tactical speed RMS 0.08 → 1.6 m/s when levelled)."""
     integrity, open_end = settings.integrity, _open_end(segments, t.size)
     if open_end is None:
         return ""
@@ -510,9 +514,13 @@ def _level_open_end(
     if t[b] - t[origin] < integrity.level_min_s:
         return ""
     g = float(np.median(gravity[a : b + 1]))
+    speed = reckon(attitude, gravity, False)[0][origin : b + 1]
+    if np.abs(speed).max() <= integrity.max_speed:
+        return ""  # eq. 7 stays within what a land vehicle can do: no sign of a pitch drift
     total = sigma = 0.0
-    for _ in range(2):
-        speed = reckon(attitude, gravity, False)[0][origin : b + 1]
+    for k in range(2):
+        if k:
+            speed = reckon(attitude, gravity, False)[0][origin : b + 1]
         drift, sigma = speed_trend_pitch(
             t[origin : b + 1], speed, g, integrity.speed_trend_significance
         )

@@ -116,8 +116,9 @@ class IntegritySettings:
         change over the segment is below this is left alone (default 5°: a 9 % grade).
     speed_trend : bool
         Beyond the paper (batch): a moving segment of ``level_min_s`` or more that no stop ends,
-        after a stop gave the drift rates, has the pitch drift since that stop taken from its
-        eq. 7 speed's quadratic trend (:func:`.smoothing.speed_trend_pitch`; quality bit 1024).
+        after a stop gave the drift rates, whose unclamped eq. 7 speed leaves ± ``max_speed``, has
+        the pitch drift since that stop taken from that speed's quadratic trend
+        (:func:`.smoothing.speed_trend_pitch`; quality bit 1024).
         The stop's rates leave the in-run bias change since (``highway``/mt9: pitch errors of
         20-29° after 10 minutes); the speed's trend measures the pitch drift whatever the road's
         grade, where a tilt level on average would assume the road is.
