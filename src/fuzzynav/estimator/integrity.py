@@ -54,7 +54,8 @@ QUALITY_BITS = {
     128: "roll and pitch levelled in circles: the tilt error that turns with the vehicle removed",
     256: "speed unaided: no stop to close on for more than integrity.max_unaided_s",
     512: "speed corrected by the speed fixes of turns (f_y = V ω_z) where no stop ends the segment",
-    1024: "pitch drift from the speed's trend where no stop ends the segment (after a rated stop)",
+    1024: "pitch drift from the speed's trend where no stop ends the segment (eq. 7 left a land "
+    "vehicle's speed)",
 }
 GYRO_ATTITUDE, TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE = 1, 2, 4, 8, 16
 LEVELLED, MAGNETIC_DRIFT, CIRCLE_LEVELLED, SPEED_UNAIDED, TURN_SPEED = 32, 64, 128, 256, 512
