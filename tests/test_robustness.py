@@ -627,3 +627,23 @@ def test_speed_with_no_stop_to_close_on_is_flagged_after_thirty_seconds() -> Non
     assert any("no stop to close on" in note for note in result.notes)
     paper = simulate("paper", SimulationSettings(seed=1))  # ends at a stop: every segment closes
     assert not ((estimate(paper.log).estimates["quality"] & 256) > 0).any()
+
+
+def test_a_speed_run_to_the_limit_does_not_roll_the_vehicle() -> None:
+    """`cruise`/sedan/phone, seed 15 (unseen by the matrix): with no stop, eq. 7's speed runs to
+    the 70 m/s limit; fed to f_y's centripetal correction at that value, ω_z V rolled the
+    vehicle, eq. 2 turned the roll into pitch, the tilt went 28° off and the levelled field was
+    no circle, so the magnetometer was refused (heading 109° RMS off). A speed at the limit is
+    now not fed to the roll: tilt within 12°, heading within 20° (the gyros' own: 116°)."""
+    from fuzzynav.scoring import aligned_heading_rms
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    drive = simulate(
+        "cruise", SimulationSettings(rate_hz=100.0, grade="phone", vehicle="sedan", seed=15)
+    )
+    result = estimate(drive.log)
+    est, truth = result.estimates, drive.truth
+    tilt = np.abs(est[["roll", "pitch"]].to_numpy() - truth[["roll", "pitch"]].to_numpy())
+    assert np.degrees(tilt).max() < 12.0
+    assert ((est["quality"] & 8) > 0).any()  # the speed did reach the limit
+    assert aligned_heading_rms(est, truth) < 20.0 < aligned_heading_rms(result.baseline, truth)
