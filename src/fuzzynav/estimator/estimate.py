@@ -658,8 +658,8 @@ def _fused_attitude(
     by_start = {s.start: s for s in solutions}
     used = [s for s in solutions if s.used]
     no_drift_rate = not any(s.rate_used for s in used)
-    if speed is not None:  # no diverging speed feeds the roll: one eq. 7 ran to the limit with
-        # is known wrong, and ω_z V of it would roll the vehicle, and eq. 2 turn that into pitch
+    if speed is not None:  # no diverging speed feeds the roll: a speed eq. 7 took beyond the
+        # limit is known wrong; its ω_z V would roll the vehicle, and eq. 2 turn the roll to pitch
         speed = np.where(speed < settings.integrity.max_speed, np.maximum(speed, 0.0), 0.0)
     pieces = sorted(
         [(a, b, False) for a, b in segments.moves] + [(s.start, s.end, True) for s in solutions]

@@ -117,12 +117,12 @@ class IntegritySettings:
         change over the segment is below this is left alone (default 5°: a 9 % grade).
     speed_trend : bool
         Beyond the paper (batch): a moving segment of ``level_min_s`` or more that no stop ends,
-        after a stop gave the drift rates, whose unclamped eq. 7 speed leaves ± ``max_speed``, has
-        the pitch drift since that stop taken from that speed's quadratic trend
-        (:func:`.smoothing.speed_trend_pitch`; quality bit 1024).
-        The stop's rates leave the in-run bias change since (``highway``/mt9: pitch errors of
-        20-29° after 10 minutes); the speed's trend measures the pitch drift whatever the road's
-        grade, where a tilt level on average would assume the road is.
+        after a stop, whose unclamped eq. 7 speed leaves ± ``max_speed``, has the pitch drift
+        since that stop taken from that speed's quadratic trend
+        (:func:`.smoothing.speed_trend_pitch`; quality bit 1024). A rated stop's rates leave the
+        in-run bias change since (``highway``/mt9: pitch errors of 20-29° after 10 minutes); the
+        speed's trend measures the pitch drift whatever the road's grade, where a tilt level on
+        average would assume the road is.
     speed_trend_significance : float
         That drift is applied only beyond this many of its σ (default 3, as the magnetometer's
         trend): a trend the true speed's own wander could make is left alone.

@@ -132,10 +132,11 @@ def speed_trend_pitch(
     """The pitch drift rate β (rad/s) that a segment's unclamped eq. 7 speed ``speed`` (m/s) at
     times ``t`` (s) shows, and its σ: a pitch error growing as β·τ makes the speed err by
     −g β τ²/2, so β = −2 p₂ / g for the quadratic term p₂ of a least-squares fit
-    p₀ + p₁τ + p₂τ². The true speed of a drive has no such trend over minutes (an on-ramp from
-    0 to 30 m/s in 45 s at the start of 10 minutes reads as 0.001 °/s); σ comes from the fit's
-    residuals with their correlation time. Returns (0, σ) when |β| is within ``significance``
-    σ."""
+    p₀ + p₁τ + p₂τ². It takes the true speed to have no such trend of its own (an on-ramp from
+    0 to 30 m/s in 45 s at the start of 10 minutes reads as 0.001 °/s, but a drive's own speed
+    curve over a minute can read as more: the estimator uses it only where eq. 7 has left a land
+    vehicle's speed); σ comes from the fit's residuals with their correlation time. Returns
+    (0, σ) when |β| is within ``significance`` σ."""
     tau = t - t[0]
     scale = float(tau[-1])
     x = tau / scale
