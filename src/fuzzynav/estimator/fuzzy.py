@@ -393,13 +393,13 @@ class FuzzyEngine:
         :meth:`evaluate` gives, bit for bit. Table 1's shape (three inputs of three terms,
         chained output sets) is rated by a loop compiled for it, which writes no strengths; sets
         that are no chain by the general kernel without them."""
-        from fuzzynav.estimator._kernels import infer, ratings
+        from fuzzynav.estimator._kernels import infer, infer_chained, ratings
 
         x = self._inputs(accumulated)
         if self.chain and self._input_rows.shape[:2] == (3, 3):
             return ratings(x, *self.arrays)
         if self.chain:
-            return self.evaluate(x).rating
+            return infer_chained(x, *self.arrays[:4])[0]
         return infer(x, *self.arrays, False)[0]
 
 

@@ -56,14 +56,14 @@ def hermite(
     c₃ + c₂s + c₁s² + c₀s³ with s from the interval's start, the coefficients and the sum in
     ``scipy.interpolate.CubicHermiteSpline``'s order (its result, bit for bit, without importing
     scipy.interpolate: half a second)."""
-    dt = np.diff(t)[:, None]
-    secant = np.diff(y, axis=0) / dt
-    bend = (slope[:-1] + slope[1:] - 2 * secant) / dt
     i = np.clip(np.searchsorted(t, at, side="right") - 1, 0, t.size - 2)
+    dt = (t[i + 1] - t[i])[:, None]  # each interval's coefficients, for the intervals asked of
+    secant = (y[i + 1] - y[i]) / dt
+    bend = (slope[i] + slope[i + 1] - 2 * secant) / dt
     s = (at - t[i])[:, None]
     s2 = s * s
-    cubic, quadratic = (bend / dt)[i], ((secant - slope[:-1]) / dt - bend)[i]
-    return y[i] + slope[i] * s + quadratic * s2 + cubic * (s2 * s)
+    quadratic = (secant - slope[i]) / dt - bend
+    return y[i] + slope[i] * s + quadratic * s2 + (bend / dt) * (s2 * s)
 
 
 def simulate_gnss(
