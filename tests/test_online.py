@@ -330,16 +330,18 @@ def test_online_rows_are_the_table_pandas_would_build(monkeypatch) -> None:
 def test_the_kernels_small_numerics_are_numpys() -> None:
     """The online kernel's own median, standard deviation and 3 × 3 inverse (numba compiles
     numpy's for seconds each) give numpy's: the median exactly for odd and even lengths, ties
-    and a length past the Shell sort's largest gap; the inverse to 1e-12 of a normal matrix's,
-    and NaN for a singular one."""
+    and a length past the Shell sort's largest gap (sorting its scratch input in place); the
+    inverse to 1e-12 of a normal matrix's, and NaN for a singular one."""
     from fuzzynav.estimator._online import _inverse3, _sample_median, _std
 
     rng = np.random.default_rng(4)
     for n in (1, 2, 3, 10, 11, 800, 801, 9000):
         x = rng.normal(size=n)
-        assert _sample_median(x) == np.median(x)
+        scratch = x.copy()
+        assert _sample_median(scratch) == np.median(x)
+        np.testing.assert_array_equal(scratch, np.sort(x))
         tied = np.round(x, 1)
-        assert _sample_median(tied) == np.median(tied)
+        assert _sample_median(tied.copy()) == np.median(tied)
         assert _std(x, 0, n) == pytest.approx(np.std(x), rel=1e-12)
     assert np.isnan(_sample_median(np.empty(0)))
     x = rng.normal(size=50)
@@ -347,9 +349,12 @@ def test_the_kernels_small_numerics_are_numpys() -> None:
     for _ in range(100):
         design = np.column_stack([rng.normal(size=400), rng.normal(size=400), np.ones(400)])
         normal = design.T @ design
-        np.testing.assert_allclose(_inverse3(normal), np.linalg.inv(normal), rtol=1e-12)
+        inverse = np.empty((3, 3))
+        _inverse3(normal, inverse)
+        np.testing.assert_allclose(inverse, np.linalg.inv(normal), rtol=1e-12)
     singular = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [3.0, 6.0, 9.0]])
-    assert np.isnan(_inverse3(singular)).all()
+    _inverse3(singular, inverse)
+    assert np.isnan(inverse).all()
 
 
 def test_the_kernels_wrap_is_wrap_angles_bit_for_bit() -> None:

@@ -178,6 +178,31 @@ def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     return ring, f, s, np.zeros((6, HIST_BINS))
 
 
+# the scratch rows of ``work`` (each ``capacity`` long): three series (a stop's mean forces or
+# field, a turn's design matrix), a pair (a stop's scatters, a turn's yaw rate and lateral force),
+# a turn's fit and residual, and three short rows for 3 × 3 matrices
+W_SERIES, W_PAIR, W_FIT, W_RESIDUAL, W_SMALL = 0, 3, 5, 6, 7
+WORK_ROWS = 10
+
+
+def new_scratch(capacity: int, rows, rule_terms, out_traps, static) -> tuple[np.ndarray, ...]:
+    """The pass's scratch, made once per estimator: the kernel allocates nothing, so that it is
+    compiled without reference counting (``_nrt=False``; the counting of each array passed to a
+    function took a fifth of the pass). ``work`` (``WORK_ROWS``, capacity), then the rating's
+    room: its inputs, memberships, rule and set strengths, the centroid's points and table."""
+    table, known = centroid_table(out_traps)
+    return (
+        np.zeros((WORK_ROWS, capacity)),
+        np.empty(3),
+        np.empty(rows.shape[:2]),
+        np.empty(rule_terms.shape[0]),
+        np.empty(out_traps.shape[0]),
+        np.empty(centroid_room(static, out_traps)),
+        table,
+        known,
+    )
+
+
 @numba.njit(cache=True, inline="always")
 def _bin(value: float) -> int:
     if not value > 0.0:
@@ -203,13 +228,13 @@ def _median(hist: np.ndarray) -> float:
 
 
 @numba.njit(cache=True)
-def _sample_median(x):
-    """``np.median`` of the finite samples ``x``, by a Shell sort of a copy (Ciura's gaps):
-    numba compiles ``np.median`` (and ``np.sort``) for over a second, this for a tenth."""
-    n = x.shape[0]
+def _sample_median(y):
+    """``np.median`` of the finite samples ``y``, by a Shell sort of ``y`` in place (Ciura's
+    gaps): numba compiles ``np.median`` (and ``np.sort``) for over a second, this for a tenth.
+    Its callers pass scratch rows (``work``) that they do not read again."""
+    n = y.shape[0]
     if n == 0:
         return np.nan
-    y = x.copy()
     for gap in (3937, 1750, 701, 301, 132, 57, 23, 10, 4, 1):
         for i in range(gap, n):
             value = y[i]
@@ -345,7 +370,7 @@ def _adapt(f, s, hist, fp, ip):
 
 
 @numba.njit(cache=True, inline="always")
-def _table2(ring, f, s, fp, ip, i):
+def _table2(ring, f, s, fp, ip, work, i):
     """Table 2 at sample i (the batch's :func:`._kernels.decide`, one step), with the look-back
     its rules take: an unconfirmed rule-4 start undone, a confirmed start backdated over the
     jerk that led to it, a stop's onset settled once its force at rest is known."""
@@ -410,7 +435,7 @@ def _table2(ring, f, s, fp, ip, i):
         if state != 0 and s[FIRED] >= 0 and not s[CONFIRMED]:  # a rule-4 start, backdated
             end = min(end, _backdated(ring, s, fp, ip, s[FIRED]) - 1)  # only once confirmed
         if ip[P_SETTLE] and end + 1 - (onset + ip[P_MAX_SETTLE]) >= ip[P_SETTLE_WINDOW]:
-            _settle(ring, s, fp, ip, onset, end)
+            _settle(ring, s, fp, ip, work, onset, end)
         s[SETTLE_ONSET] = -1
 
 
@@ -441,7 +466,7 @@ def _backdated(ring, s, fp, ip, onset):
 
 
 @numba.njit(cache=True)
-def _settle(ring, s, fp, ip, onset, end):
+def _settle(ring, s, fp, ip, work, onset, end):
     """Move a stop's onset forward to where f_x has settled to its value at rest: the first
     ``settle_window_s`` mean, starting at most ``max_settle_s`` after the onset, within
     ``settle_tolerance`` of the median f_x from ``max_settle_s`` after the onset to the stop's
@@ -450,7 +475,7 @@ def _settle(ring, s, fp, ip, onset, end):
     cap = ring.shape[0]
     mask = cap - 1
     window, longest = ip[P_SETTLE_WINDOW], ip[P_MAX_SETTLE]
-    force = np.empty(end + 1 - onset - longest)
+    force = work[W_SERIES, : end + 1 - onset - longest]
     for k in range(onset + longest, end + 1):
         force[k - onset - longest] = ring[k & mask, ACC]
     rest = _sample_median(force)
@@ -492,7 +517,7 @@ def _still_until(ring, fp, ip, k, end, last):
 
 
 @numba.njit(cache=True)
-def _rest_force(ring, k, n, block):
+def _rest_force(ring, work, k, n, block):
     """The force at rest over samples k..k + n − 1: the median of the means of its seconds (the
     samples cut into as many equal blocks as they hold whole ``block``s of one second, or one
     block if fewer). A vehicle's vibration has no power at DC and averages out within a second,
@@ -502,7 +527,8 @@ def _rest_force(ring, k, n, block):
     mask = ring.shape[0] - 1
     blocks = max(n // block, 1)
     size = n // blocks
-    means = np.zeros((3, blocks))
+    means = work[W_SERIES : W_SERIES + 3, :blocks]
+    means[:, :] = 0.0
     for b in range(blocks):
         for j in range(k + b * size, k + (b + 1) * size):
             for c in range(3):
@@ -511,7 +537,7 @@ def _rest_force(ring, k, n, block):
 
 
 @numba.njit(cache=True)
-def _judge(ring, f, s, hist, fp, ip, k, last):
+def _judge(ring, f, s, hist, fp, ip, work, k, last):
     """The physical checks on the candidate that begins at k, over its samples up to ``last``
     (the latest arrived): the reason code (0 accepted). Sets the stop's tilt and gravity."""
     cap = ring.shape[0]
@@ -532,23 +558,25 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
         shakes = _shake_run(ring, ip, first, end, ref_g, ref_f, fp[P_MAX_RELATIVE], False)
         end = end if shakes < 0 else shakes - 1
     n = end - k + 1
-    mean_g = np.zeros(3)
+    g0 = g1 = g2 = 0.0  # the mean gyro
     for j in range(k, end + 1):
-        for c in range(3):
-            mean_g[c] += ring[j & mask, GYR + c] / n
-    fx, fy, fz = _rest_force(ring, k, n, ip[P_RATE])
+        g0 += ring[j & mask, GYR] / n
+        g1 += ring[j & mask, GYR + 1] / n
+        g2 += ring[j & mask, GYR + 2] / n
+    mean_g = (g0, g1, g2)
+    fx, fy, fz = _rest_force(ring, work, k, n, ip[P_RATE])
     roll, pitch, g = _tilt(fx, fy, fz, fp[P_GRAVITY])
     f[STOP_TILT], f[STOP_TILT + 1], f[STOP_GRAVITY] = roll, pitch, g
     f[STOP_FORCE] = fx
     if n < ip[P_MIN_STOP] and (end < last or last - k < ip[P_LATENCY]):
         return 1  # too short: it ended, or the log's end cut it short (too little to judge)
     if not ip[P_CHECKS]:
-        _stop_heading(ring, f, fp, ip, k, end, roll, pitch)
+        _stop_heading(ring, f, fp, ip, work, k, end, roll, pitch)
         return 0
     # the scatter after its trailing window has left the motion before the stop
     skip = ip[P_SCATTER_WINDOW] if n > 2 * ip[P_SCATTER_WINDOW] else 0
-    scatter_g = np.empty(n - skip)
-    scatter_f = np.empty(n - skip)
+    scatter_g = work[W_PAIR, : n - skip]
+    scatter_f = work[W_PAIR + 1, : n - skip]
     for j in range(k + skip, end + 1):
         scatter_g[j - k - skip] = ring[j & mask, SCATTER_G]
         scatter_f[j - k - skip] = ring[j & mask, SCATTER_F]
@@ -590,7 +618,7 @@ def _judge(ring, f, s, hist, fp, ip, k, last):
         jump = max(abs(roll - f[ATT]), abs(pitch - f[ATT + 1]))
         if jump > fp[P_MAX_TILT_JUMP] + fp[P_ARRIVAL_SIGMAS] * sigma_rate:
             return 7
-    _stop_heading(ring, f, fp, ip, k, end, roll, pitch)
+    _stop_heading(ring, f, fp, ip, work, k, end, roll, pitch)
     s[ACCEPTED] += 1
     return 0
 
@@ -614,7 +642,7 @@ def _shake_run(ring, ip, first, end, ref_g, ref_f, limit, quiet):
 
 
 @numba.njit(cache=True)
-def _stop_heading(ring, f, fp, ip, k, end, roll, pitch):
+def _stop_heading(ring, f, fp, ip, work, k, end, roll, pitch):
     """The stop's heading from its magnetometer (the batch's ``static.solve_stop``): the mean
     calibrated field over samples k..end, used where its magnitude is within ``field_tolerance``
     of the expected one and its scatter below ``field_variation_max``; tilt-compensated, plus
@@ -625,22 +653,29 @@ def _stop_heading(ring, f, fp, ip, k, end, roll, pitch):
     cap = ring.shape[0]
     mask = cap - 1
     n = end - k + 1
-    field = np.zeros((n, 3))
+    field = work[W_SERIES : W_SERIES + 3, :n]  # by axis
     for j in range(k, end + 1):
-        raw = ring[j & mask, MAG : MAG + 3] - fp[P_HARD_IRON : P_HARD_IRON + 3]
+        row = j & mask
+        x = ring[row, MAG] - fp[P_HARD_IRON]
+        y = ring[row, MAG + 1] - fp[P_HARD_IRON + 1]
+        z = ring[row, MAG + 2] - fp[P_HARD_IRON + 2]
         for r in range(3):
             a = P_SOFT_IRON + 3 * r
-            field[j - k, r] = fp[a] * raw[0] + fp[a + 1] * raw[1] + fp[a + 2] * raw[2]
-    if np.isnan(field).any():
-        return
-    mean = np.zeros(3)
-    for c in range(3):
-        mean[c] = field[:, c].mean()
-    size = np.sqrt(mean @ mean)
+            value = fp[a] * x + fp[a + 1] * y + fp[a + 2] * z
+            if np.isnan(value):
+                return
+            field[r, j - k] = value
+    m0 = m1 = m2 = 0.0
+    for j in range(n):
+        m0 += field[0, j]
+        m1 += field[1, j]
+        m2 += field[2, j]
+    mean = (m0 / n, m1 / n, m2 / n)
+    size = np.sqrt(mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2])
     spread = 0.0
     for j in range(n):
-        d = field[j] - mean
-        spread += (d @ d) / n
+        d0, d1, d2 = field[0, j] - mean[0], field[1, j] - mean[1], field[2, j] - mean[2]
+        spread += (d0 * d0 + d1 * d1 + d2 * d2) / n
     if np.isnan(fp[P_FIELD_REF]):
         plausible = 22.0 <= size <= 67.0  # the Earth's field anywhere (static.EARTH_FIELD_RANGE)
     else:
@@ -720,27 +755,26 @@ def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
         row[3], row[4], row[5] = f[STOP_TILT], f[STOP_TILT + 1], f[STOP_HEADING]
         count = s[STOP_COUNT]
         used = count - ip[P_TRIM_END]
-        rates = np.zeros(3)
+        rates = (0.0, 0.0, 0.0)
         if used > 0:
-            for c in range(3):
-                rates[c] = f[STOP_SUM + c]
+            e0, e1, e2 = f[STOP_SUM], f[STOP_SUM + 1], f[STOP_SUM + 2]
             for j in range(k - ip[P_TRIM_END], k):
                 g = j & mask
                 r0, r1, r2 = full_rates(
                     f[STOP_TILT], f[STOP_TILT + 1], ring[g, GYR], ring[g, GYR + 1], ring[g, GYR + 2]
                 )
-                rates[0] -= r0
-                rates[1] -= r1
-                rates[2] -= r2
-            rates /= used
+                e0 -= r0
+                e1 -= r1
+                e2 -= r2
+            rates = (e0 / used, e1 / used, e2 / used)
         f[LAST_REST_T] = row[1]
         blocks = s[BLOCKS]
         if used >= ip[P_MIN_RATE_STOP] and blocks >= 3:
-            sigma = np.empty(3)
-            for c in range(3):
-                mean = f[BLOCK_M + c] / blocks
-                spread = max(f[BLOCK_M2 + c] / blocks - mean * mean, 0.0)
-                sigma[c] = max(np.sqrt(spread / (blocks - 1)), 1e-12)
+            sigma = (
+                _block_sigma(f, 0, blocks),
+                _block_sigma(f, 1, blocks),
+                _block_sigma(f, 2, blocks),
+            )
             row[6], row[7], row[8], row[9] = rates[0], rates[1], rates[2], sigma[2]
             plausible = True
             if ip[P_INTEGRITY]:
@@ -755,6 +789,14 @@ def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
                 _apply_rates(f, s, fp, ip, rates, sigma, row[1], used / ip[P_RATE])
                 row[10] = f[RATE_APPLIED + 2]
     return n_stops + 1
+
+
+@numba.njit(cache=True, inline="always")
+def _block_sigma(f, c, blocks):
+    """1σ (rad/s) of a stop's mean Euler rate on axis c from the scatter of its 1-s blocks."""
+    mean = f[BLOCK_M + c] / blocks
+    spread = max(f[BLOCK_M2 + c] / blocks - mean * mean, 0.0)
+    return max(np.sqrt(spread / (blocks - 1)), 1e-12)
 
 
 @numba.njit(cache=True)
@@ -803,9 +845,9 @@ def _lone_stop_wander(f, fp, t):
 
 
 @numba.njit(cache=True)
-def _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops):
+def _open_candidate(ring, f, s, hist, fp, ip, work, k, last, t, n_stops):
     """A candidate stop opens at k: judged (:func:`_judge`), its sums reset."""
-    s[VERDICT] = _judge(ring, f, s, hist, fp, ip, k, last)
+    s[VERDICT] = _judge(ring, f, s, hist, fp, ip, work, k, last)
     s[SEEN_MOTION] = 0
     s[CAND_START] = k
     f[CAND_T] = t
@@ -817,7 +859,7 @@ def _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops):
 
 
 @numba.njit(cache=True)
-def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
+def _finalize(ring, f, s, hist, fp, ip, work, k, last, out, n_out, stops, n_stops):
     """Make sample k final, with the samples up to ``last`` known: its candidate judged (when it
     opens one), its attitude, speed, track, quality and baseline advanced and written."""
     cap = ring.shape[0]
@@ -834,10 +876,10 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
         s[VERDICT] = -1
     if candidate and s[VERDICT] < 0:
-        n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
+        n_stops = _open_candidate(ring, f, s, hist, fp, ip, work, k, last, t, n_stops)
     elif candidate and s[VERDICT] == LATER and k >= s[JUDGE_AT]:  # it shakes like the stops
         n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
-        n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
+        n_stops = _open_candidate(ring, f, s, hist, fp, ip, work, k, last, t, n_stops)
     at_rest = candidate and s[VERDICT] == 0
     refused = s[VERDICT] >= 2  # moved off, or rejected by a check other than its length
     if candidate and ip[P_CHECKS] and (refused or (
@@ -854,7 +896,7 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
         elif refused and still and (s[SEEN_MOTION] or k - s[CAND_START] >= ip[P_LATENCY]):
             # still again after moving, or a window later: judged anew on what follows
             n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
-            n_stops = _open_candidate(ring, f, s, hist, fp, ip, k, last, t, n_stops)
+            n_stops = _open_candidate(ring, f, s, hist, fp, ip, work, k, last, t, n_stops)
             at_rest = s[VERDICT] == 0
     quality = 0
     before = (k - 1) & mask
@@ -924,9 +966,9 @@ def _finalize(ring, f, s, hist, fp, ip, k, last, out, n_out, stops, n_stops):
     elif k == 0:
         _rest_filter(f, fp, t, fp[P_INITIAL_SPEED_SIGMA])
     elif ip[P_FIX] and k % max(1, ip[P_FIX_LENGTH] // 2) == 0:
-        fix, sigma = _turn_fix(ring, f, fp, ip, k, last)
+        fix, sigma = _turn_fix(ring, f, fp, ip, work, k, last)
         if np.isfinite(fix):
-            _speed_update(f, fp, t, fix, sigma)
+            _speed_update(f, fp, work, t, fix, sigma)
             f[LAST_AID_T] = t
             s[FIXED] = 1
     if s[FIXED] and not at_rest:
@@ -1060,18 +1102,18 @@ def _rest_filter(f, fp, t, speed_sigma):
 
 
 @numba.njit(cache=True)
-def _speed_update(f, fp, t, fix, sigma):
+def _speed_update(f, fp, work, t, fix, sigma):
     """A speed fix (m/s, 1σ) at time t: the filter's covariance carried to t, the speed, and the
     acceleration error and its trend, corrected by their gains."""
     dt = t - f[KF_T]
     half = 0.5 * dt * dt
     # P = F P Fᵀ with F = [[1, dt, dt²/2], [0, 1, dt], [0, 0, 1]], in scalars (no matrix
     # products: numba compiles those, with their shape checks, for seconds)
-    carried = np.empty((3, 3))  # F P
+    carried = work[W_SMALL : W_SMALL + 3, 0:3]  # F P
     for j in range(3):
         p0, p1, p2 = f[KF_P + j], f[KF_P + 3 + j], f[KF_P + 6 + j]
         carried[0, j], carried[1, j], carried[2, j] = p0 + dt * p1 + half * p2, p1 + dt * p2, p2
-    P = np.empty((3, 3))
+    P = work[W_SMALL : W_SMALL + 3, 3:6]
     for i in range(3):
         a, b, c = carried[i, 0], carried[i, 1], carried[i, 2]
         P[i, 0], P[i, 1], P[i, 2] = a + dt * b + half * c, b + dt * c, c
@@ -1108,18 +1150,17 @@ def _std(x, first, end):
 
 
 @numba.njit(cache=True)
-def _inverse3(a):
-    """The inverse of the symmetric 3 × 3 matrix ``a`` by its cofactors; NaN where it is
-    singular (to the precision of its entries)."""
+def _inverse3(a, out):
+    """The inverse of the symmetric 3 × 3 matrix ``a`` by its cofactors, into ``out``; NaN
+    where it is singular (to the precision of its entries)."""
     c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
     c01 = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
     c02 = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
     det = a[0, 0] * c00 + a[0, 1] * c01 + a[0, 2] * c02
-    out = np.empty((3, 3))
     scale = abs(a[0, 0] * a[1, 1] * a[2, 2]) + 1e-300
     if not abs(det) > 1e-13 * scale:
         out[:, :] = np.nan
-        return out
+        return
     out[0, 0], out[1, 0], out[2, 0] = c00 / det, c01 / det, c02 / det
     out[0, 1] = (a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]) / det
     out[1, 1] = (a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]) / det
@@ -1127,11 +1168,10 @@ def _inverse3(a):
     out[0, 2] = (a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]) / det
     out[1, 2] = (a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]) / det
     out[2, 2] = (a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]) / det
-    return out
 
 
 @numba.njit(cache=True)
-def _turn_fix(ring, f, fp, ip, k, last):
+def _turn_fix(ring, f, fp, ip, work, k, last):
     """The speed (m/s) and its 1σ from the turn around sample k (the batch's
     ``speedaid.turn_speed_fixes``): over the window of ``speed_aid.window_s`` centred on k, all
     of it moving, the least-squares V of f_y + g Δφ = V ω_z + L ω̇_z + c on the smoothed yaw rate
@@ -1147,8 +1187,7 @@ def _turn_fix(ring, f, fp, ip, k, last):
         if (j <= k and ring[j & mask, AT_REST] != 0.0) or (j > k and ring[j & mask, STATE] == 0):
             return np.nan, np.nan
     n = length + 2
-    w = np.empty(n)
-    lateral = np.empty(n)
+    w, lateral = work[W_PAIR, :n], work[W_PAIR + 1, :n]
     sw = sl = 0.0
     lo = hi = max(first - 1 - sm // 2, 0)
     for m in range(n):  # centred means (as runs.moving_average), one sample beyond each end
@@ -1165,8 +1204,8 @@ def _turn_fix(ring, f, fp, ip, k, last):
     spread = _std(w, 1, n - 1)
     if spread < fp[P_FIX_SPREAD]:
         return np.nan, np.nan
-    design = np.empty((length, 3))
-    y = np.empty(length)
+    design = work[W_SERIES : W_SERIES + 3, :length]  # by column
+    y = work[W_FIT, :length]
     rolled = 0.0
     for m in range(length):
         j = first + m
@@ -1176,28 +1215,28 @@ def _turn_fix(ring, f, fp, ip, k, last):
             rate1 = ring[j & mask, GYR] - f[RATE_APPLIED]
             rolled += 0.5 * (rate0 + rate1) * dt
         span = ring[(j + 1) & mask, T] - ring[(j - 1) & mask, T]
-        design[m, 0] = w[m + 1]
-        design[m, 1] = (w[m + 2] - w[m]) / span
-        design[m, 2] = 1.0
+        design[0, m] = w[m + 1]
+        design[1, m] = (w[m + 2] - w[m]) / span
+        design[2, m] = 1.0
         y[m] = lateral[m + 1] + 9.80665 * rolled
-    normal = np.zeros((3, 3))  # the normal equations, in scalars (see _speed_update)
-    right = np.zeros(3)
+    small = work[W_SMALL : W_SMALL + 3]  # the normal equations, in scalars (see _speed_update)
+    normal, inverse, right, solution = small[:, 0:3], small[:, 3:6], small[:, 6], small[:, 7]
+    small[:, :8] = 0.0
     for m in range(length):
         for a in range(3):
-            right[a] += design[m, a] * y[m]
+            right[a] += design[a, m] * y[m]
             for b in range(3):
-                normal[a, b] += design[m, a] * design[m, b]
-    inverse = _inverse3(normal)
+                normal[a, b] += design[a, m] * design[b, m]
+    _inverse3(normal, inverse)
     if not np.isfinite(inverse[0, 0]):
         return np.nan, np.nan
-    solution = np.zeros(3)
     for a in range(3):
         for b in range(3):
             solution[a] += inverse[a, b] * right[b]
-    residual = np.empty(length)
+    residual = work[W_RESIDUAL, :length]
     for m in range(length):
         residual[m] = y[m] - (
-            design[m, 0] * solution[0] + design[m, 1] * solution[1] + design[m, 2] * solution[2]
+            design[0, m] * solution[0] + design[1, m] * solution[1] + design[2, m] * solution[2]
         )
     sigma = _std(residual, 0, length) * np.sqrt(inverse[0, 0] * length / fp[P_FIX_INDEPENDENT])
     if not 0.0 < sigma <= fp[P_FIX_MAX_SIGMA]:
@@ -1216,11 +1255,12 @@ def _start(ring, f, s, fp, ip, at_rest, last):
         speed = 0.0
     else:
         n = min(ip[P_RATE], last + 1)
-        force = np.zeros(3)
+        fx = fy = fz = 0.0
         for j in range(n):
-            for c in range(3):
-                force[c] += ring[j & mask, ACC + c] / n
-        roll, pitch, g = _tilt(force[0], force[1], force[2], fp[P_GRAVITY])
+            fx += ring[j & mask, ACC] / n
+            fy += ring[j & mask, ACC + 1] / n
+            fz += ring[j & mask, ACC + 2] / n
+        roll, pitch, g = _tilt(fx, fy, fz, fp[P_GRAVITY])
         if np.isfinite(f[INITIAL_TILT]):  # given: the first second's force less the motion
             roll, pitch = f[INITIAL_TILT], f[INITIAL_TILT + 1]
         speed = f[INITIAL_SPEED]
@@ -1279,9 +1319,10 @@ def _heading_sigma(f, fp, t):
     return np.sqrt((rate * since) ** 2 + f[ARW] ** 2 * since)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)  # nothing here allocates (new_scratch)
 def advance(
     ring, f, s, hist, fp, ip, rows, rule_terms, rule_output, out_traps, static,
+    work, x, memberships, rules, sets, points, table, known,
     t_new, acc_new, gyr_new, mag_new, finish, out, stops,
 ):  # fmt: skip
     """Feed the samples ``t_new`` (s), ``acc_new`` (m/s²), ``gyr_new`` (rad/s), ``mag_new``
@@ -1292,13 +1333,6 @@ def advance(
     mask = cap - 1
     latency = ip[P_LATENCY]
     n_out = n_stops = np.int64(0)  # not the literal 0: numba would compile _finalize for it too
-    # the rating's room, made once per call (unpacked from a tuple per sample, each of its arrays
-    # was counted in and out again: a tenth of the pass)
-    x = np.empty(3)
-    memberships = np.empty(rows.shape[:2])
-    rules, sets = np.empty(rule_terms.shape[0]), np.empty(out_traps.shape[0])
-    points = np.empty(centroid_room(static, out_traps))
-    table, known = centroid_table(out_traps)
     chain = ip[P_CHAIN] != 0
     table1 = chain and rows.shape[0] == 3 and rows.shape[1] == 3
     lo, hi = fp[P_OUT_LO], fp[P_OUT_HI]
@@ -1329,7 +1363,7 @@ def advance(
                     rules, sets, points, table, known, rows.shape[0], rows.shape[1],
                     chain, False,
                 )  # fmt: skip
-            _table2(ring, f, s, fp, ip, i)
+            _table2(ring, f, s, fp, ip, work, i)
             s[N_SEEN] = i + 1
             known_until, final_until = i, i - latency
         elif finish:  # every sample left is final, with what has arrived
@@ -1338,7 +1372,7 @@ def advance(
             break
         while s[N_FINAL] <= final_until:
             n_out, n_stops = _finalize(
-                ring, f, s, hist, fp, ip, s[N_FINAL], known_until, out, n_out, stops, n_stops
+                ring, f, s, hist, fp, ip, work, s[N_FINAL], known_until, out, n_out, stops, n_stops
             )
     if finish and s[N_SEEN] > 0 and s[VERDICT] >= 0:
         n_stops = _close_stop(ring, f, s, fp, ip, s[N_SEEN], stops, n_stops)

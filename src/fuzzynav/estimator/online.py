@@ -309,6 +309,10 @@ class OnlineEstimator:
             self.settings, self.rate_hz, calibration, metadata, starts_at_rest
         )
         self._ring, self._f, self._s, self._hist = core.new_state(self._compiled.capacity)
+        rows, rule_terms, _, out_traps, static = self._compiled.fuzzy
+        self._scratch = core.new_scratch(
+            self._compiled.capacity, rows, rule_terms, out_traps, static
+        )
         self._f[core.INITIAL_YAW] = initial_heading
         self._f[core.INITIAL_SPEED] = initial_speed
         if initial_tilt is not None:
@@ -465,7 +469,7 @@ class OnlineEstimator:
         stops = np.empty((room + 1, len(core.STOP_COLUMNS)))
         t, acc, gyr, mag = (_read_only(a) for a in (t, acc, gyr, mag))
         n_out, n_stops = core.advance(
-            self._ring, self._f, self._s, self._hist, c.fp, c.ip, *c.fuzzy,
+            self._ring, self._f, self._s, self._hist, c.fp, c.ip, *c.fuzzy, *self._scratch,
             t, acc, gyr, mag, finish, out, stops,
         )  # fmt: skip
         self._stops.extend(stops[:n_stops].copy())
