@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from numba.core.cpu import CPUTargetOptions
 
 from fuzzynav.estimator._kernels import (
     centroid_room,
@@ -23,6 +24,9 @@ from fuzzynav.estimator._kernels import (
 )
 
 TWO_PI = 2.0 * np.pi  # rad
+#: The pass allocates nothing (:func:`new_scratch`), so it is compiled without numba's reference
+#: counts; the option is numba's own (private), and a numba without it compiles the pass with them.
+NO_REFCOUNTS = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
 
 
 def _layout(*names: str) -> tuple[int, ...]:
@@ -1319,7 +1323,7 @@ def _heading_sigma(f, fp, t):
     return np.sqrt((rate * since) ** 2 + f[ARW] ** 2 * since)
 
 
-@numba.njit(cache=True, _nrt=False)  # nothing here allocates (new_scratch)
+@numba.njit(cache=True, **NO_REFCOUNTS)
 def advance(
     ring, f, s, hist, fp, ip, rows, rule_terms, rule_output, out_traps, static,
     work, x, memberships, rules, sets, points, table, known,
