@@ -1330,9 +1330,11 @@ def advance(
     t_new, acc_new, gyr_new, mag_new, finish, out, stops,
 ):  # fmt: skip
     """Feed the samples ``t_new`` (s), ``acc_new`` (m/s²), ``gyr_new`` (rad/s), ``mag_new``
-    (µT, NaN without a magnetometer) and, with
-    ``finish``, end the log; the samples now final go to ``out`` (``OUT_COLUMNS``, room), one
-    column each, closed candidates to ``stops``. Returns how many of each were written."""
+    (µT, NaN without a magnetometer) and, with ``finish``, end the log; the samples now final go
+    to ``out`` (``OUT_COLUMNS``, room), one column each, closed candidates to ``stops``. Returns
+    how many of each were written. The state is :func:`new_state`'s, the fuzzy sets the
+    engine's arrays, and ``work`` to ``known`` :func:`new_scratch`'s, which carry nothing from
+    one call to the next."""
     cap = ring.shape[0]
     mask = cap - 1
     latency = ip[P_LATENCY]
