@@ -624,7 +624,7 @@ def test_speed_with_no_stop_to_close_on_is_flagged_after_thirty_seconds() -> Non
     flagged = ((result.estimates["quality"] & 256) > 0).to_numpy()
     t = cruise.log.t
     assert not flagged[t - t[0] <= 30.0].any() and flagged[t - t[0] > 30.0].all()
-    assert any("no stop to close on" in note for note in result.notes)
+    assert any("no stop to close on" in note and "roll" in note for note in result.notes)
     paper = simulate("paper", SimulationSettings(seed=1))  # ends at a stop: every segment closes
     assert not ((estimate(paper.log).estimates["quality"] & 256) > 0).any()
 
