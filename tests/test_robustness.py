@@ -616,6 +616,22 @@ def test_a_log_that_starts_inside_a_roundabout_is_levelled_in_its_circles() -> N
     assert scores.pitch_max_deg < 1.5 and scores.roll_max_deg < 1.5
 
 
+@pytest.mark.parametrize("grade", ["tactical", "mt9"])
+def test_a_speed_nothing_bounds_does_not_roll_the_vehicle_in_curves(grade: str) -> None:
+    """Minutes into a highway's last segment eq. 7's speed is metres per second off, and its
+    ω_z V rolled the vehicle by 4.4-4.7° in the curves of 1 °/s, worse than tactical gyros alone
+    (1.95°). There the roll is eq. 4's with no centripetal part on straight road and the gyros'
+    through the curves, closed on the road after each; pitch, speed and heading are as before."""
+    from fuzzynav.scoring import score
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    drive = simulate("highway", SimulationSettings(rate_hz=100.0, grade=grade, vehicle="sedan"))
+    result = estimate(drive.log)
+    fused, gyro = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
+    assert fused.roll_max_deg < 1.5  # 4.45° (tactical) and 4.75° (mt9) before
+    assert grade != "tactical" or fused.roll_max_deg < gyro.roll_max_deg
+
+
 def test_speed_with_no_stop_to_close_on_is_flagged_after_thirty_seconds() -> None:
     from fuzzynav.sim import SimulationSettings, simulate
 

@@ -21,6 +21,17 @@ from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.euler import euler_rates, integrate_gyros
 from fuzzynav.runs import intervals, moving_average, samples
 
+#: Largest |ω̄_z| (rad/s) of the road, against the yaw rate's running median, at which eq. 4
+#: takes the roll with no centripetal part where nothing bounds the speed: 0.5 °/s, where 20 m/s
+#: of speed error would read as 1° of roll.
+STRAIGHT = math.radians(0.5)
+#: The window (s) of that running median: a road's curves last well under it; a MEMS gyro's
+#: residual yaw bias, which walks past 0.5 °/s, changes over longer.
+CURVE_REFERENCE_S = 120.0
+#: The centred mean (s) of the yaw rate a long curve is found on; a short one (a lane change)
+#: is found on the 1-s means where they leave 3σ of their own scatter about it.
+CURVE_SMOOTHING_S = 5.0
+
 
 @dataclass(frozen=True)
 class AttitudeSettings:
@@ -182,12 +193,15 @@ def moving_segment(
     settings: AttitudeSettings,
     rate_hz: float,
     speed: NDArray[np.float64] | None = None,
+    unbounded: NDArray[np.bool_] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Attitude (n, 3) over one moving segment and its turning flags, simplified form.
 
     ``t``, ``acc``, ``gyr`` cover the segment plus the stop sample before it (index 0), whose
     attitude is ``start_attitude``; ``speed`` (m/s), when given, is used for the centripetal
-    correction of f_y.
+    correction of f_y. Where it is ``unbounded`` (nothing has bounded its error for
+    ``integrity.max_unaided_s``), the roll given out is :func:`_unbounded_roll`'s; the pitch and
+    yaw are integrated on the roll as before.
     """
     roll0, pitch0, yaw0 = start_attitude
     error = np.asarray(rate_error)
@@ -227,4 +241,96 @@ def moving_segment(
         if settings.full_yaw:
             rates[:, 2] = euler_rates(roll, pitch, gyr, full=True)[:, 2]
         yaw = _integrate(rates[:, 2] - error[2], t, yaw0)
+    unbounded_speed = unbounded is not None and unbounded.any() and speed is not None
+    if unbounded_speed and settings.centripetal_correction and settings.roll_during_turns == "gyro":
+        roll = _unbounded_roll(
+            roll, t, acc, gyr, pitch, yaw_rate, turning, speed, unbounded, error, gravity,
+            settings, rate_hz,
+        )  # fmt: skip
     return np.stack([roll, pitch, yaw], axis=1), turning
+
+
+def _unbounded_roll(
+    given: NDArray[np.float64],
+    t: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    pitch: NDArray[np.float64],
+    yaw_rate: NDArray[np.float64],
+    turning: NDArray[np.bool_],
+    speed: NDArray[np.float64],
+    unbounded: NDArray[np.bool_],
+    error: NDArray[np.float64],
+    gravity: float,
+    settings: AttitudeSettings,
+    rate_hz: float,
+) -> NDArray[np.float64]:
+    """The segment's roll (rad) where its speed is ``unbounded``, and ``given`` elsewhere: there
+    eq. 4 takes f_y with no centripetal part, and only on straight road; the gyros carry the
+    roll through each curve (and turn) from the roll before it, closed on the straight road's
+    roll after it (the mismatch spread linearly over the curve: a gyro's residual roll rate
+    removed).
+
+    A speed that nothing bounds can be tens of m/s off, and its ω_z V then rolls the vehicle
+    in every curve (4.4-4.7° on `highway` with tactical gyros, whose own roll stays within 2°).
+    A curve is where the compensated yaw rate leaves its ``CURVE_REFERENCE_S`` running median
+    (a residual yaw bias is no curve) by more than ``STRAIGHT`` on ``CURVE_SMOOTHING_S`` means,
+    or on the 1-s means by more than 3σ of their own scatter about those (a lane change, which
+    the 5-s means average out; a MEMS gyro's 1-s means scatter by tenths of a degree per
+    second).
+    """
+    n = t.size
+    lateral = acc[:, 1] - (gyr[:, 2] - error[2]) * np.where(unbounded, 0.0, speed)
+    smooth_fy = moving_average(lateral, samples(settings.roll_smoothing_s, rate_hz))
+    quick = moving_average(yaw_rate, samples(settings.turn_smoothing_s, rate_hz))
+    road = moving_average(yaw_rate, samples(CURVE_SMOOTHING_S, rate_hz))
+    level = _running_median(t, road)
+    scatter = (quick - road)[unbounded]
+    spread = 1.4826 * np.median(np.abs(scatter - np.median(scatter)))
+    curves = unbounded & (
+        (np.abs(road - level) > STRAIGHT) | (np.abs(quick - level) > max(STRAIGHT, 3.0 * spread))
+    )
+    turn_margin = samples(
+        0.5 * (settings.roll_smoothing_s + settings.turn_smoothing_s), rate_hz, least=0
+    )
+    curve_margin = samples(0.5 * (settings.roll_smoothing_s + CURVE_SMOOTHING_S), rate_hz, least=0)
+    carried = _widen(turning, turn_margin) | _widen(curves, curve_margin)
+    carried[0] = False
+    roll = roll_from_lateral_force(smooth_fy, pitch, gravity)
+    roll[0] = given[0]
+    spans = intervals(carried)
+    _roll_through_turns(roll, spans, t, gyr, pitch, error[0], "gyro")
+    touched = [(a, b) for a, b in spans if unbounded[a : b + 1].any()]
+    roll = _close_on_the_roll_after(roll, [(a, b) for a, b in touched if b + 1 < n], t)
+    mine = unbounded.copy()
+    for a, b in touched:
+        mine[a : b + 1] = True
+    return np.where(mine, roll, given)
+
+
+def _running_median(
+    t: NDArray[np.float64], x: NDArray[np.float64], window_s: float = CURVE_REFERENCE_S
+) -> NDArray[np.float64]:
+    """The running median of ``x`` over ``window_s`` (s), taken on its 1-s means and
+    interpolated back to the times ``t``."""
+    from scipy.ndimage import median_filter
+
+    edges = np.arange(t[0], t[-1] + 1.0, 1.0)
+    index = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, edges.size - 1)
+    count = np.bincount(index, minlength=edges.size)
+    means = np.bincount(index, weights=x, minlength=edges.size)[count > 0] / count[count > 0]
+    level = median_filter(means, size=max(1, int(window_s)), mode="nearest")
+    return np.interp(t, (edges + 0.5)[count > 0], level)
+
+
+def _close_on_the_roll_after(
+    roll: NDArray[np.float64], spans: list[tuple[int, int]], t: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``roll`` with each span ``(first, last)`` the gyros carried closed on the roll after it:
+    their mismatch added linearly in time from 0 at the sample before (a constant residual
+    roll-rate error removed)."""
+    out = roll.copy()
+    for a, b in spans:
+        jump = roll[b + 1] - roll[b]
+        out[a : b + 1] += jump * (t[a : b + 1] - t[a - 1]) / (t[b + 1] - t[a - 1])
+    return out

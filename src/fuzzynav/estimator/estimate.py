@@ -73,7 +73,7 @@ from fuzzynav.estimator.smoothing import (
     close_pitch_and_speed_on_stops,
     speed_trend_pitch,
 )
-from fuzzynav.estimator.speedaid import aid_speed, spin_rests, turn_speed_fixes
+from fuzzynav.estimator.speedaid import SpeedFixes, aid_speed, spin_rests, turn_speed_fixes
 from fuzzynav.estimator.startup import initial_attitude, initial_speed, moving_start_tilt
 from fuzzynav.estimator.static import StopSolution, solve_stop
 from fuzzynav.runs import Segments, intervals, moving_average, samples
@@ -457,6 +457,14 @@ def _moving_solution(
                 t, acc, _roll_compensated(gyr, applied), open_end, settings.speed_aid, rate
             )
         speed, north, east = reckon(attitude, gravity)
+    reported = None  # the roll given out where nothing bounds the speed (attitude.moving_segment)
+    if settings.integrity.enabled and passes == 2:
+        unbounded = _unbounded(t, segments, reckon.fixes, settings.integrity.max_unaided_s)
+        if unbounded.any():
+            reported = _fused_attitude(
+                t, acc, gyr, segments, solutions, initial, gravity0, settings, rate, speed,
+                unbounded,
+            )[0][:, 0]  # fmt: skip
     mag = log.mag
     if settings.integrity.enabled and mag is not None and not any(s.rate_used for s in solutions):
         notes += _magnetic_drift(t, mag, segments, attitude, applied, quality, settings)
@@ -486,6 +494,8 @@ def _moving_solution(
         if note:
             notes.append(note)
             speed, north, east = reckon(attitude, gravity)
+    if reported is not None:  # the stages above keep the roll eq. 2 was integrated on: with this
+        attitude[:, 0] = reported  # one the magnetometer's trend came out worse (docs)
     return _Moving(attitude, turning, gravity, quality, applied, speed, north, east)
 
 
@@ -640,6 +650,7 @@ def _fused_attitude(
     settings: EstimatorSettings,
     rate: float,
     speed: NDArray[np.float64] | None,
+    unbounded: NDArray[np.bool_] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], NDArray, NDArray]:
     """Attitude (n, 3), turning flags, the g of eq. 7, the ``quality`` bits and the rates left out
     of the gyros' per sample (n, 3; rad/s, Euler-rate form): the drift compensation (and the
@@ -697,6 +708,7 @@ def _fused_attitude(
             settings.attitude,
             rate,
             None if speed is None else speed[lo : b + 1],
+            None if unbounded is None else unbounded[lo : b + 1],
         )
         segment[0] = state  # the stop sample before (or the log's first sample) keeps its value
         if settings.integrity.enabled:
@@ -733,6 +745,19 @@ def _open_end(segments: Segments, n: int) -> tuple[int, int] | None:
     ``n`` samples ends it), if there is one."""
     runs = segments.moves
     return runs[-1] if runs and runs[-1][1] == n - 1 else None
+
+
+def _unbounded(
+    t: NDArray[np.float64], segments: Segments, fixes: SpeedFixes | None, limit: float
+) -> NDArray[np.bool_]:
+    """Samples whose speed nothing has bounded for ``limit`` s: more than that into a moving
+    segment that no stop ends and after its last turn's speed fix (the online pass's "aided")."""
+    out = _unaided(t, segments, limit)
+    if fixes is not None and len(fixes) and out.any():
+        k = np.searchsorted(fixes.t, t, side="right") - 1  # the last fix at or before each sample
+        since = np.where(k >= 0, t - fixes.t[np.maximum(k, 0)], np.inf)
+        out &= since > limit
+    return out
 
 
 def _unaided(t: NDArray[np.float64], segments: Segments, limit: float) -> NDArray[np.bool_]:
