@@ -587,8 +587,8 @@ def _integrity_checks(
             f"the speed has no stop to close on for {unaided.sum() / rate:.0f} s (quality bit "
             f"256: more than {integrity.max_unaided_s:g} s into a moving segment no stop "
             "ends); eq. 7's error grows without bound there: treat the speed and track as "
-            "uncertain by several m/s, and the roll in curves by degrees (f_y's centripetal "
-            "part ω_z V takes that speed)"
+            "uncertain by several m/s; the roll there is the gyros' through curves, closed on "
+            "the straight road's (f_y's centripetal part ω_z V would take that speed)"
         )
     at_zero = moving & (fused.speed <= 0.0)
     quality[at_zero] |= SPEED_AT_ZERO
