@@ -441,7 +441,8 @@ def _moving_solution(
     """Eq. 1-3 between the stops and eq. 7-9 on it; a second pass takes ω_z V (the first pass's
     speed) off f_y; the magnetometer's drift where no stop gave a rate; pitch and speed closed on
     the stops (and a skid-steer vehicle's spins in place); the pitch of a last segment that no
-    stop ends levelled on its speed's trend."""
+    stop ends levelled on its speed's trend; and where nothing bounds the speed, the roll given
+    out carried by the gyros through the curves (:func:`.attitude.moving_segment`)."""
     t, acc, gyr, rate = log.t, log.acc, log.gyr, log.metadata.rate_hz
     passes = (
         2 if settings.attitude.centripetal_correction and not settings.attitude.full_euler else 1
