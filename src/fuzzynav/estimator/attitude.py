@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator.euler import euler_rates, integrate_gyros
-from fuzzynav.runs import intervals, moving_average, samples
+from fuzzynav.runs import intervals, moving_average, samples, second_means
 
 #: Largest |ω̄_z| (rad/s) of the road, against the yaw rate's running median, at which eq. 4
 #: takes the roll with no centripetal part where nothing bounds the speed: 0.5 °/s, where 20 m/s
@@ -244,8 +244,8 @@ def moving_segment(
     unbounded_speed = unbounded is not None and unbounded.any() and speed is not None
     if unbounded_speed and settings.centripetal_correction and settings.roll_during_turns == "gyro":
         roll = _unbounded_roll(
-            roll, t, acc, gyr, pitch, yaw_rate, turning, speed, unbounded, error, gravity,
-            settings, rate_hz,
+            roll, t, acc, gyr, pitch, yaw_rate, smooth_rate, widened, speed, unbounded, error,
+            gravity, settings, rate_hz,
         )  # fmt: skip
     return np.stack([roll, pitch, yaw], axis=1), turning
 
@@ -257,7 +257,8 @@ def _unbounded_roll(
     gyr: NDArray[np.float64],
     pitch: NDArray[np.float64],
     yaw_rate: NDArray[np.float64],
-    turning: NDArray[np.bool_],
+    smooth_rate: NDArray[np.float64],
+    widened: NDArray[np.bool_],
     speed: NDArray[np.float64],
     unbounded: NDArray[np.bool_],
     error: NDArray[np.float64],
@@ -277,24 +278,22 @@ def _unbounded_roll(
     (a residual yaw bias is no curve) by more than ``STRAIGHT`` on ``CURVE_SMOOTHING_S`` means,
     or on the 1-s means by more than 3σ of their own scatter about those (a lane change, which
     the 5-s means average out; a MEMS gyro's 1-s means scatter by tenths of a degree per
-    second).
+    second). ``yaw_rate`` is the compensated yaw rate (rad/s), ``smooth_rate`` its 1-s means and
+    ``widened`` the turns widened by the smoothing, as :func:`moving_segment` has them.
     """
     n = t.size
     lateral = acc[:, 1] - (gyr[:, 2] - error[2]) * np.where(unbounded, 0.0, speed)
     smooth_fy = moving_average(lateral, samples(settings.roll_smoothing_s, rate_hz))
-    quick = moving_average(yaw_rate, samples(settings.turn_smoothing_s, rate_hz))
     road = moving_average(yaw_rate, samples(CURVE_SMOOTHING_S, rate_hz))
     level = _running_median(t, road)
-    scatter = (quick - road)[unbounded]
+    scatter = (smooth_rate - road)[unbounded]
     spread = 1.4826 * np.median(np.abs(scatter - np.median(scatter)))
     curves = unbounded & (
-        (np.abs(road - level) > STRAIGHT) | (np.abs(quick - level) > max(STRAIGHT, 3.0 * spread))
-    )
-    turn_margin = samples(
-        0.5 * (settings.roll_smoothing_s + settings.turn_smoothing_s), rate_hz, least=0
+        (np.abs(road - level) > STRAIGHT)
+        | (np.abs(smooth_rate - level) > max(STRAIGHT, 3.0 * spread))
     )
     curve_margin = samples(0.5 * (settings.roll_smoothing_s + CURVE_SMOOTHING_S), rate_hz, least=0)
-    carried = _widen(turning, turn_margin) | _widen(curves, curve_margin)
+    carried = widened | _widen(curves, curve_margin)
     carried[0] = False
     roll = roll_from_lateral_force(smooth_fy, pitch, gravity)
     roll[0] = given[0]
@@ -312,15 +311,12 @@ def _running_median(
     t: NDArray[np.float64], x: NDArray[np.float64], window_s: float = CURVE_REFERENCE_S
 ) -> NDArray[np.float64]:
     """The running median of ``x`` over ``window_s`` (s), taken on its 1-s means and
-    interpolated back to the times ``t``."""
+    interpolated back to the times ``t`` from the middle of each second."""
     from scipy.ndimage import median_filter
 
-    edges = np.arange(t[0], t[-1] + 1.0, 1.0)
-    index = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, edges.size - 1)
-    count = np.bincount(index, minlength=edges.size)
-    means = np.bincount(index, weights=x, minlength=edges.size)[count > 0] / count[count > 0]
-    level = median_filter(means, size=max(1, int(window_s)), mode="nearest")
-    return np.interp(t, (edges + 0.5)[count > 0], level)
+    means = second_means(t, np.column_stack([t, x]))
+    level = median_filter(means[:, 1], size=max(1, int(window_s)), mode="nearest")
+    return np.interp(t, t[0] + np.floor(means[:, 0] - t[0]) + 0.5, level)
 
 
 def _close_on_the_roll_after(
