@@ -6,7 +6,9 @@ fresh log would run ``fuzzynav run``; it is scored against truth at 1 Hz. Printe
 vehicle and grade, over the seeds: false stops (total), missed stops of 3 s or more (total of how
 many), fused and gyro-only heading RMS with each heading aligned to truth at the first fix, as the
 kept-aside drives are measured (worst seed), the worst fused-minus-gyro heading RMS, max
-|pitch| and |roll| error (worst seed), speed RMS and final position error (median).
+|pitch| and |roll| error of the fused estimate and of the gyros alone (worst seed), speed RMS and
+final position error (median). Rows whose fused tilt is worse than the gyros' alone on some seed
+are listed after the acceptance, which does not score them (issue 8's criteria do not).
 
 A combination the vehicle cannot drive (the robot on a road drive, a car on the robot's spins) is
 listed as such, with the reason. ``static`` is not a drive (two hours parked) and is left out.
@@ -103,16 +105,19 @@ def main() -> None:
     )
     print(
         "scenario    vehicle  grade     false  missed≥3s  aligned heading RMS fused | gyro (deg)"
-        "  worst fused−gyro (deg)  max |pitch| |roll| err (deg)  speed RMS (m/s)  final (m)"
+        "  worst fused−gyro (deg)  max |pitch| |roll| err fused | gyro (deg)  speed RMS (m/s)"
+        "  final (m)"
     )
     failures: list[str] = []
-    drives = 0
+    tilt_worse: list[str] = []
+    drives = scored = 0
     for s, v, g in combos:
         rows = [results[Case(s, v, g, seed, rates[v], args.mode)] for seed in seeds]
         if isinstance(rows[0], str):
             print(f"{s:11s} {v:8s} {g:8s}  not drivable: {rows[0].split(': ', 1)[-1]}")
             continue
         drives += len(rows)
+        scored += 1
         false = sum(r.false_stops for r in rows)
         missed = sum(r.missed_stops for r in rows)
         long = sum(r.long_stops for r in rows)
@@ -121,14 +126,22 @@ def main() -> None:
         margin = max(r.aligned_heading_rms_deg - r.aligned_gyro_heading_rms_deg for r in rows)
         pitch = max(r.pitch_max_deg for r in rows)
         roll = max(r.roll_max_deg for r in rows)
+        gyro_pitch = max(r.gyro_pitch_max_deg for r in rows)
+        gyro_roll = max(r.gyro_roll_max_deg for r in rows)
         speed = float(np.median([r.speed_rms for r in rows]))
         final = float(np.median([r.final_position for r in rows]))
         print(
             f"{s:11s} {v:8s} {g:8s}  {false:5d}  {missed:3d}/{long:<5d}  {fused:19.2f} | "
-            f"{gyro:8.2f}  {margin:+22.2f}  {pitch:17.2f} {roll:6.2f}  {speed:15.2f}  "
-            f"{final:9.1f}"
+            f"{gyro:8.2f}  {margin:+22.2f}  {pitch:17.2f} {roll:6.2f} | {gyro_pitch:7.2f} "
+            f"{gyro_roll:7.2f}  {speed:15.2f}  {final:9.1f}"
         )
         where = f"{s}/{v}/{g}"
+        tilt_margin = max(
+            max(r.pitch_max_deg - r.gyro_pitch_max_deg, r.roll_max_deg - r.gyro_roll_max_deg)
+            for r in rows
+        )
+        if tilt_margin > 0.0:
+            tilt_worse.append(f"{where}: by up to {tilt_margin:.2f} deg")
         if false:
             failures.append(f"{where}: {false} false stops")
         if missed:
@@ -144,6 +157,12 @@ def main() -> None:
             failures.append(f"{where}: pitch/roll error {max(pitch, roll):.2f} deg >= {limit} deg")
     print(f"\n{drives} drives scored; acceptance: {'PASS' if not failures else 'FAIL'}")
     for line in failures:
+        print(f"  {line}")
+    print(
+        f"\nnot scored: fused pitch or roll error worse than the gyros' alone on some seed, "
+        f"{len(tilt_worse)} of {scored} rows"
+    )
+    for line in tilt_worse:
         print(f"  {line}")
 
 

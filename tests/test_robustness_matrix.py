@@ -102,3 +102,14 @@ def test_a_robot_s_speed_is_closed_on_its_turns_in_place() -> None:
 def test_the_robot_keeps_its_stops() -> None:
     scores = _scores("robot", "robot")
     assert scores.missed_stops == 0 and scores.long_stops >= 3
+
+
+def test_a_turn_on_a_hill_takes_its_roll_from_the_pitch_reached_there() -> None:
+    """`hilly`/sedan/tactical, seed 1: a segment leaves a 5.7° slope and turns 90° on a banked
+    level curve. Eq. 1 through the turn took the segment's first pitch, and tan θ Δψ rolled the
+    vehicle 2.97° off, against 0.63° for the gyros alone. Roll and pitch are now integrated
+    together, and both are within the gyros' own error."""
+    scores = _scores("hilly", "sedan", "tactical")
+    assert scores.roll_max_deg < 1.0  # 2.97° before
+    assert scores.roll_max_deg < scores.gyro_roll_max_deg
+    assert scores.pitch_max_deg < scores.gyro_pitch_max_deg

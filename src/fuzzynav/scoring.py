@@ -180,6 +180,8 @@ class Robustness:
         fusion, or the gyros, add to it; the acceptance compares these.
     pitch_max_deg, roll_max_deg : float
         Largest |pitch| and |roll| error of the fused estimate, at 1 Hz.
+    gyro_pitch_max_deg, gyro_roll_max_deg : float
+        The same for the gyro-only baseline.
     speed_rms : float
         Speed RMS error of the fused estimate (m/s), at 1 Hz.
     final_position : float
@@ -195,6 +197,8 @@ class Robustness:
     aligned_gyro_heading_rms_deg: float
     pitch_max_deg: float
     roll_max_deg: float
+    gyro_pitch_max_deg: float
+    gyro_roll_max_deg: float
     speed_rms: float
     final_position: float
 
@@ -229,6 +233,8 @@ def robustness(
         aligned_gyro_heading_rms_deg=aligned_heading_rms(baseline, truth),
         pitch_max_deg=fused.pitch_max_deg,
         roll_max_deg=fused.roll_max_deg,
+        gyro_pitch_max_deg=gyro.pitch_max_deg,
+        gyro_roll_max_deg=gyro.roll_max_deg,
         speed_rms=fused.speed_rms,
         final_position=fused.final_position,
     )

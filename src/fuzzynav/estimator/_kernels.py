@@ -530,3 +530,42 @@ def integrate_roll(
         rate = w[0] + tt * (np.sin(phi) * w[1] + np.cos(phi) * w[2]) - roll_error
         out[k] = phi + rate * (t[k] - t[k - 1])
     return out
+
+
+@numba.njit(cache=True)
+def integrate_tilt(
+    t: np.ndarray,
+    gyr: np.ndarray,
+    given_roll: np.ndarray,
+    carried: np.ndarray,
+    turning: np.ndarray,
+    start_pitch: float,
+    roll_error: float,
+    pitch_error: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Roll and pitch (rad) integrated together over a segment from ``start_pitch`` at t[0].
+
+    The roll is ``given_roll`` where ``carried`` is False and eq. 1 (explicit Euler, from the
+    roll before, with the pitch as it is integrated) where it is True; the pitch is the
+    simplified eq. 2, θ̇ = cos φ ω_y − [turning] sin φ ω_z (trapezoid), on that roll. Each is
+    less its error rate (rad/s).
+    """
+    n = t.shape[0]
+    roll = given_roll.copy()
+    pitch = np.empty(n)
+    pitch[0] = start_pitch
+    previous = np.cos(roll[0]) * gyr[0, 1] - pitch_error
+    if turning[0]:
+        previous -= np.sin(roll[0]) * gyr[0, 2]
+    for k in range(1, n):
+        dt = t[k] - t[k - 1]
+        if carried[k]:
+            phi, w = roll[k - 1], gyr[k - 1]
+            rate = w[0] + np.tan(pitch[k - 1]) * (np.sin(phi) * w[1] + np.cos(phi) * w[2])
+            roll[k] = phi + (rate - roll_error) * dt
+        rate = np.cos(roll[k]) * gyr[k, 1] - pitch_error
+        if turning[k]:
+            rate -= np.sin(roll[k]) * gyr[k, 2]
+        pitch[k] = pitch[k - 1] + 0.5 * (previous + rate) * dt
+        previous = rate
+    return roll, pitch

@@ -155,6 +155,28 @@ def _roll_through_turns(
             )
 
 
+def _tilt_through_turns(
+    t: NDArray[np.float64],
+    gyr: NDArray[np.float64],
+    roll: NDArray[np.float64],
+    carried: NDArray[np.bool_],
+    turning: NDArray[np.bool_],
+    pitch0: float,
+    error: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Roll and pitch (rad): ``roll`` outside ``carried``, eq. 1 through it, and eq. 2 on that
+    roll from ``pitch0``, integrated together (``_kernels.integrate_tilt``)."""
+    from fuzzynav.estimator._kernels import integrate_tilt
+
+    def fresh(x: NDArray, dtype: type) -> NDArray:  # writable, contiguous: one compiled signature
+        return np.array(x, dtype=dtype)
+
+    return integrate_tilt(
+        fresh(t, float), fresh(gyr, float), fresh(roll, float), fresh(carried, np.bool_),
+        fresh(turning, np.bool_), float(pitch0), float(error[0]), float(error[1]),
+    )  # fmt: skip
+
+
 def _widen(mask: NDArray[np.bool_], margin: int) -> NDArray[np.bool_]:
     """``mask`` with every run of True extended by ``margin`` samples on both sides."""
     if margin <= 0 or not mask.any():
@@ -224,17 +246,28 @@ def moving_segment(
     )
     widened = _widen(turning, margin)
     widened[0] = False
-    turns = intervals(widened)
-    _roll_through_turns(roll, turns, t, gyr, pitch0, error[0], settings.roll_during_turns)
-    rates = euler_rates(roll, np.full(n, pitch0), gyr, full=False, turning=turning)
-    pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
-    roll[1:] = np.where(
-        widened[1:], roll[1:], roll_from_lateral_force(smooth_fy[1:], pitch[1:], gravity)
-    )
-    if settings.roll_during_turns == "gyro":  # eq. 1 again, with the integrated pitch
-        _roll_through_turns(roll, turns, t, gyr, pitch, error[0], "gyro")
-    rates = euler_rates(roll, pitch, gyr, full=False, turning=turning)
-    pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
+    if settings.roll_during_turns == "gyro":
+        # through a turn, roll and pitch are integrated together: each turn starts from the
+        # pitch reached there, not the segment's first (on a hill they differ by degrees, and
+        # eq. 1's tan θ ω_z over a turn's 90° then rolls the vehicle, and eq. 2's sin φ ω_z
+        # tilts the pitch in turn); f_y's roll is then taken again with that pitch
+        roll, pitch = _tilt_through_turns(t, gyr, roll, widened, turning, pitch0, error)
+        roll[1:] = np.where(
+            widened[1:], roll[1:], roll_from_lateral_force(smooth_fy[1:], pitch[1:], gravity)
+        )
+        roll, pitch = _tilt_through_turns(t, gyr, roll, widened, turning, pitch0, error)
+        rates = euler_rates(roll, pitch, gyr, full=False, turning=turning)
+    else:
+        _roll_through_turns(
+            roll, intervals(widened), t, gyr, pitch0, error[0], settings.roll_during_turns
+        )
+        rates = euler_rates(roll, np.full(n, pitch0), gyr, full=False, turning=turning)
+        pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
+        roll[1:] = np.where(
+            widened[1:], roll[1:], roll_from_lateral_force(smooth_fy[1:], pitch[1:], gravity)
+        )
+        rates = euler_rates(roll, pitch, gyr, full=False, turning=turning)
+        pitch = _integrate(rates[:, 1] - error[1], t, pitch0)
     if settings.full_yaw and error[2] == 0.0:
         yaw = integrate_gyros(t, gyr, start_attitude, tuple(error))[:, 2]
     else:
