@@ -289,3 +289,23 @@ def test_the_smoothed_estimate_reports_progress_after_each_stage(paper_run) -> N
     n = len(drive.log)
     assert [done for done, _, _ in calls] == [n * k // 5 for k in range(1, 6)]
     assert all(total == n and rate > 0 for _, total, rate in calls)
+
+
+def test_a_steady_banked_turn_keeps_its_roll_and_pitch_from_the_pitch_reached_there() -> None:
+    """Level road, 4° of bank, 10 °/s for 9 s (90°): the body rates are (0, sin φ ψ̇, cos φ ψ̇),
+    and eq. 1-2 keep φ = 4° and θ = 0. Integrated together from the pitch at the turn, roll and
+    pitch stay there; eq. 1 alone with the pitch of a segment that began on a 5.7° slope (the
+    batch before 2026-12-21) rolls the vehicle by tan θ cos φ Δψ ≈ 9°."""
+    from fuzzynav.estimator._kernels import integrate_roll, integrate_tilt
+
+    rate, bank, n = np.radians(10.0), np.radians(4.0), 901
+    t = np.linspace(0.0, 9.0, n)
+    gyr = np.tile([0.0, np.sin(bank) * rate, np.cos(bank) * rate], (n, 1))
+    given = np.full(n, bank)
+    carried = np.ones(n, bool)
+    carried[0] = False
+    roll, pitch = integrate_tilt(t, gyr, given, carried, carried.copy(), 0.0, 0.0, 0.0)
+    assert np.abs(np.degrees(roll - bank)).max() < 0.01
+    assert np.abs(np.degrees(pitch)).max() < 0.01
+    apart = integrate_roll(t, gyr, np.full(n, np.radians(5.7)), bank, 0.0)
+    assert np.degrees(apart[-1] - bank) > 8.0
