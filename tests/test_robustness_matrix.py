@@ -113,3 +113,15 @@ def test_a_turn_on_a_hill_takes_its_roll_from_the_pitch_reached_there() -> None:
     assert scores.roll_max_deg < 1.0  # 2.97° before
     assert scores.roll_max_deg < scores.gyro_roll_max_deg
     assert scores.pitch_max_deg < scores.gyro_pitch_max_deg
+
+
+def test_online_the_roll_of_an_unbounded_speed_is_not_read_in_gentle_curves() -> None:
+    """`highway`/sedan/tactical online, seed 1: with no stop after the start, eq. 4 takes the
+    roll without the centripetal part. At |ω̄_z| up to 0.5 °/s it read 30 m/s of ω_z V / g as up
+    to 1.5° of roll, and the gyros carried it through each curve into the pitch (roll 1.76°,
+    pitch 3.5° off at 1 Hz). Below 0.15 °/s: 0.73° and 2.21° (the gyros alone: 1.78° and
+    0.78°; the pitch is still the start-up stop's noisy rate and curves read within 0.15 °/s)."""
+    scores = benchmark.run_case(benchmark.Case("highway", "sedan", "tactical", 1, mode="online"))
+    assert isinstance(scores, Robustness), scores
+    assert scores.roll_max_deg < 1.2 and scores.roll_max_deg < scores.gyro_roll_max_deg
+    assert scores.pitch_max_deg < 3.0
