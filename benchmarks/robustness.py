@@ -15,9 +15,11 @@ listed as such, with the reason. ``static`` is not a drive (two hours parked) an
 
     python benchmarks/robustness.py [--seeds 5] [--first-seed 1] [--jobs 2] [--scenarios a,b]
         [--vehicles a,b] [--grades a,b] [--rates compact=10,sedan=50] [--mode online]
+        [--steering 0.1]
 
 ``--first-seed`` and ``--rates`` check the thresholds on drives they were not chosen on (other
-seeds, other IMU rates).
+seeds, other IMU rates); ``--steering`` on roads driven as a person drives them, with the lane
+keeping's yaw wander (:mod:`fuzzynav.sim.steering`).
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ class Case:
     seed: int
     rate_hz: float | None = None  # the vehicle's own from RATES when None
     mode: str = "smoothed"
+    steering_deg_s: float = 0.0
 
 
 def run_case(case: Case) -> Robustness | str:
@@ -58,6 +61,7 @@ def run_case(case: Case) -> Robustness | str:
         grade=case.grade,
         vehicle=case.vehicle,
         seed=case.seed,
+        steering_deg_s=case.steering_deg_s,
     )
     try:
         drive = simulate(case.scenario, settings)
@@ -76,6 +80,14 @@ def main() -> None:
     )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--mode", choices=("smoothed", "online"), default="smoothed")
+    parser.add_argument(
+        "--steering",
+        type=float,
+        default=0.0,
+        metavar="DEG_S",
+        help="the driver's lane keeping (deg/s of yaw rate at 30 m/s; a real highway drive "
+        "shows about 0.1)",
+    )
     parser.add_argument("--scenarios", default=",".join(n for n in SCENARIOS if n != "static"))
     parser.add_argument("--vehicles", default=",".join(VEHICLES))
     parser.add_argument("--grades", default=",".join(GRADES))
@@ -91,7 +103,11 @@ def main() -> None:
         for v in args.vehicles.split(",")
         for g in args.grades.split(",")
     ]
-    cases = [Case(s, v, g, seed, rates[v], args.mode) for s, v, g in combos for seed in seeds]
+    cases = [
+        Case(s, v, g, seed, rates[v], args.mode, args.steering)
+        for s, v, g in combos
+        for seed in seeds
+    ]
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         results = dict(zip(cases, pool.map(run_case, cases, chunksize=1), strict=True))
@@ -99,7 +115,8 @@ def main() -> None:
 
     print(
         f"== robustness matrix: {len(combos)} scenario × vehicle × grade, seeds "
-        f"{seeds[0]}-{seeds[-1]}, {args.mode}, default settings, no calibration ({elapsed:.0f} s); "
+        f"{seeds[0]}-{seeds[-1]}, {args.mode}, default settings, no calibration, steering "
+        f"{args.steering:g} deg/s ({elapsed:.0f} s); "
         "IMU rates "
         + ", ".join(f"{v} {rates[v]:g} Hz" for v in dict.fromkeys(v for _, v, _ in combos))
     )
@@ -112,7 +129,7 @@ def main() -> None:
     tilt_worse: list[str] = []
     drives = scored = 0
     for s, v, g in combos:
-        rows = [results[Case(s, v, g, seed, rates[v], args.mode)] for seed in seeds]
+        rows = [results[Case(s, v, g, seed, rates[v], args.mode, args.steering)] for seed in seeds]
         if isinstance(rows[0], str):
             print(f"{s:11s} {v:8s} {g:8s}  not drivable: {rows[0].split(': ', 1)[-1]}")
             continue

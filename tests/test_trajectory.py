@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from fuzzynav.rotations import dcm_from_euler, euler_from_dcm
 from fuzzynav.sim import SCENARIOS, SimulationSettings, named_scenario, simulate
+from fuzzynav.sim.steering import draw_steering
 from fuzzynav.sim.trajectory import compile_scenario, evaluate, integrate_position, sample_times
 from fuzzynav.sim.vehicles import VEHICLES
 from strapdown import integrate
@@ -57,7 +60,35 @@ def test_strapdown_of_error_free_inputs_reproduces_truth(name: str, vehicle: str
 
 @pytest.mark.parametrize("name", [name for name in SCENARIOS if name != "static"])
 def test_rates_match_finite_differences_of_the_closed_form(name: str) -> None:
-    plan = compile_scenario(named_scenario(name))
+    _check_rates(compile_scenario(named_scenario(name)))
+
+
+@pytest.mark.parametrize("name", ["highway", "urban"])
+def test_a_driver_s_steering_keeps_the_closed_form_and_wanders_as_a_real_highway_does(
+    name: str,
+) -> None:
+    """The lane-keeping wander (sim.steering) is differentiated in closed form like the rest;
+    at 30 m/s its yaw rate has the standard deviation asked for, at rest it is zero, and the
+    vehicle stays within a metre of its lane's centre."""
+    plan = replace(
+        compile_scenario(named_scenario(name)),
+        steering=draw_steering(np.random.default_rng(3), 0.1),
+    )
+    _check_rates(plan)
+    t = sample_times(plan, 20.0)
+    still, steered = evaluate(replace(plan, steering=None), t), evaluate(plan, t)
+    wander = np.degrees(steered.yaw_rate - still.yaw_rate)
+    cruising = np.abs(still.speed - 30.0) < 1e-9
+    if cruising.sum() > 600:  # `highway`'s 30 m/s stretches: 0.1 °/s within its sampling
+        assert 0.07 < wander[cruising].std() < 0.13
+    assert np.all(wander[still.speed == 0.0] == 0.0)
+    offset = integrate_position(plan, t) - integrate_position(replace(plan, steering=None), t)
+    heading = np.column_stack([np.cos(still.yaw), np.sin(still.yaw)])
+    lateral = heading[:, 0] * offset[:, 1] - heading[:, 1] * offset[:, 0]
+    assert np.abs(lateral).max() < 1.0  # 0.33-0.79 m on `highway` over three draws
+
+
+def _check_rates(plan) -> None:
     t = np.linspace(0.5, plan.total_duration - 0.5, 4000)
     h = 1e-4
     suspension = VEHICLES["van"].suspension  # the largest dive, squat and roll

@@ -275,6 +275,14 @@ def _build_parser() -> argparse.ArgumentParser:
         "--no-disturbances", action="store_true", help="no transient magnetic disturbances"
     )
     sim.add_argument(
+        "--steering",
+        type=float,
+        default=0.0,
+        metavar="DEG_S",
+        help="the driver's lane keeping: yaw-rate std (deg/s) its steering adds at 30 m/s "
+        "(a real highway drive shows about 0.1); default 0, straights driven straight",
+    )
+    sim.add_argument(
         "--dump-scenario",
         type=Path,
         metavar="FILE",
@@ -449,6 +457,7 @@ def _cmd_simulate(args: argparse.Namespace, console: Console) -> int:
         random_mounting_deg=args.random_mounting,
         vibration=not args.no_vibration,
         disturbances=not args.no_disturbances,
+        steering_deg_s=args.steering,
     )
     from fuzzynav.outdir import check_output_directory, final_paths, output_directory
 

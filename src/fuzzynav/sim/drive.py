@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,7 @@ from fuzzynav.sim.sensors import (
     measure_magnetometer,
     measure_triad,
 )
+from fuzzynav.sim.steering import draw_steering
 from fuzzynav.sim.trajectory import (
     Kinematics,
     Plan,
@@ -45,6 +46,8 @@ from fuzzynav.sim.vehicles import Vehicle, vehicle
 from fuzzynav.sim.vibration import VibrationModel, vibration
 from fuzzynav.tables import write_log, write_table
 
+#: Largest lane-keeping wander (deg/s of yaw rate at 30 m/s): 20× a real highway drive's.
+MAX_STEERING_DEG_S = 2.0
 #: Lowest and highest IMU rate the simulator accepts (Hz).
 RATE_RANGE = (1.0, 2000.0)
 
@@ -77,6 +80,10 @@ class SimulationSettings:
     vibration_model : VibrationModel, optional
         Overrides the vehicle's vibration.
     gnss : GnssModel
+    steering_deg_s : float
+        The driver's lane keeping: standard deviation (deg/s) of the yaw rate its steering adds
+        at 30 m/s, in proportion to speed (:mod:`~fuzzynav.sim.steering`); 0 drives the roads'
+        straights straight. The real comma2k19 highway drive shows about 0.1.
     """
 
     rate_hz: float = 20.0
@@ -90,6 +97,7 @@ class SimulationSettings:
     disturbances: bool = True
     vibration_model: VibrationModel | None = None
     gnss: GnssModel = field(default_factory=GnssModel)
+    steering_deg_s: float = 0.0
 
     def vehicle_profile(self, scenario: Scenario) -> Vehicle:
         """The :class:`~fuzzynav.sim.vehicles.Vehicle` driven: ``vehicle``, else the scenario's."""
@@ -157,6 +165,7 @@ class SimulatedDrive:
             "sensor_seed": s.sensor_seed,
             "vibration": s.vibration,
             "disturbances": s.disturbances,
+            "steering_deg_s": s.steering_deg_s,
             "samples": len(self.truth),
             "duration_s": float(self.kinematics.t[-1]),
             "distance_m": self.distance,
@@ -266,10 +275,18 @@ def simulate(
         raise ScenarioError(
             f"rate {settings.rate_hz:g} Hz is outside {RATE_RANGE[0]:g}-{RATE_RANGE[1]:g} Hz"
         )
+    if not 0.0 <= settings.steering_deg_s <= MAX_STEERING_DEG_S:
+        raise ScenarioError(
+            f"steering {settings.steering_deg_s:g} deg/s is outside 0-{MAX_STEERING_DEG_S:g} "
+            "deg/s (a real highway drive shows about 0.1)"
+        )
     sensor_grade = grade(settings.grade)
     profile = settings.vehicle_profile(scenario)
     report("trajectory")
     plan = compile_scenario(scenario)
+    if settings.steering_deg_s > 0.0:  # the seed's seventh stream: the other six are as before
+        steering_rng = np.random.default_rng(np.random.SeedSequence(settings.seed).spawn(7)[6])
+        plan = replace(plan, steering=draw_steering(steering_rng, settings.steering_deg_s))
     _check_drivable(plan, scenario, profile)
     t = sample_times(plan, settings.rate_hz)
     kin = evaluate(plan, t, suspension=profile.suspension)

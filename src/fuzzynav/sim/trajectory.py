@@ -44,6 +44,7 @@ from fuzzynav.sim.profiles import (
     shape_value,
 )
 from fuzzynav.sim.segments import Scenario, Segment
+from fuzzynav.sim.steering import V_REF, Steering
 
 SPEED, YAW, PITCH, ROLL = range(4)
 
@@ -102,6 +103,8 @@ class Plan:
     engine_on : ndarray of bool, shape (m,)
     roughness : ndarray, shape (m,)
     kinds : tuple of str
+    steering : Steering or None
+        The driver's heading wander on top of the road's (:mod:`~fuzzynav.sim.steering`).
     """
 
     start: NDArray[np.float64]
@@ -113,6 +116,7 @@ class Plan:
     engine_on: NDArray[np.bool_]
     roughness: NDArray[np.float64]
     kinds: tuple[str, ...]
+    steering: Steering | None = None
 
     @property
     def total_duration(self) -> float:
@@ -401,6 +405,13 @@ def _channels(
     ended = np.broadcast_to(tau, rates.shape) >= 1.0
     rates[ended] = 0.0
     curvatures[ended] = 0.0
+    if plan.steering is not None:  # δψ = v / V_REF · S(t), differentiated by the product rule
+        wave, slope, bend = plan.steering.wave(t)
+        rolling = values[:, SPEED] > 0.0  # a stop's speed may round to -1e-17: no steering there
+        v, dv, ddv = (np.where(rolling, x[:, SPEED], 0.0) for x in (values, rates, curvatures))
+        values[:, YAW] += v * wave / V_REF
+        rates[:, YAW] += (dv * wave + v * slope) / V_REF
+        curvatures[:, YAW] += (ddv * wave + 2.0 * dv * slope + v * bend) / V_REF
     return values, rates, curvatures, index
 
 
