@@ -85,8 +85,8 @@ def main() -> None:
         type=float,
         default=0.0,
         metavar="DEG_S",
-        help="the driver's lane keeping (deg/s of yaw rate at 30 m/s; a real highway drive "
-        "shows about 0.1)",
+        help="the driver's lane keeping (deg/s of yaw rate at 30 m/s; the real comma2k19 drive "
+        "shows about 0.17)",
     )
     parser.add_argument("--scenarios", default=",".join(n for n in SCENARIOS if n != "static"))
     parser.add_argument("--vehicles", default=",".join(VEHICLES))

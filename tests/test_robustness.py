@@ -632,6 +632,23 @@ def test_a_speed_nothing_bounds_does_not_roll_the_vehicle_in_curves(grade: str) 
     assert grade != "tactical" or fused.roll_max_deg < gyro.roll_max_deg
 
 
+def test_a_driver_s_lane_keeping_is_not_read_as_roll_where_no_speed_is_bounded() -> None:
+    """`highway`/sedan/tactical, seed 3, driven with lane keeping (0.17 °/s of yaw wander at
+    30 m/s, as the real comma2k19 drive): where nothing bounds the speed, eq. 4 takes the roll
+    on straight road without the centripetal part, and a 2-s mean of f_y read the wander's ω_z V
+    as roll, 1.43° off against the gyros' 1.14°. The mean over 20 s of straight road: 0.40°."""
+    from fuzzynav.scoring import score
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    settings = SimulationSettings(
+        rate_hz=100.0, grade="tactical", vehicle="sedan", seed=3, steering_deg_s=0.17
+    )
+    drive = simulate("highway", settings)
+    result = estimate(drive.log)
+    fused, gyro = score(result.estimates, drive.truth), score(result.baseline, drive.truth)
+    assert fused.roll_max_deg < 0.8 and fused.roll_max_deg < gyro.roll_max_deg
+
+
 def test_speed_with_no_stop_to_close_on_is_flagged_after_thirty_seconds() -> None:
     from fuzzynav.sim import SimulationSettings, simulate
 

@@ -280,7 +280,7 @@ def _build_parser() -> argparse.ArgumentParser:
         default=0.0,
         metavar="DEG_S",
         help="the driver's lane keeping: yaw-rate std (deg/s) its steering adds at 30 m/s "
-        "(a real highway drive shows about 0.1); default 0, straights driven straight",
+        "(the real comma2k19 drive: about 0.17); default 0, straights driven straight",
     )
     sim.add_argument(
         "--dump-scenario",

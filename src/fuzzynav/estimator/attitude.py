@@ -31,6 +31,11 @@ CURVE_REFERENCE_S = 120.0
 #: The centred mean (s) of the yaw rate a long curve is found on; a short one (a lane change)
 #: is found on the 1-s means where they leave 3σ of their own scatter about it.
 CURVE_SMOOTHING_S = 5.0
+#: The centred mean (s) of f_y, over the straight road's samples alone, that eq. 4 takes there:
+#: a road's bank changes over hundreds of metres (600 m at 30 m/s), while a driver's lane
+#: keeping puts a centripetal force of its own on f_y at 0.05-0.5 Hz (sim.steering), which a
+#: 2-s mean reads as roll.
+ROAD_ROLL_S = 20.0
 
 
 @dataclass(frozen=True)
@@ -307,6 +312,8 @@ def _unbounded_roll(
 
     A speed that nothing bounds can be tens of m/s off, and its ω_z V then rolls the vehicle
     in every curve (4.4-4.7° on `highway` with tactical gyros, whose own roll stays within 2°).
+    On straight road f_y is averaged over ``ROAD_ROLL_S`` of its straight samples: the lane
+    keeping's own centripetal force averages out there, and no curve enters the mean.
     A curve is where the compensated yaw rate leaves its ``CURVE_REFERENCE_S`` running median
     (a residual yaw bias is no curve) by more than ``STRAIGHT`` on ``CURVE_SMOOTHING_S`` means,
     or on the 1-s means by more than 3σ of their own scatter about those (a lane change, which
@@ -328,7 +335,14 @@ def _unbounded_roll(
     curve_margin = samples(0.5 * (settings.roll_smoothing_s + CURVE_SMOOTHING_S), rate_hz, least=0)
     carried = widened | _widen(curves, curve_margin)
     carried[0] = False
-    roll = roll_from_lateral_force(smooth_fy, pitch, gravity)
+    # f_y's mean over the straight road's samples alone, where a fifth of the window (4 s) is
+    # straight: a shorter straight between curves averages the lane keeping no better than 2 s
+    straight = (~carried).astype(float)
+    window = samples(ROAD_ROLL_S, rate_hz)
+    share = moving_average(straight, window)
+    averaged = share > 0.2
+    road_fy = moving_average(lateral * straight, window) / np.where(averaged, share, 1.0)
+    roll = roll_from_lateral_force(np.where(averaged, road_fy, smooth_fy), pitch, gravity)
     roll[0] = given[0]
     spans = intervals(carried)
     _roll_through_turns(roll, spans, t, gyr, pitch, error[0], "gyro")

@@ -83,7 +83,7 @@ class SimulationSettings:
     steering_deg_s : float
         The driver's lane keeping: standard deviation (deg/s) of the yaw rate its steering adds
         at 30 m/s, in proportion to speed (:mod:`~fuzzynav.sim.steering`); 0 drives the roads'
-        straights straight. The real comma2k19 highway drive shows about 0.1.
+        straights straight. The real comma2k19 drive shows about 0.17.
     """
 
     rate_hz: float = 20.0
@@ -278,7 +278,7 @@ def simulate(
     if not 0.0 <= settings.steering_deg_s <= MAX_STEERING_DEG_S:
         raise ScenarioError(
             f"steering {settings.steering_deg_s:g} deg/s is outside 0-{MAX_STEERING_DEG_S:g} "
-            "deg/s (a real highway drive shows about 0.1)"
+            "deg/s (the real comma2k19 drive shows about 0.17)"
         )
     sensor_grade = grade(settings.grade)
     profile = settings.vehicle_profile(scenario)

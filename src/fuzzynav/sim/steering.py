@@ -2,9 +2,11 @@
 
 No road is driven straight to a hundredth of a degree per second. The driver keeps the lane with
 small steering corrections, and the heading wanders about the road's by a fraction of a degree.
-The real comma2k19 highway drive (`../shared/data`) has 2-s yaw-rate means whose spread is
-about 0.1 °/s: 40 % lie below 0.05 °/s, 81 % below 0.15 °/s and 99 % below 0.5 °/s. The
-simulator's straights, without this, have 80-87 % below 0.05 °/s.
+On the real comma2k19 drive (`../shared/data`; 8-20 m/s, median 17.6 m/s), the z gyro's 2-s
+means, less their median, spread by about 0.1 °/s: 40 % lie below 0.05 °/s, 81 % below
+0.15 °/s and 99 % below 0.5 °/s. Those figures include its gentle curves and its gyro's own
+noise (about 0.02 °/s on 2-s means). That is about 0.17 °/s at 30 m/s. The simulator's
+straights, without this, have 80-87 % of `highway` below 0.05 °/s.
 
 The wander is a sum of sinusoids in heading, scaled by speed so that a stopped vehicle does not
 steer and the path's curvature wander is the same at any speed:
