@@ -148,3 +148,11 @@ def test_suspension_dives_when_braking_squats_when_accelerating_and_rolls_out_of
     assert (body.pitch[road.speed_rate < -1.0] < 0).all()  # nose down under braking
     assert (body.roll[lateral > 1.0] < 0).all()  # right turn: the left side goes down
     np.testing.assert_array_equal(body.vel_n, road.vel_n)
+
+
+@pytest.mark.parametrize("steering", [-0.1, 2.5, float("nan")])
+def test_a_steering_outside_what_a_driver_does_is_refused(steering: float) -> None:
+    from fuzzynav.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"steering .* deg/s is outside 0-2 deg/s"):
+        simulate("paper", SimulationSettings(steering_deg_s=steering))

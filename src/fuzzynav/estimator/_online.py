@@ -155,9 +155,9 @@ HIST_LO, HIST_PER_DECADE, HIST_BINS = -5.0, 40, 360  # log10 bins from 1e-5
 #: Largest |ω̄_z| (rad/s) at which eq. 4 takes the roll of a speed nothing bounds, with its
 #: centripetal part left out: 0.15 °/s, where 30 m/s (a highway) reads as 0.46° of roll. At
 #: 0.5 °/s it read as up to 1.5°, with each curve's sign, and the gyros carried that roll
-#: through the curve into eq. 2's sin φ ω_z (docs/estimator.md). The real comma2k19 highway
-#: drive has 81 % of its 2-s yaw-rate means below 0.15 °/s, so eq. 4 still takes most of a real
-#: road's roll.
+#: through the curve into eq. 2's sin φ ω_z (docs/estimator.md). The real comma2k19 drive (one
+#: minute at 8-20 m/s) has 81 % of its 2-s yaw-rate means below 0.15 °/s, so eq. 4 still takes
+#: most of a real road's roll.
 STRAIGHT = np.radians(0.15)
 TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE, SPEED_UNAIDED, TURN_SPEED = (
     2,

@@ -46,7 +46,7 @@ from fuzzynav.sim.vehicles import Vehicle, vehicle
 from fuzzynav.sim.vibration import VibrationModel, vibration
 from fuzzynav.tables import write_log, write_table
 
-#: Largest lane-keeping wander (deg/s of yaw rate at 30 m/s): 20× a real highway drive's.
+#: Largest lane-keeping wander (deg/s of yaw rate at 30 m/s): 12× the real comma2k19 drive's.
 MAX_STEERING_DEG_S = 2.0
 #: Lowest and highest IMU rate the simulator accepts (Hz).
 RATE_RANGE = (1.0, 2000.0)
