@@ -173,12 +173,10 @@ def _tilt_through_turns(
     roll from ``pitch0``, integrated together (``_kernels.integrate_tilt``)."""
     from fuzzynav.estimator._kernels import integrate_tilt
 
-    def fresh(x: NDArray, dtype: type) -> NDArray:  # writable, contiguous: one compiled signature
-        return np.array(x, dtype=dtype)
-
-    return integrate_tilt(
-        fresh(t, float), fresh(gyr, float), fresh(roll, float), fresh(carried, np.bool_),
-        fresh(turning, np.bool_), float(pitch0), float(error[0]), float(error[1]),
+    return integrate_tilt(  # fresh writable arrays, as _roll_through_turns: one compiled signature
+        np.array(t, dtype=float), np.array(gyr, dtype=float), np.array(roll, dtype=float),
+        np.array(carried, dtype=bool), np.array(turning, dtype=bool),
+        float(pitch0), float(error[0]), float(error[1]),
     )  # fmt: skip
 
 
