@@ -6,7 +6,7 @@ estimated and scored against truth at 1 Hz, as the paper scored against its DGPS
 never comes from the drive it scores. Then: ``highway`` (no false stop), ``hilly`` (pitch while
 stopped on a slope) and the ``tactical`` grade (the code, not the sensor, is the limit).
 
-    python benchmarks/accuracy.py [--seeds 10] [--mode smoothed|online]
+    python benchmarks/accuracy.py [--seeds 10] [--mode smoothed|online|closed]
 
 ``--mode online`` scores the causal estimator (issue 10's acceptance: medians heading std
 ≤ 1.2°, speed std ≤ 0.5 m/s, final position ≤ 35 m).
@@ -145,7 +145,7 @@ def hilly(seeds: list[int]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--mode", choices=("smoothed", "online"), default="smoothed")
+    parser.add_argument("--mode", choices=("smoothed", "online", "closed"), default="smoothed")
     args = parser.parse_args()
     global MODE
     MODE = args.mode

@@ -14,7 +14,7 @@ A combination the vehicle cannot drive (the robot on a road drive, a car on the 
 listed as such, with the reason. ``static`` is not a drive (two hours parked) and is left out.
 
     python benchmarks/robustness.py [--seeds 5] [--first-seed 1] [--jobs 2] [--scenarios a,b]
-        [--vehicles a,b] [--grades a,b] [--rates compact=10,sedan=50] [--mode online]
+        [--vehicles a,b] [--grades a,b] [--rates compact=10,sedan=50] [--mode online|closed]
         [--steering 0.1]
 
 ``--first-seed`` and ``--rates`` check the thresholds on drives they were not chosen on (other
@@ -79,7 +79,7 @@ def main() -> None:
         "--rates", default="", help="IMU rates to use instead, e.g. compact=10,sedan=50 (Hz)"
     )
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--mode", choices=("smoothed", "online"), default="smoothed")
+    parser.add_argument("--mode", choices=("smoothed", "online", "closed"), default="smoothed")
     parser.add_argument(
         "--steering",
         type=float,

@@ -331,12 +331,13 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, required=True, help="output directory")
     run.add_argument(
         "--mode",
-        choices=("smoothed", "online"),
+        choices=("smoothed", "online", "closed"),
         default="smoothed",
-        help="smoothed (default, the most accurate for a log on disk: closes each stretch on the "
-        "next stop) or online (causal: every estimate final 8 s after its sample, as 'fuzzynav "
-        "follow' gives it); an online run of a canonical log is read in parts, in memory that "
-        "does not grow with the log",
+        help="smoothed (default, the most accurate for a log on disk: the whole log, each "
+        "stretch closed on the next stop), online (causal: every estimate final 8 s after its "
+        "sample, as 'fuzzynav follow' gives it) or closed (online, each stretch then closed on "
+        "the stop it arrives at, one at a time); an online or closed run of a canonical log is "
+        "read in parts, in memory that does not grow with the log",
     )
     run.add_argument(
         "--online", dest="mode", action="store_const", const="online", help="--mode online"

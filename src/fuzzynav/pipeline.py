@@ -32,7 +32,7 @@ from fuzzynav.validation import DEFAULT_MAX_GAP_PERIODS
 if TYPE_CHECKING:
     from fuzzynav.sim import SimulatedDrive
 
-MODES = ("smoothed", "online")
+MODES = ("smoothed", "online", "closed")
 #: The note of a run whose mounting comes from its calibration.
 CALIBRATION_MOUNTING = "mounting from the calibration applied"
 #: What a person waiting for the first online run should know.
@@ -128,12 +128,17 @@ def read_mounted(
 
 
 def streams(path: str | os.PathLike[str], options: ReadOptions, mode: str, full_rate: bool) -> bool:
-    """Whether :func:`run` reads this log in parts: an online run of a canonical log that needs
-    nothing of the whole log first (no ``auto`` mounting, trim or spike bridging, and truth
-    compared at 1 Hz)."""
+    """Whether :func:`run` reads this log in parts: an online or closed run of a canonical log
+    that needs nothing of the whole log first (no ``auto`` mounting, trim or spike bridging,
+    and truth compared at 1 Hz)."""
     from fuzzynav.readers import detect_format
 
-    if mode != "online" or full_rate or options.mounting == "auto" or options.trim is not None:
+    if (
+        mode not in ("online", "closed")
+        or full_rate
+        or options.mounting == "auto"
+        or options.trim is not None
+    ):
         return False
     if options.bridge_spikes or options.mapping is not None or options.can is not None:
         return False
@@ -261,12 +266,12 @@ def run(
     settings : EstimatorSettings, optional
     calibration : Calibration, optional
         Its mounting is applied unless ``options.mounting`` is given.
-    mode : {"smoothed", "online"}
+    mode : {"smoothed", "online", "closed"}
         See :func:`fuzzynav.estimate`.
     full_rate : bool
         Compare with truth at every sample rather than at 1 Hz.
     stream_to : path-like, optional
-        A directory: an online run of a canonical log is then read in parts and its tables
+        A directory: an online or closed run of a canonical log is then read in parts and its tables
         written there as they come (:func:`streams`); :meth:`Run.write` to the same directory
         adds the rest.
     progress : Progress, optional
@@ -283,7 +288,9 @@ def run(
     settings = settings or EstimatorSettings()
     progress = progress or Progress()
     if stream_to is not None and streams(path, options, mode, full_rate):
-        return _run_in_parts(path, Path(stream_to), options, settings, calibration, progress)
+        return _run_in_parts(
+            path, Path(stream_to), options, settings, calibration, progress, mode == "closed"
+        )
     progress.stage(f"reading {path}")
     log, _, notes = read_mounted(path, options, settings, progress)
     notes = list(notes)
@@ -295,7 +302,7 @@ def run(
         notes.append(CALIBRATION_MOUNTING)
     progress.stage(
         f"estimating {len(log):,} samples ({log.duration:.0f} s at {log.metadata.rate_hz:.3g} Hz)"
-        + (f"; {FIRST_ONLINE_RUN}" if mode == "online" else "")
+        + (f"; {FIRST_ONLINE_RUN}" if mode != "smoothed" else "")
     )
     from fuzzynav.estimator import estimate
 
@@ -545,6 +552,7 @@ def _run_in_parts(
     settings: EstimatorSettings,
     calibration: Calibration | None,
     progress: Progress,
+    closing: bool,
 ) -> Run:
     from fuzzynav.mounting import apply_mounting, parse_mounting
     from fuzzynav.readers import given_units
@@ -562,7 +570,8 @@ def _run_in_parts(
 
     truth_path = _truth_path(path)
     progress.stage(
-        f"estimating {path} online, read in parts of {PART_ROWS:,} samples ({FIRST_ONLINE_RUN})"
+        f"estimating {path} {'closed' if closing else 'online'}, read in parts of "
+        f"{PART_ROWS:,} samples ({FIRST_ONLINE_RUN})"
     )
     streamed = run_streamed(
         parts,
@@ -572,6 +581,7 @@ def _run_in_parts(
         mounting=None if c_bs is None else mounting,
         truth_path=truth_path,
         progress=progress.samples,
+        closing=closing,
     )
     if truth_path is not None and streamed.truth_scores is None:
         notes.append("truth.csv beside the log ignored: not one row for each sample")

@@ -236,6 +236,7 @@ def run_streamed(
     mounting: Callable[[SensorLog], SensorLog] | None = None,
     truth_path: Path | None = None,
     progress: Progress | None = None,
+    closing: bool = False,
 ) -> Streamed:
     """Estimate a canonical log online, part by part, writing ``estimates.csv``,
     ``baseline.csv``, ``stops.csv`` and ``diagnostics.csv`` into ``out`` as they come; then
@@ -253,6 +254,9 @@ def run_streamed(
         Applied to every part (``--mounting`` given, or the calibration's).
     progress : callable, optional
         Called after every part (:data:`Progress`).
+    closing : bool
+        Mode ``"closed"``: each moving segment closed on the stop it arrives at
+        (:class:`~fuzzynav.estimator.closing.StopCloser`), which holds one segment's rows.
 
     Raises
     ------
@@ -272,7 +276,7 @@ def run_streamed(
 
     head, buffered = _head(source, parts.reference, prepare)
     check_estimable(head, settings)
-    est, start_notes, speed_note = start_online(head, settings, calibration)
+    est, start_notes, speed_note = start_online(head, settings, calibration, closing=closing)
     if head.reference is not parts.reference:
         start_notes += (
             f"start-up read the log's first {head.duration:.0f} s only, before the reference's "
@@ -326,7 +330,7 @@ def run_streamed(
                 np.array([t0, keeper.last_t]),
                 parts.reference_origin,
             )
-        notes, stops, integrity = summary.finish(est.stops)
+        notes, stops, integrity = summary.finish(est.stops, est.closer)
         writers["stops"].write(stops)
     seconds = time.perf_counter() - start
     release_free_memory()  # before the kept rows are joined and evaluated

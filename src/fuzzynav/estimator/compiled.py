@@ -30,9 +30,15 @@ class OnlineSettings:
         have arrived, and never changes after that. It must hold the look-ahead the rules take
         (:func:`required_latency_s`); default 8 s, the 7.5 s of the default rules (a rule-4 start
         confirmed up to 5 s after it fired, backdated by up to 2 s plus the 0.5-s jerk span).
+    closing_hold_s : float
+        Mode ``"closed"`` (:class:`fuzzynav.estimator.closing.StopCloser`): the longest moving
+        segment (s) held until the stop it arrives at closes it; a longer one is given out as
+        the online pass made it. It bounds the memory: at 100 Hz the default hour holds
+        360,000 rows.
     """
 
     latency_s: float = 8.0
+    closing_hold_s: float = 3600.0
 
 
 def required_latency_s(settings: EstimatorSettings) -> float:

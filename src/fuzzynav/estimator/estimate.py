@@ -99,11 +99,14 @@ def estimate(
         Hard/soft iron and eq. 6, made on another drive of the same installation
         (:func:`fuzzynav.estimator.calibration.calibrate`). Without it the raw
         field is used where its magnitude is plausible.
-    mode : {"smoothed", "online"}
+    mode : {"smoothed", "online", "closed"}
         ``"smoothed"`` (the default, the most accurate for a log on disk) uses the whole log:
         closures on the next stop, bracketing drift rates, the interpolated roll.
         ``"online"`` runs the causal :class:`~fuzzynav.estimator.online.OnlineEstimator` over
         it: every estimate depends only on the samples up to its declared latency after it.
+        ``"closed"`` is the online estimate with each moving segment closed on the stop it
+        arrives at (:mod:`~fuzzynav.estimator.closing`): the smoothing of one segment at a
+        time, in memory bounded by ``online.closing_hold_s``.
     progress : callable, optional
         Called as ``progress(samples done, samples in all, samples per second)``: online after
         every :data:`~fuzzynav.estimator.online.PROGRESS_SAMPLES` samples; smoothed after each
@@ -119,12 +122,14 @@ def estimate(
     FuzzynavError
         A log too slow (below ``min_rate_hz``) or shorter than the accumulation window.
     """
-    if mode == "online":
+    if mode in ("online", "closed"):
         from fuzzynav.estimator.online import estimate_online
 
-        return estimate_online(log, settings, calibration=calibration, progress=progress)
+        return estimate_online(
+            log, settings, calibration=calibration, progress=progress, closing=mode == "closed"
+        )
     if mode != "smoothed":
-        raise FuzzynavError(f"mode = {mode!r}: choose 'smoothed' or 'online'")
+        raise FuzzynavError(f"mode = {mode!r}: choose 'smoothed', 'online' or 'closed'")
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)
     t, rate = log.t, log.metadata.rate_hz

@@ -64,6 +64,7 @@ from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.sensorlog import LogMetadata, SensorLog
 
 if TYPE_CHECKING:
+    from fuzzynav.estimator.closing import StopCloser
     from fuzzynav.estimator.result import Result
 
 #: The rows :meth:`OnlineEstimator.update` returns: ``estimates.csv``'s columns.
@@ -273,6 +274,11 @@ class OnlineEstimator:
         breakpoints. The candidate still has to pass the physical checks. Default False.
     baseline : bool
         Also return the gyro-only baseline's ``baseline_*`` columns.
+    closing : bool
+        Close each moving segment on the accepted stop it arrives at
+        (:class:`~fuzzynav.estimator.closing.StopCloser`, mode ``"closed"``): a segment's rows
+        are then given out when that stop's first row is final, or unclosed once the segment
+        outlasts ``online.closing_hold_s``; their latency is no longer fixed. Default False.
 
     Examples
     --------
@@ -293,6 +299,7 @@ class OnlineEstimator:
         initial_tilt: tuple[float, float] | None = None,
         starts_at_rest: bool = False,
         baseline: bool = False,
+        closing: bool = False,
     ) -> None:
         self.settings = settings or EstimatorSettings()
         if rate_hz is None:
@@ -326,11 +333,22 @@ class OnlineEstimator:
         self._finished = False
         self._stops: list[NDArray[np.float64]] = []
         self._source = (metadata.source if metadata is not None else "") or "OnlineEstimator"
+        self.closer = None
+        if closing:
+            from fuzzynav.estimator.closing import StopCloser
+
+            level = (
+                (0.0, 0.0)
+                if calibration is None
+                else (calibration.level_pitch, calibration.level_roll)
+            )
+            self.closer = StopCloser(self.settings, self.rate_hz, *level)
 
     @property
     def latency_s(self) -> float:
         """The declared latency (s): a sample's row is final once the samples this long after
-        it have arrived."""
+        it have arrived (with ``closing``, the online pass's: a segment's rows then wait for the
+        stop that closes it)."""
         return self._compiled.latency / self.rate_hz
 
     @property
@@ -373,7 +391,8 @@ class OnlineEstimator:
         if self._finished:
             raise FuzzynavError(f"{self._source}: update() after finish(); start a new estimator")
         t, acc, gyr, mag = self._checked(t, acc, gyr, mag)
-        return self._advance(t, acc, gyr, mag, finish=False)
+        frame = self._advance(t, acc, gyr, mag, finish=False)
+        return frame if self.closer is None else self.closer.push(frame, acc, gyr)
 
     def finish(self) -> pd.DataFrame:
         """End the log: return the rows of the samples still waiting for their look-ahead."""
@@ -381,7 +400,12 @@ class OnlineEstimator:
             return self._frame(np.empty((len(core.OUT_COLUMNS), 0)))
         self._finished = True
         empty = np.empty((0, 3))
-        return self._advance(np.empty(0), empty, empty, empty, finish=True)
+        frame = self._advance(np.empty(0), empty, empty, empty, finish=True)
+        if self.closer is None:
+            return frame
+        frame = self.closer.push(frame, empty, empty)
+        rest = self.closer.finish()
+        return frame if rest is None else pd.concat([frame, rest], ignore_index=True)
 
     @property
     def stops(self) -> pd.DataFrame:
@@ -500,6 +524,7 @@ ONLINE_QUALITY = {
     256: "speed unaided: more than integrity.max_unaided_s since the last rest (eq. 7's error "
     "grows without bound until the next)",
     512: "speed corrected by the speed fixes of turns (f_y = V ω_z) since the last rest",
+    2048: "heading, pitch and speed closed on the stop the segment arrived at (mode closed)",
 }
 
 
@@ -533,6 +558,8 @@ def start_online(
     head: SensorLog,
     settings: EstimatorSettings | None = None,
     calibration: Calibration | None = None,
+    *,
+    closing: bool = False,
 ) -> tuple[OnlineEstimator, tuple[str, ...], str | None]:
     """The estimator for a log, started from its first samples and its reference (start-up,
     part 7): the initial heading from the reference course carried back, the speed and tilt of
@@ -540,7 +567,7 @@ def start_online(
     only the log's start: its first seconds and up to its first moving reference fix (a log
     read in parts passes those). Returns the estimator (with the gyro-only baseline), what was
     chosen, as notes, and the note on the initial speed, which holds only if the log's first
-    row is moving (:class:`OnlineSummary` keeps it then)."""
+    row is moving (:class:`OnlineSummary` keeps it then). ``closing``: mode ``"closed"``."""
     from fuzzynav.estimator.startup import initial_speed, moving_start_tilt, start_course
 
     settings = settings or EstimatorSettings()
@@ -556,10 +583,18 @@ def start_online(
         initial_tilt=(roll, pitch),  # used if the log starts moving
         starts_at_rest=_starts_at_rest(head),
         baseline=True,
+        closing=closing,
+    )
+    mode = (
+        f"closed: the online estimate (final {est.latency_s:g} s after its sample) with each "
+        "moving segment's heading, pitch and speed closed on the stop it arrives at, given out "
+        f"when that stop is accepted (segments up to {settings.online.closing_hold_s:g} s)"
+        if closing
+        else f"online: every estimate final {est.latency_s:g} s after its sample (no closure "
+        "on the next stop)"
     )
     notes = [
-        f"online: every estimate final {est.latency_s:g} s after its sample (no closure on the "
-        "next stop)",
+        mode,
         "initial heading from " + ("zero (no reference course)" if course is None else course[1]),
     ]
     return est, tuple(notes), speed_note
@@ -600,9 +635,12 @@ class OnlineSummary:
         gap = np.remainder(frame["yaw"] - frame["baseline_yaw"] + np.pi, 2 * np.pi) - np.pi
         self.max_gap = max(self.max_gap, float(np.abs(gap).max()))
 
-    def finish(self, stops: pd.DataFrame) -> tuple[tuple[str, ...], pd.DataFrame, dict]:
+    def finish(
+        self, stops: pd.DataFrame, closer: StopCloser | None = None
+    ) -> tuple[tuple[str, ...], pd.DataFrame, dict]:
         """The notes, the ``stops.csv`` table and the integrity record, from ``stops``
-        (:attr:`OnlineEstimator.stops` once finished)."""
+        (:attr:`OnlineEstimator.stops` once finished) and, in mode ``"closed"``, the estimator's
+        ``closer``."""
         from fuzzynav.estimator.integrity import QUALITY_BITS
         from fuzzynav.estimator.result import STOP_COLUMNS
 
@@ -617,6 +655,8 @@ class OnlineSummary:
             )
         if not stops["rate_used"].any():
             notes.append("no stop gave an eq. 13 rate: gyro drift is not compensated")
+        if closer is not None:
+            notes.append(closer.describe())
         seconds = {bit: count / self.rate_hz for bit, count in self.flagged.items()}
         notes += [
             f"{text}: {seconds[bit]:.1f} s (quality bit {bit})"
@@ -656,16 +696,18 @@ def estimate_online(
     *,
     calibration: Calibration | None = None,
     progress: Callable[[int, int, float], None] | None = None,
+    closing: bool = False,
 ) -> Result:
-    """:func:`fuzzynav.estimate` with ``mode="online"``: the whole log through one
-    :class:`OnlineEstimator` (in chunks of :data:`PROGRESS_SAMPLES`, after each of which
-    ``progress(done, total, samples per second)`` is called; the rows do not depend on the
-    chunks), then :meth:`~OnlineEstimator.finish`; started by :func:`start_online`."""
+    """:func:`fuzzynav.estimate` with ``mode="online"`` (``"closed"`` with ``closing``): the
+    whole log through one :class:`OnlineEstimator` (in chunks of :data:`PROGRESS_SAMPLES`,
+    after each of which ``progress(done, total, samples per second)`` is called; the rows do
+    not depend on the chunks), then :meth:`~OnlineEstimator.finish`; started by
+    :func:`start_online`."""
     from fuzzynav.estimator.result import Result, check_estimable
 
     settings = settings or EstimatorSettings()
     check_estimable(log, settings)
-    est, start_notes, speed_note = start_online(log, settings, calibration)
+    est, start_notes, speed_note = start_online(log, settings, calibration, closing=closing)
     start, n, mag = time.perf_counter(), len(log), log.mag
     frames = []
     for a in range(0, n, PROGRESS_SAMPLES):
@@ -678,7 +720,7 @@ def estimate_online(
     frame = pd.concat([*frames, est.finish()], ignore_index=True)
     summary = OnlineSummary(log.metadata.rate_hz, start_notes, speed_note)
     summary.add(frame)
-    notes, stops, integrity = summary.finish(est.stops)
+    notes, stops, integrity = summary.finish(est.stops, est.closer)
     estimates, baseline, diagnostics = split_online(frame)
     return Result(
         estimates=estimates,

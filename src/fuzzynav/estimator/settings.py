@@ -189,6 +189,7 @@ POSITIVE = frozenset(
         "speed_aid.window_s",
         "speed_aid.smoothing_s",
         "online.latency_s",
+        "online.closing_hold_s",
         "min_rate_hz",
     }
 )

@@ -1,0 +1,317 @@
+"""The online estimate closed on the stops it arrives at, one segment at a time (mode "closed").
+
+:class:`StopCloser` takes the rows :class:`~fuzzynav.estimator.online.OnlineEstimator` gives out
+and holds those of a moving segment until the next accepted stop. There the stop reveals the
+segment's errors (the batch's closures, :mod:`.smoothing`): the gyro heading against the stop's
+heading, the gyro pitch against the stop's accelerometer pitch (eq. 4-5), and eq. 7's speed
+against zero. They are spread back over the segment as the batch spreads them:
+
+* heading, by the Brownian bridge δψ·τ/T; its 1σ becomes the bridge's,
+  σ_f(τ)·√(1 − σ_f²(τ)/σ_f²(T)) for the online σ_f that grew since the stop the segment left;
+* roll and pitch through a turn of a full circle or more: the part of their error that turns
+  with the vehicle, fitted to the accelerometers over that turn and removed
+  (:func:`.integrity.level_in_circles`). A tilt error fixed in the navigation frame swings the
+  pitch as the vehicle circles, which the closure's random walk would misread (robustness
+  matrix, mt9: garage/van pitch 2.27° closed without it, 1.44° with it; online 1.70°);
+* pitch and speed, by :func:`.smoothing.close_pitch_and_speed_on_stops` on eq. 7 integrated
+  afresh from the specific force, unclamped; the speed then clamped as eq. 7 is, and the track
+  (eq. 8-9) integrated again from the segment's first row. What the closure moves the track by
+  is carried to every later row.
+
+The roll elsewhere, the baseline and the stop rows are given out as the online pass made them
+(the stops' positions moved with the track). A segment that lasts longer than
+``online.closing_hold_s`` is given out as the online pass made it, unclosed, as is the log's
+last segment if no stop ends it. Memory: the rows of one segment, at most ``closing_hold_s``
+of them (at 100 Hz and the default hour, 360,000 rows of 18 columns: 52 MB).
+
+What the batch's ``"smoothed"`` adds and this does not: drift rates interpolated between the
+stops that bracket a segment, the interpolated roll and the joint tilt through turns, the
+levelling on average where no stop gave a rate, the turns' speed fixes and speed-trend levelling
+where no stop ends a segment, and the closure on a skid-steer vehicle's turns in place
+(docs/estimator.md, "Closed").
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from fuzzynav.estimator.deadreckoning import _clamped_cumsum
+from fuzzynav.estimator.integrity import (
+    CIRCLE_LEVELLED,
+    SPEED_AT_ZERO,
+    SPEED_LIMITED,
+    SPEED_UNAIDED,
+    TURN_SPEED,
+    level_in_circles,
+)
+from fuzzynav.estimator.settings import EstimatorSettings
+from fuzzynav.estimator.smoothing import close_pitch_and_speed_on_stops
+
+#: ``quality`` bit of a row whose heading, pitch and speed were closed on the stop it arrived at.
+CLOSED = 2048
+#: What the closure makes of the online speed's bits: eq. 7 is closed on a stop, so it is
+#: neither unaided nor corrected by the turns' fixes; the clamp and the limit are set afresh.
+_SPEED_BITS = SPEED_AT_ZERO | SPEED_LIMITED | SPEED_UNAIDED | TURN_SPEED
+
+
+class StopCloser:
+    """Close each moving segment of an online estimate on the accepted stop it arrives at.
+
+    Parameters
+    ----------
+    settings : EstimatorSettings
+        ``online.closing_hold_s`` (s): the longest segment held for its closure;
+        ``dead_reckoning.non_negative_speed`` and ``integrity.max_speed`` as eq. 7 has them;
+        ``attitude.heading_closure``, ``attitude.circle_levelling`` and
+        ``attitude.pitch_speed_closure`` choose the steps; ``attitude.turn_rate_threshold``
+        (rad/s) marks a turn.
+    rate_hz : float
+        The log's rate (Hz).
+    level_pitch, level_roll : float
+        The calibration's level tilt (rad), which the online rows have taken off: eq. 7 and the
+        levelling need the tilt in the accelerometer's frame.
+
+    Feed :meth:`push` every frame the online estimator gives out, with the specific force and
+    rates of the samples fed to it since the last call; the rows it returns are final.
+    """
+
+    def __init__(
+        self,
+        settings: EstimatorSettings,
+        rate_hz: float,
+        level_pitch: float = 0.0,
+        level_roll: float = 0.0,
+    ):
+        self.settings = settings
+        self.hold_rows = max(1, round(settings.online.closing_hold_s * rate_hz))
+        self.level_pitch = float(level_pitch)
+        self.level_roll = float(level_roll)
+        self.rate_hz = rate_hz
+        self.closed = 0  #: segments closed on a stop
+        self.released = 0  #: segments given out unclosed: longer than closing_hold_s
+        self.open_end = False  #: the log's last segment, which no stop ends, given out unclosed
+        self._waiting = np.empty((0, 6))  # force and rates of the samples fed, not given out
+        self._held: list[pd.DataFrame] = []
+        self._held_imu: list[NDArray[np.float64]] = []
+        self._held_rows = 0
+        # the row given out before the held segment, with its force and rates
+        self._origin: tuple[pd.Series, NDArray[np.float64]] | None = None
+        self._offset = np.zeros(2)  # north, east (m) the closures moved the track by
+        self._open = False  # the current segment was given out unclosed
+        self._was_moving = True  # the last row taken was moving (or none was taken)
+        self._rest = [0.0, 0]  # |f| summed over the last stop's rows, and their count
+
+    def push(
+        self, frame: pd.DataFrame, acc: NDArray[np.float64], gyr: NDArray[np.float64]
+    ) -> pd.DataFrame:
+        """Take the online rows ``frame`` and the specific force (m/s², (n, 3)) and body rates
+        (rad/s, (n, 3)) of the samples fed since the last call; return the rows now final."""
+        self._waiting = np.concatenate([self._waiting, np.column_stack([acc, gyr])])
+        n = len(frame)
+        mine, self._waiting = self._waiting[:n], self._waiting[n:]
+        if not n:
+            return frame
+        moving = frame["moving"].to_numpy() != 0
+        bounds = [0, *(np.flatnonzero(np.diff(moving)) + 1), n]
+        out: list[pd.DataFrame] = []
+        for a, b in itertools.pairwise(bounds):
+            part, part_imu = frame.iloc[a:b], mine[a:b]
+            if moving[a]:
+                out += self._moving(part, part_imu)
+            else:
+                out += self._stopped(part, part_imu)
+        return pd.concat(out, ignore_index=True) if out else frame.iloc[:0]
+
+    def describe(self) -> str:
+        """What was closed, as a note."""
+        text = (
+            f"{self.closed} moving segments closed on the stop they arrived at (quality bit "
+            f"{CLOSED})"
+        )
+        if self.released:
+            hold = self.settings.online.closing_hold_s
+            text += f"; {self.released} longer than {hold:g} s given out unclosed"
+        if self.open_end:
+            text += "; the last, which no stop ends, given out unclosed"
+        return text
+
+    def finish(self) -> pd.DataFrame | None:
+        """The rows still held (a last segment no stop ends, given out unclosed), or None."""
+        if not self._held:
+            return None
+        self.open_end = True
+        return self._shifted(self._take_held()[0])
+
+    def _moving(self, part: pd.DataFrame, imu: NDArray[np.float64]) -> list[pd.DataFrame]:
+        self._was_moving = True
+        if self._open:
+            return [self._shifted(part)]
+        self._held.append(part)
+        self._held_imu.append(imu)
+        self._held_rows += len(part)
+        if self._held_rows <= self.hold_rows:
+            return []
+        self._open = True
+        self.released += 1
+        return [self._shifted(self._take_held()[0])]
+
+    def _stopped(self, part: pd.DataFrame, imu: NDArray[np.float64]) -> list[pd.DataFrame]:
+        out = []
+        if self._held:
+            out.append(self._close(part.iloc[0], imu[0]))
+        self._open = False
+        stop = self._shifted(part)
+        out.append(stop)
+        magnitude = np.linalg.norm(imu[:, :3], axis=1)
+        if self._was_moving:
+            self._rest = [0.0, 0]  # a new stop
+        self._was_moving = False
+        self._rest = [self._rest[0] + float(magnitude.sum()), self._rest[1] + len(part)]
+        self._origin = (stop.iloc[-1], imu[-1])
+        return out
+
+    def _take_held(self) -> tuple[pd.DataFrame, NDArray[np.float64]]:
+        """The held rows and their force and rates, no longer held."""
+        frame = pd.concat(self._held, ignore_index=True)
+        imu = np.concatenate(self._held_imu)
+        self._held, self._held_imu, self._held_rows = [], [], 0
+        return frame, imu
+
+    def _shifted(self, part: pd.DataFrame) -> pd.DataFrame:
+        """``part`` with the track moved by what the closures so far moved it."""
+        if not self._offset.any():
+            return part
+        part = part.copy()
+        part["north"] += self._offset[0]
+        part["east"] += self._offset[1]
+        return part
+
+    def _close(self, arrival: pd.Series, arrival_imu: NDArray[np.float64]) -> pd.DataFrame:
+        """The held segment closed on the stop whose first row is ``arrival`` (``arrival_imu``:
+        that row's specific force and rates)."""
+        segment, imu = self._take_held()
+        if self._origin is None:  # the log starts moving: from its first row
+            origin, first, body = segment.iloc[0], 0, segment.iloc[1:]
+            n0, e0 = origin["north"] + self._offset[0], origin["east"] + self._offset[1]
+        else:
+            (origin, origin_imu), first, body = self._origin, 1, segment
+            imu = np.concatenate([origin_imu[None, :], imu])
+            n0, e0 = origin["north"], origin["east"]  # given out already, shifted
+        t, roll, pitch, yaw, speed = (
+            np.concatenate([[origin[name]], body[name].to_numpy()])
+            for name in ("t", "roll", "pitch", "yaw", "speed")
+        )
+        roll, pitch, yaw = roll + self.level_roll, pitch + self.level_pitch, np.unwrap(yaw)
+        tau = t - t[0]
+        duration = float(tau[-1])
+        if duration <= 0.0:
+            return self._shifted(segment)
+        self.closed += 1
+        settings = self.settings
+        attitude = settings.attitude
+        closed = segment.copy()
+        rows = slice(first, None)  # the segment's rows among t's
+        quality = closed["quality"].to_numpy() | CLOSED
+        gravity = self._gravity(arrival_imu)
+        if attitude.heading_closure:
+            mismatch = math.remainder(yaw[-1] - float(arrival["yaw"]), 2.0 * math.pi)
+            yaw = yaw - mismatch * tau / duration
+            closed["heading_sigma"] = _bridged_sigma(
+                closed["heading_sigma"].to_numpy(), float(arrival["heading_sigma"])
+            )
+        if attitude.circle_levelling:
+            levelled, done = level_in_circles(
+                t,
+                imu[:, :3],
+                imu[:, 3:],
+                np.column_stack([roll, pitch, yaw]),
+                gravity,
+                2.0 * math.pi,
+                attitude.turn_rate_threshold,
+                self.rate_hz,
+            )
+            if done:
+                changed = (levelled[:, 0] != roll) | (levelled[:, 1] != pitch)
+                roll, pitch = levelled[:, 0], levelled[:, 1].copy()
+                quality |= np.where(changed[rows], CIRCLE_LEVELLED, 0)
+        if attitude.pitch_speed_closure:
+            fx, v0 = imu[:, 0], float(speed[0])
+
+            def unclamped(p: NDArray[np.float64]) -> NDArray[np.float64]:
+                return v0 + _cumulative_trapezoid(fx - gravity * np.sin(p), t)
+
+            last = t.size - 1
+            arrival_pitch = float(arrival["pitch"]) + self.level_pitch
+            close_pitch_and_speed_on_stops(
+                t, pitch, [(first, last)], {last + 1: arrival_pitch}, unclamped,
+                np.full(t.size, gravity),
+            )  # fmt: skip
+            speed = self._clamped(fx - gravity * np.sin(pitch), t, v0)
+            quality &= ~_SPEED_BITS
+            quality |= np.where(speed[rows] <= 0.0, SPEED_AT_ZERO, 0)
+            quality |= np.where(speed[rows] >= settings.integrity.max_speed, SPEED_LIMITED, 0)
+        north, east = _track(t, speed, pitch, yaw, n0, e0)
+        closed["roll"] = roll[rows] - self.level_roll
+        closed["pitch"] = pitch[rows] - self.level_pitch
+        closed["yaw"] = np.remainder(yaw[rows] + np.pi, 2.0 * np.pi) - np.pi
+        closed["speed"], closed["north"], closed["east"] = speed[rows], north[rows], east[rows]
+        closed["quality"] = quality.astype(np.int16)
+        given = segment.iloc[-1]
+        self._offset = np.array([north[-1] - given["north"], east[-1] - given["east"]])
+        return closed
+
+    def _gravity(self, arrival_imu: NDArray[np.float64]) -> float:
+        """|f| at rest (m/s²): the mean over the stop the segment left, else the arrival's."""
+        total, count = self._rest
+        return total / count if count else float(np.linalg.norm(arrival_imu[:3]))
+
+    def _clamped(
+        self, accel: NDArray[np.float64], t: NDArray[np.float64], v0: float
+    ) -> NDArray[np.float64]:
+        """Eq. 7 from ``v0`` (m/s) on the forward acceleration ``accel`` (m/s²), clamped at 0
+        as it integrates if the settings say so, at most ``integrity.max_speed``."""
+        increments = 0.5 * (accel[1:] + accel[:-1]) * np.diff(t)
+        if self.settings.dead_reckoning.non_negative_speed:
+            speed = np.concatenate([[v0], _clamped_cumsum(increments, max(v0, 0.0))])
+        else:
+            speed = v0 + np.concatenate([[0.0], np.cumsum(increments)])
+        return np.minimum(speed, self.settings.integrity.max_speed)
+
+
+def _cumulative_trapezoid(values: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray:
+    return np.concatenate([[0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * np.diff(t))])
+
+
+def _track(
+    t: NDArray[np.float64],
+    speed: NDArray[np.float64],
+    pitch: NDArray[np.float64],
+    yaw: NDArray[np.float64],
+    north0: float,
+    east0: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Eq. 8-9 from (``north0``, ``east0``) (m) at the first sample, as the online pass does."""
+    ground = speed * np.cos(pitch)
+    north = north0 + _cumulative_trapezoid(ground * np.cos(yaw), t)
+    east = east0 + _cumulative_trapezoid(ground * np.sin(yaw), t)
+    return north, east
+
+
+def _bridged_sigma(sigma: NDArray[np.float64], arrival: float) -> NDArray[np.float64]:
+    """The heading's 1σ (rad) once it is closed on a stop's heading: σ_f (the online σ, grown
+    since the heading was last set) and the σ the arrival's drift would add back from the stop,
+    σ_f²(T) − σ_f²(τ), combined. Unchanged where the arrival did not set the heading anew (its
+    σ is not below the segment's last) or σ is not known."""
+    end = sigma[-1]
+    if not (math.isfinite(arrival) and math.isfinite(end)) or arrival >= end:
+        return sigma
+    forward = sigma**2
+    backward = end**2 - forward + arrival**2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        combined = np.sqrt(forward * backward / (forward + backward))
+    return np.where(forward + backward > 0.0, combined, sigma)
