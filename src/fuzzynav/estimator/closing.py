@@ -57,6 +57,8 @@ CLOSED = 2048
 #: What the closure makes of the online speed's bits: eq. 7 is closed on a stop, so it is
 #: neither unaided nor corrected by the turns' fixes; the clamp and the limit are set afresh.
 _SPEED_BITS = SPEED_AT_ZERO | SPEED_LIMITED | SPEED_UNAIDED | TURN_SPEED
+#: Eq. 7's gravity is |f| averaged over this much (s) of the stop a segment leaves, its end.
+REST_S = 2.0
 
 
 class StopCloser:
@@ -104,7 +106,8 @@ class StopCloser:
         self._offset = np.zeros(2)  # north, east (m) the closures moved the track by
         self._open = False  # the current segment was given out unclosed
         self._was_moving = True  # the last row taken was moving (or none was taken)
-        self._rest = [0.0, 0]  # |f| summed over the last stop's rows, and their count
+        self._rest_rows = max(1, round(REST_S * rate_hz))
+        self._rest = np.empty(0)  # |f| over the last stop's last REST_S (m/s²)
 
     def push(
         self, frame: pd.DataFrame, acc: NDArray[np.float64], gyr: NDArray[np.float64]
@@ -168,10 +171,9 @@ class StopCloser:
         stop = self._shifted(part)
         out.append(stop)
         magnitude = np.linalg.norm(imu[:, :3], axis=1)
-        if self._was_moving:
-            self._rest = [0.0, 0]  # a new stop
+        before = self._rest[:0] if self._was_moving else self._rest  # a new stop, or more of it
         self._was_moving = False
-        self._rest = [self._rest[0] + float(magnitude.sum()), self._rest[1] + len(part)]
+        self._rest = np.concatenate([before, magnitude])[-self._rest_rows :]
         self._origin = (stop.iloc[-1], imu[-1])
         return out
 
@@ -266,9 +268,11 @@ class StopCloser:
         return closed
 
     def _gravity(self, arrival_imu: NDArray[np.float64]) -> float:
-        """|f| at rest (m/s²): the mean over the stop the segment left, else the arrival's."""
-        total, count = self._rest
-        return total / count if count else float(np.linalg.norm(arrival_imu[:3]))
+        """|f| at rest (m/s²): its mean over the last :data:`REST_S` of the stop the segment
+        left (the same numbers whatever the chunking), else the arrival's."""
+        if self._rest.size:
+            return float(self._rest.mean())
+        return float(np.linalg.norm(arrival_imu[:3]))
 
     def _clamped(
         self, accel: NDArray[np.float64], t: NDArray[np.float64], v0: float

@@ -1,0 +1,234 @@
+"""Mode "closed" (fuzzynav.estimator.closing): the online estimate with each moving segment
+closed on the stop it arrives at. A hand-made segment whose drifts the closure must remove
+exactly; the same rows whatever the chunking; closer to the truth than online; a segment
+longer than the hold, or one no stop ends, given out as online; a run read in parts equal to
+the run read whole."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fuzzynav.estimator import EstimatorSettings, estimate
+from fuzzynav.estimator.closing import CLOSED, StopCloser
+from fuzzynav.estimator.compiled import OnlineSettings
+from fuzzynav.estimator.online import OnlineEstimator
+from fuzzynav.pipeline import run
+from fuzzynav.readers import canonical
+from fuzzynav.scoring import robustness
+from fuzzynav.sim import SimulationSettings, simulate
+from fuzzynav.tables import write_log, write_table
+
+G = 9.80665
+RATE = 100.0
+
+
+def _segment_rows(drift_pitch: float, drift_yaw: float, duration: float = 60.0):
+    """A car at rest 2 s, then accelerating and braking on level road (f_x = A sin 2πτ/T, the
+    speed (A T/2π)(1 − cos 2πτ/T) back to zero at T) heading north, then at rest 3 s; as the
+    online pass would give it out with a pitch drift and a yaw drift (rad/s) growing since the
+    stop, and eq. 7-9 integrated on them. Returns the rows, the force, the rates, the truth."""
+    dt = 1.0 / RATE
+    t = np.arange(0.0, 2.0 + duration + 3.0 + dt / 2, dt)
+    tau = np.clip(t - 2.0, 0.0, duration)
+    moving = (t > 2.0 + dt / 2) & (t < 2.0 + duration - dt / 2)
+    amplitude = 1.5
+    fx = np.where(moving, amplitude * np.sin(2 * np.pi * tau / duration), 0.0)
+    speed = np.where(moving, amplitude * duration / (2 * np.pi), 0.0) * (
+        1 - np.cos(2 * np.pi * tau / duration)
+    )
+    north = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * dt)])
+    pitch = np.where(moving, drift_pitch * tau, 0.0)  # the stops' accelerometer pitch: level
+    yaw = np.where(moving, drift_yaw * tau, 0.0)  # the arrival stop's magnetometer: north
+    online_speed = np.zeros_like(t)
+    inc = 0.5 * ((fx - G * np.sin(pitch))[1:] + (fx - G * np.sin(pitch))[:-1]) * dt
+    online_speed[1:] = np.cumsum(inc)
+    online_speed = np.where(moving, np.maximum(online_speed, 0.0), 0.0)
+    ground = online_speed * np.cos(pitch)
+    n_rate, e_rate = ground * np.cos(yaw), ground * np.sin(yaw)
+    online_north = np.concatenate([[0.0], np.cumsum(0.5 * (n_rate[1:] + n_rate[:-1]) * dt)])
+    online_east = np.concatenate([[0.0], np.cumsum(0.5 * (e_rate[1:] + e_rate[:-1]) * dt)])
+    sigma = np.where(moving, 1e-3 * np.sqrt(tau), 0.0)
+    rows = pd.DataFrame(
+        {
+            "t": t, "roll": 0.0, "pitch": pitch, "yaw": yaw, "speed": online_speed,
+            "north": online_north, "east": online_east, "rating": 0.5,
+            "moving": moving.astype(np.int8), "quality": np.zeros(t.size, np.int16),
+            "heading_sigma": sigma,
+        }
+    )  # fmt: skip
+    acc = np.column_stack([fx, np.zeros_like(t), np.full_like(t, -G)])
+    gyr = np.zeros((t.size, 3))
+    return rows, acc, gyr, {"speed": speed, "north": north}
+
+
+@pytest.mark.parametrize("chunk", [None, 1, 37])
+def test_a_segment_s_pitch_and_yaw_drifts_are_removed_on_the_stop_it_arrives_at(chunk):
+    """Pitch drifting 0.01 °/s and yaw 0.05 °/s over a 60-s segment: the online speed falls to
+    the clamp at 0 before the arrival and the heading is 3° off there. Closed, pitch and heading
+    come back to the truth's within 1e-4 rad, the speed within 2 mm/s, the track within 0.05 m,
+    and the rows after the stop are moved with the track."""
+    rows, acc, gyr, truth = _segment_rows(math.radians(0.01), math.radians(0.05))
+    moving = rows["moving"].to_numpy() == 1
+    closer = StopCloser(EstimatorSettings(), RATE)
+    size = len(rows) if chunk is None else chunk
+    parts = [
+        closer.push(rows.iloc[a : a + size], acc[a : a + size], gyr[a : a + size])
+        for a in range(0, len(rows), size)
+    ]
+    assert closer.finish() is None
+    closed = pd.concat(parts, ignore_index=True)
+    assert len(closed) == len(rows)
+    assert closer.closed == 1 and not closer.released
+    np.testing.assert_allclose(closed["pitch"], 0.0, atol=1e-4)
+    np.testing.assert_allclose(closed["yaw"], 0.0, atol=1e-4)
+    np.testing.assert_allclose(closed["speed"], truth["speed"], atol=2e-3)
+    np.testing.assert_allclose(closed["north"], truth["north"], atol=0.05)
+    np.testing.assert_allclose(closed["east"], 0.0, atol=0.05)
+    assert (closed["quality"][moving] & CLOSED).all()
+    assert not (closed["quality"][~moving] & CLOSED).any()
+    # the heading σ of a bridge: zero at both ends, below the online σ between
+    sigma = closed["heading_sigma"].to_numpy()[moving]
+    assert (sigma <= rows["heading_sigma"].to_numpy()[moving] + 1e-15).all()
+    assert sigma[-1] < 0.1 * rows["heading_sigma"].to_numpy()[moving][-1]
+    # online, the pitch drift's −g β τ²/2 (3.1 m/s at the arrival) held the speed at 0 by the end
+    assert np.abs(rows["speed"] - truth["speed"]).max() > 1.0
+    assert rows["speed"].to_numpy()[moving][-1] == 0.0
+
+
+def test_a_segment_longer_than_the_hold_is_given_out_unclosed():
+    rows, acc, gyr, _ = _segment_rows(math.radians(0.01), math.radians(0.05))
+    settings = EstimatorSettings(online=OnlineSettings(closing_hold_s=30.0))
+    closer = StopCloser(settings, RATE)
+    closed = closer.push(rows, acc, gyr)
+    pd.testing.assert_frame_equal(closed, rows)
+    assert closer.released == 1 and closer.closed == 0
+    assert "1 longer than 30 s given out unclosed" in closer.describe()
+
+
+def test_the_last_segment_no_stop_ends_is_given_out_as_online():
+    rows, acc, gyr, _ = _segment_rows(math.radians(0.01), math.radians(0.05))
+    cut = len(rows) - 400  # inside the segment
+    closer = StopCloser(EstimatorSettings(), RATE)
+    out = [closer.push(rows.iloc[:cut], acc[:cut], gyr[:cut]), closer.finish()]
+    pd.testing.assert_frame_equal(pd.concat(out, ignore_index=True), rows.iloc[:cut])
+    assert closer.open_end and "which no stop ends" in closer.describe()
+
+
+@pytest.fixture(scope="module")
+def drive():
+    """The paper's drive, 355 s at 20 Hz: six stops, turns of 90° and 180°."""
+    return simulate("paper", SimulationSettings(seed=3, sensor_seed=0))
+
+
+def _closed(log, cuts, **kwargs) -> pd.DataFrame:
+    est = OnlineEstimator(metadata=log.metadata, baseline=True, closing=True, **kwargs)
+    edges = [0, *cuts, len(log)]
+    rows = [
+        est.update(log.t[a:b], log.acc[a:b], log.gyr[a:b], log.mag[a:b])
+        for a, b in itertools.pairwise(edges)
+    ]
+    return pd.concat([*rows, est.finish()], ignore_index=True)
+
+
+@pytest.fixture(scope="module")
+def whole(drive) -> pd.DataFrame:
+    return _closed(drive.log, [])
+
+
+def _same(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    assert list(a.columns) == list(b.columns)
+    assert len(a) == len(b)
+    np.testing.assert_allclose(a.to_numpy(float), b.to_numpy(float), rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("size", [1, 7, 100, 10_000])
+def test_closed_rows_do_not_depend_on_the_chunking(drive, whole, size):
+    log = drive.log
+    if size == 1:  # every sample on its own, over the first two stops and the drive between
+        log = log.between(log.t[0], log.t[0] + 120.0)
+        expected = _closed(log, [])
+    else:
+        expected = whole
+    _same(_closed(log, list(range(size, len(log), size))), expected)
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.lists(st.integers(min_value=1, max_value=7095), max_size=12, unique=True))
+def test_closed_random_splits_equal_whole(drive, whole, cuts):
+    _same(_closed(drive.log, sorted(cuts)), whole)
+
+
+def test_closed_is_online_with_its_segments_closed(drive, whole):
+    """The stop rows and the baseline are online's (the stops' positions moved with the track);
+    every segment between two stops is closed."""
+    est = OnlineEstimator(metadata=drive.log.metadata, baseline=True)
+    log = drive.log
+    online = pd.concat([est.update(log.t, log.acc, log.gyr, log.mag), est.finish()])
+    online = online.reset_index(drop=True)
+    stopped = online["moving"].to_numpy() == 0
+    same = [c for c in online.columns if c.startswith("baseline")]
+    _same(whole[same], online[same])
+    for name in ("roll", "pitch", "yaw", "speed"):
+        np.testing.assert_array_equal(whole[name][stopped], online[name][stopped])
+    first_move = int(np.argmax(~stopped))
+    last_stop = len(stopped) - 1 - int(np.argmax(stopped[::-1]))
+    between = ~stopped & (np.arange(len(stopped)) > first_move - 1)
+    between &= np.arange(len(stopped)) < last_stop
+    assert (whole["quality"][between] & CLOSED).all()
+
+
+@pytest.mark.parametrize(
+    ("scenario", "vehicle", "grade", "rate"),
+    [("urban", "sedan", "mt9", 100.0), ("garage", "van", "mt9", 50.0)],
+)
+def test_closed_speed_beats_online_and_keeps_its_tilt(scenario, vehicle, grade, rate):
+    """Against the simulated truth (seed 3, no calibration), the closed speed RMS is less than
+    half the online one, and the tilt no worse than online's by more than 0.1°. The garage's
+    spiral ramps are where the closure alone bent the pitch (robustness matrix, garage/van/mt9
+    seeds 1-5: 2.27° against online's 1.70°) before the circle levelling. Measured with it:
+    urban 0.38 m/s and 1.47° against online's 2.60 m/s and 3.50°; garage 0.44 m/s and 1.44°
+    against 5.68 m/s and 1.70° (smoothed: 0.30 m/s, 1.20°; 0.41 m/s, 1.31°)."""
+    drive = simulate(
+        scenario, SimulationSettings(seed=3, vehicle=vehicle, grade=grade, rate_hz=rate)
+    )
+    scores = {}
+    for mode in ("online", "closed"):
+        result = estimate(drive.log, mode=mode)
+        scores[mode] = robustness(result.estimates, result.baseline, drive.truth)
+    online, closed = scores["online"], scores["closed"]
+    assert closed.speed_rms < 0.5 * online.speed_rms
+    tilt = max(closed.pitch_max_deg, closed.roll_max_deg)
+    assert tilt <= max(online.pitch_max_deg, online.roll_max_deg) + 0.1
+
+
+@pytest.fixture(scope="module")
+def drive_dir(tmp_path_factory):
+    drive = simulate("urban", SimulationSettings(seed=4, rate_hz=50.0))
+    directory = tmp_path_factory.mktemp("urban") / "log"
+    write_log(drive.log, directory)
+    write_table(drive.truth, directory / "truth.csv")
+    return directory
+
+
+def test_a_closed_run_read_in_parts_gives_the_run_read_whole(drive_dir, tmp_path, monkeypatch):
+    whole_dir, parts_dir = tmp_path / "whole", tmp_path / "parts"
+    whole_dir.mkdir()
+    parts_dir.mkdir()
+    expected = run(drive_dir, mode="closed")
+    assert not expected.streamed
+    expected.write(whole_dir, report=False)
+    monkeypatch.setattr(canonical, "PART_ROWS", 997)
+    done = run(drive_dir, mode="closed", stream_to=parts_dir)
+    assert done.streamed
+    done.write(parts_dir, report=False)
+    for name in ("estimates.csv", "baseline.csv", "stops.csv", "diagnostics.csv"):
+        assert (parts_dir / name).read_bytes() == (whole_dir / name).read_bytes(), name
+    assert done.result.notes == expected.result.notes
+    assert any("closed on the stop they arrived at" in note for note in done.result.notes)
