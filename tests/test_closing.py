@@ -29,13 +29,44 @@ G = 9.80665
 RATE = 100.0
 
 
+def _online_rows(t, fx, moving, pitch, yaw):
+    """The rows the online pass would give out for a car on level road heading north with
+    specific force ``fx`` (m/s²), stopped where ``moving`` is False, reading ``pitch`` and
+    ``yaw`` (rad): eq. 7 clamped at 0, held at 0 at rest, eq. 8-9 on it. Returns the rows, the
+    force and the rates."""
+    dt = np.diff(t)
+    accel = fx - G * np.sin(pitch)
+    speed = np.zeros_like(t)
+    for k in range(1, t.size):
+        speed[k] = max(0.0, speed[k - 1] + 0.5 * (accel[k] + accel[k - 1]) * dt[k - 1])
+        speed[k] = speed[k] if moving[k] else 0.0
+    ground = speed * np.cos(pitch)
+    n_rate, e_rate = ground * np.cos(yaw), ground * np.sin(yaw)
+    north = np.concatenate([[0.0], np.cumsum(0.5 * (n_rate[1:] + n_rate[:-1]) * dt)])
+    east = np.concatenate([[0.0], np.cumsum(0.5 * (e_rate[1:] + e_rate[:-1]) * dt)])
+    start = t[np.argmax(moving)] - dt[0]
+    sigma = np.where(moving, 1e-3 * np.sqrt(np.maximum(t - start, 0.0)), 0.0)
+    rows = pd.DataFrame(
+        {
+            "t": t, "roll": 0.0, "pitch": pitch, "yaw": yaw, "speed": speed, "north": north,
+            "east": east, "rating": 0.5, "moving": moving.astype(np.int8),
+            "quality": np.zeros(t.size, np.int16), "heading_sigma": sigma,
+        }
+    )  # fmt: skip
+    acc = np.column_stack([fx, np.zeros_like(t), np.full_like(t, -G)])
+    return rows, acc, np.zeros((t.size, 3))
+
+
+def _distance(t, speed):
+    return np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
+
+
 def _segment_rows(drift_pitch: float, drift_yaw: float, duration: float = 60.0):
-    """A car at rest 2 s, then accelerating and braking on level road (f_x = A sin 2πτ/T, the
-    speed (A T/2π)(1 − cos 2πτ/T) back to zero at T) heading north, then at rest 3 s; as the
-    online pass would give it out with a pitch drift and a yaw drift (rad/s) growing since the
-    stop, and eq. 7-9 integrated on them. Returns the rows, the force, the rates, the truth."""
+    """A car at rest 2 s, then accelerating and braking (f_x = A sin 2πτ/T, the speed
+    (A T/2π)(1 − cos 2πτ/T) back to zero at T), then at rest 8 s; online, its pitch and yaw
+    drift (rad/s) from the stop. Returns the rows, force, rates and the truth."""
     dt = 1.0 / RATE
-    t = np.arange(0.0, 2.0 + duration + 3.0 + dt / 2, dt)
+    t = np.arange(0.0, 2.0 + duration + 8.0 + dt / 2, dt)
     tau = np.clip(t - 2.0, 0.0, duration)
     moving = (t > 2.0 + dt / 2) & (t < 2.0 + duration - dt / 2)
     amplitude = 1.5
@@ -43,29 +74,10 @@ def _segment_rows(drift_pitch: float, drift_yaw: float, duration: float = 60.0):
     speed = np.where(moving, amplitude * duration / (2 * np.pi), 0.0) * (
         1 - np.cos(2 * np.pi * tau / duration)
     )
-    north = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * dt)])
     pitch = np.where(moving, drift_pitch * tau, 0.0)  # the stops' accelerometer pitch: level
     yaw = np.where(moving, drift_yaw * tau, 0.0)  # the arrival stop's magnetometer: north
-    online_speed = np.zeros_like(t)
-    inc = 0.5 * ((fx - G * np.sin(pitch))[1:] + (fx - G * np.sin(pitch))[:-1]) * dt
-    online_speed[1:] = np.cumsum(inc)
-    online_speed = np.where(moving, np.maximum(online_speed, 0.0), 0.0)
-    ground = online_speed * np.cos(pitch)
-    n_rate, e_rate = ground * np.cos(yaw), ground * np.sin(yaw)
-    online_north = np.concatenate([[0.0], np.cumsum(0.5 * (n_rate[1:] + n_rate[:-1]) * dt)])
-    online_east = np.concatenate([[0.0], np.cumsum(0.5 * (e_rate[1:] + e_rate[:-1]) * dt)])
-    sigma = np.where(moving, 1e-3 * np.sqrt(tau), 0.0)
-    rows = pd.DataFrame(
-        {
-            "t": t, "roll": 0.0, "pitch": pitch, "yaw": yaw, "speed": online_speed,
-            "north": online_north, "east": online_east, "rating": 0.5,
-            "moving": moving.astype(np.int8), "quality": np.zeros(t.size, np.int16),
-            "heading_sigma": sigma,
-        }
-    )  # fmt: skip
-    acc = np.column_stack([fx, np.zeros_like(t), np.full_like(t, -G)])
-    gyr = np.zeros((t.size, 3))
-    return rows, acc, gyr, {"speed": speed, "north": north}
+    rows, acc, gyr = _online_rows(t, fx, moving, pitch, yaw)
+    return rows, acc, gyr, {"speed": speed, "north": _distance(t, speed)}
 
 
 @pytest.mark.parametrize("chunk", [None, 1, 37])
@@ -102,6 +114,30 @@ def test_a_segment_s_pitch_and_yaw_drifts_are_removed_on_the_stop_it_arrives_at(
     assert rows["speed"].to_numpy()[moving][-1] == 0.0
 
 
+def test_a_stop_declared_while_the_car_still_brakes_keeps_its_speed_to_rest():
+    """Rest 2 s, +1 m/s² for 10 s, −1 m/s² for 10 s to rest at 22 s, rest 8 s, and a stop
+    declared at 20 s while the car still does 2 m/s. Closed, the segment keeps the truth's
+    speed (within 1 cm/s: nothing to correct), the stop's first 2 s brake from 2 m/s to rest and
+    are marked closed, and the track reaches the truth's 100 m, not online's 98 m."""
+    dt = 1.0 / RATE
+    t = np.arange(0.0, 30.0 + dt / 2, dt)
+    accel = np.where((t > 2.0) & (t <= 12.0), 1.0, 0.0) - np.where(
+        (t > 12.0) & (t <= 22.0), 1.0, 0.0
+    )
+    truth = np.clip(_distance(t, accel), 0.0, None)  # the speed: ∫ accel
+    moving = (t > 2.0 + dt / 2) & (t < 20.0 - dt / 2)
+    rows, acc, gyr = _online_rows(t, accel, moving, np.zeros_like(t), np.zeros_like(t))
+    closer = StopCloser(EstimatorSettings(), RATE)
+    closed = pd.concat([closer.push(rows, acc, gyr), closer.finish()], ignore_index=True)
+    assert len(closed) == len(rows)
+    np.testing.assert_allclose(closed["speed"], truth, atol=0.01)
+    braking = (t >= 20.0 - dt / 2) & (t < 22.0 - dt / 2)
+    assert (closed["quality"][braking] & CLOSED).all()
+    assert closed["moving"][braking].eq(0).all()  # still the detector's stop
+    assert rows["north"].iloc[-1] == pytest.approx(98.0, abs=0.05)
+    assert closed["north"].iloc[-1] == pytest.approx(100.0, abs=0.05)
+
+
 def test_a_segment_longer_than_the_hold_is_given_out_unclosed():
     rows, acc, gyr, _ = _segment_rows(math.radians(0.01), math.radians(0.05))
     settings = EstimatorSettings(online=OnlineSettings(closing_hold_s=30.0))
@@ -114,7 +150,7 @@ def test_a_segment_longer_than_the_hold_is_given_out_unclosed():
 
 def test_the_last_segment_no_stop_ends_is_given_out_as_online():
     rows, acc, gyr, _ = _segment_rows(math.radians(0.01), math.radians(0.05))
-    cut = len(rows) - 400  # inside the segment
+    cut = int(61.0 * RATE)  # inside the segment, 1 s before its stop
     closer = StopCloser(EstimatorSettings(), RATE)
     out = [closer.push(rows.iloc[:cut], acc[:cut], gyr[:cut]), closer.finish()]
     pd.testing.assert_frame_equal(pd.concat(out, ignore_index=True), rows.iloc[:cut])
@@ -166,8 +202,9 @@ def test_closed_random_splits_equal_whole(drive, whole, cuts):
 
 
 def test_closed_is_online_with_its_segments_closed(drive, whole):
-    """The stop rows and the baseline are online's (the stops' positions moved with the track);
-    every segment between two stops is closed."""
+    """The stop rows and the baseline are online's (the stops' positions moved with the track,
+    the speed of a stop's first rows where the vehicle was still braking); every segment
+    between two stops is closed."""
     est = OnlineEstimator(metadata=drive.log.metadata, baseline=True)
     log = drive.log
     online = pd.concat([est.update(log.t, log.acc, log.gyr, log.mag), est.finish()])
@@ -175,8 +212,11 @@ def test_closed_is_online_with_its_segments_closed(drive, whole):
     stopped = online["moving"].to_numpy() == 0
     same = [c for c in online.columns if c.startswith("baseline")]
     _same(whole[same], online[same])
-    for name in ("roll", "pitch", "yaw", "speed"):
+    for name in ("roll", "pitch", "yaw"):
         np.testing.assert_array_equal(whole[name][stopped], online[name][stopped])
+    braking = stopped & (whole["quality"].to_numpy() & CLOSED > 0)
+    assert (whole["speed"][stopped & ~braking] == 0.0).all()
+    assert braking.sum() < 0.05 * stopped.sum()  # a few of a stop's first rows at most
     first_move = int(np.argmax(~stopped))
     last_stop = len(stopped) - 1 - int(np.argmax(stopped[::-1]))
     between = ~stopped & (np.arange(len(stopped)) > first_move - 1)

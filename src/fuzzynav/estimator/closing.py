@@ -51,6 +51,7 @@ from fuzzynav.estimator.integrity import (
 )
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_pitch_and_speed_on_stops
+from fuzzynav.estimator.speedaid import spin_rests
 
 #: ``quality`` bit of a row whose heading, pitch and speed were closed on the stop it arrived at.
 CLOSED = 2048
@@ -59,6 +60,11 @@ CLOSED = 2048
 _SPEED_BITS = SPEED_AT_ZERO | SPEED_LIMITED | SPEED_UNAIDED | TURN_SPEED
 #: Eq. 7's gravity is |f| averaged over this much (s) of the stop a segment leaves, its end.
 REST_S = 2.0
+#: A segment is closed once this much (s) of the stop it reached has come (or all of a shorter
+#: stop): the braking those rows still hold is the speed the segment arrived with. The online
+#: onsets came up to 3 s before the truth's stop (robustness matrix, seeds 1-10, 2.8 m/s at
+#: 0.9 m/s² of braking); 5 s holds 4.5 m/s at that braking.
+ARRIVAL_S = 5.0
 
 
 class StopCloser:
@@ -95,6 +101,7 @@ class StopCloser:
         self.level_roll = float(level_roll)
         self.rate_hz = rate_hz
         self.closed = 0  #: segments closed on a stop
+        self.spins = 0  #: turns in place a segment was also closed on (a skid-steer vehicle)
         self.released = 0  #: segments given out unclosed: longer than closing_hold_s
         self.open_end = False  #: the log's last segment, which no stop ends, given out unclosed
         self._waiting = np.empty((0, 6))  # force and rates of the samples fed, not given out
@@ -108,6 +115,9 @@ class StopCloser:
         self._was_moving = True  # the last row taken was moving (or none was taken)
         self._rest_rows = max(1, round(REST_S * rate_hz))
         self._rest = np.empty(0)  # |f| over the last stop's last REST_S (m/s²)
+        self._arrival_rows = max(1, round(ARRIVAL_S * rate_hz))
+        self._arriving: list[pd.DataFrame] = []  # the first rows of the stop a segment reached
+        self._arriving_imu: list[NDArray[np.float64]] = []
 
     def push(
         self, frame: pd.DataFrame, acc: NDArray[np.float64], gyr: NDArray[np.float64]
@@ -136,6 +146,8 @@ class StopCloser:
             f"{self.closed} moving segments closed on the stop they arrived at (quality bit "
             f"{CLOSED})"
         )
+        if self.spins:
+            text += f", also on {self.spins} turns in place (a skid-steer vehicle spinning)"
         if self.released:
             hold = self.settings.online.closing_hold_s
             text += f"; {self.released} longer than {hold:g} s given out unclosed"
@@ -144,38 +156,62 @@ class StopCloser:
         return text
 
     def finish(self) -> pd.DataFrame | None:
-        """The rows still held (a last segment no stop ends, given out unclosed), or None."""
-        if not self._held:
-            return None
-        self.open_end = True
-        return self._shifted(self._take_held()[0])
+        """The rows still held (a stop's first rows with the segment they close; a last
+        segment no stop ends, given out unclosed), or None."""
+        out = self._arrive() if self._arriving else []
+        if self._held:
+            self.open_end = True
+            out.append(self._shifted(self._take_held()[0]))
+        return pd.concat(out, ignore_index=True) if out else None
 
     def _moving(self, part: pd.DataFrame, imu: NDArray[np.float64]) -> list[pd.DataFrame]:
+        out = self._arrive() if self._arriving else []  # a stop shorter than ARRIVAL_S
         self._was_moving = True
         if self._open:
-            return [self._shifted(part)]
+            return [*out, self._shifted(part)]
         self._held.append(part)
         self._held_imu.append(imu)
         self._held_rows += len(part)
         if self._held_rows <= self.hold_rows:
-            return []
+            return out
         self._open = True
         self.released += 1
-        return [self._shifted(self._take_held()[0])]
+        return [*out, self._shifted(self._take_held()[0])]
 
     def _stopped(self, part: pd.DataFrame, imu: NDArray[np.float64]) -> list[pd.DataFrame]:
-        out = []
-        if self._held:
-            out.append(self._close(part.iloc[0], imu[0]))
+        if not self._held:
+            return self._stop_rows(part, imu)
+        room = self._arrival_rows - sum(len(rows) for rows in self._arriving)
+        self._arriving.append(part.iloc[:room])  # the segment waits for ARRIVAL_S of the stop
+        self._arriving_imu.append(imu[:room])
+        if len(part) < room:
+            return []
+        out = self._arrive()
+        if len(part) > room:
+            out += self._stop_rows(part.iloc[room:], imu[room:])
+        return out
+
+    def _arrive(self) -> list[pd.DataFrame]:
+        """The held segment closed on the stop whose first rows are held, and those rows."""
+        stop = pd.concat(self._arriving, ignore_index=True)
+        imu = np.concatenate(self._arriving_imu)
+        self._arriving, self._arriving_imu = [], []
+        closed, stop = self._close(stop, imu)
+        return [closed, *self._stop_rows(stop, imu, placed=True)]
+
+    def _stop_rows(
+        self, part: pd.DataFrame, imu: NDArray[np.float64], placed: bool = False
+    ) -> list[pd.DataFrame]:
+        """A stop's rows given out, moved with the track (unless ``placed`` on it already); its
+        rest force kept."""
         self._open = False
-        stop = self._shifted(part)
-        out.append(stop)
+        stop = part if placed else self._shifted(part)
         magnitude = np.linalg.norm(imu[:, :3], axis=1)
         before = self._rest[:0] if self._was_moving else self._rest  # a new stop, or more of it
         self._was_moving = False
         self._rest = np.concatenate([before, magnitude])[-self._rest_rows :]
         self._origin = (stop.iloc[-1], imu[-1])
-        return out
+        return [stop]
 
     def _take_held(self) -> tuple[pd.DataFrame, NDArray[np.float64]]:
         """The held rows and their force and rates, no longer held."""
@@ -193,9 +229,13 @@ class StopCloser:
         part["east"] += self._offset[1]
         return part
 
-    def _close(self, arrival: pd.Series, arrival_imu: NDArray[np.float64]) -> pd.DataFrame:
-        """The held segment closed on the stop whose first row is ``arrival`` (``arrival_imu``:
-        that row's specific force and rates)."""
+    def _close(
+        self, stop: pd.DataFrame, stop_imu: NDArray[np.float64]
+    ) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """The held segment closed on the stop whose first rows are ``stop`` (``stop_imu``:
+        their specific force and rates), and those rows placed on the closed track; where the
+        vehicle still had a speed at the onset, it brakes to rest through them."""
+        arrival, arrival_imu = stop.iloc[0], stop_imu[0]
         segment, imu = self._take_held()
         if self._origin is None:  # the log starts moving: from its first row
             origin, first, body = segment.iloc[0], 0, segment.iloc[1:]
@@ -212,7 +252,7 @@ class StopCloser:
         tau = t - t[0]
         duration = float(tau[-1])
         if duration <= 0.0:
-            return self._shifted(segment)
+            return self._shifted(segment), self._shifted(stop)
         self.closed += 1
         settings = self.settings
         attitude = settings.attitude
@@ -243,29 +283,57 @@ class StopCloser:
                 quality |= np.where(changed[rows], CIRCLE_LEVELLED, 0)
         if attitude.pitch_speed_closure:
             fx, v0 = imu[:, 0], float(speed[0])
-
-            def unclamped(p: NDArray[np.float64]) -> NDArray[np.float64]:
-                return v0 + _cumulative_trapezoid(fx - gravity * np.sin(p), t)
-
             last = t.size - 1
             arrival_pitch = float(arrival["pitch"]) + self.level_pitch
+            still = _arrival_speed(
+                np.concatenate([[t[-1]], stop["t"].to_numpy()]),
+                np.concatenate([[fx[-1]], stop_imu[:, 0]]) - gravity * math.sin(arrival_pitch),
+            )
+            spins = spin_rests(
+                t, imu[:, :3], imu[:, 3:], np.arange(t.size) >= first, settings.speed_aid,
+                self.rate_hz,
+            )  # fmt: skip
+            # eq. 7 aimed at the arrival's speed from the last rest inside (a turn in place) on
+            aim = still * (np.arange(t.size) > max(spins, default=0))
+
+            def unclamped(p: NDArray[np.float64]) -> NDArray[np.float64]:
+                return v0 + _cumulative_trapezoid(fx - gravity * np.sin(p), t) - aim
+
             close_pitch_and_speed_on_stops(
                 t, pitch, [(first, last)], {last + 1: arrival_pitch}, unclamped,
-                np.full(t.size, gravity),
+                np.full(t.size, gravity), anchors=spins,
             )  # fmt: skip
+            if spins:
+                self.spins += len(spins)
             speed = self._clamped(fx - gravity * np.sin(pitch), t, v0)
+            stop = _braked(
+                stop,
+                np.concatenate([[fx[-1]], stop_imu[:, 0]]) - gravity * math.sin(arrival_pitch),
+                t[-1],
+                still,
+            )
             quality &= ~_SPEED_BITS
             quality |= np.where(speed[rows] <= 0.0, SPEED_AT_ZERO, 0)
             quality |= np.where(speed[rows] >= settings.integrity.max_speed, SPEED_LIMITED, 0)
-        north, east = _track(t, speed, pitch, yaw, n0, e0)
+        through = np.concatenate([t, stop["t"].to_numpy()])  # the segment, the stop's first rows
+        north, east = _track(
+            through,
+            np.concatenate([speed, stop["speed"].to_numpy()]),
+            np.concatenate([pitch, stop["pitch"].to_numpy() + self.level_pitch]),
+            np.unwrap(np.concatenate([yaw, stop["yaw"].to_numpy()])),
+            n0,
+            e0,
+        )
+        given = stop.iloc[-1]
+        self._offset = np.array([north[-1] - given["north"], east[-1] - given["east"]])
+        stop = stop.assign(north=north[t.size :], east=east[t.size :])
+        north, east = north[: t.size], east[: t.size]
         closed["roll"] = roll[rows] - self.level_roll
         closed["pitch"] = pitch[rows] - self.level_pitch
         closed["yaw"] = np.remainder(yaw[rows] + np.pi, 2.0 * np.pi) - np.pi
         closed["speed"], closed["north"], closed["east"] = speed[rows], north[rows], east[rows]
         closed["quality"] = quality.astype(np.int16)
-        given = segment.iloc[-1]
-        self._offset = np.array([north[-1] - given["north"], east[-1] - given["east"]])
-        return closed
+        return closed, stop
 
     def _gravity(self, arrival_imu: NDArray[np.float64]) -> float:
         """|f| at rest (m/s²): its mean over the last :data:`REST_S` of the stop the segment
@@ -285,6 +353,29 @@ class StopCloser:
         else:
             speed = v0 + np.concatenate([[0.0], np.cumsum(increments)])
         return np.minimum(speed, self.settings.integrity.max_speed)
+
+
+def _arrival_speed(t: NDArray[np.float64], accel: NDArray[np.float64]) -> float:
+    """The speed (m/s) a vehicle still had at a stop's onset ``t[0]`` (s), from the forward
+    acceleration ``accel`` (m/s², f_x − g sin θ at the stop's pitch) over the stop's first rows:
+    the braking they still hold. A stop's onset can come before the vehicle is still (in
+    crawling traffic up to 3 s before, at 2.8 m/s: creep, sedan, seed 6); the closure then aims
+    eq. 7 at this speed, not at zero. At least 0."""
+    return max(0.0, -float(_cumulative_trapezoid(accel, t)[-1]))
+
+
+def _braked(stop: pd.DataFrame, accel: NDArray[np.float64], t0: float, v0: float) -> pd.DataFrame:
+    """A stop's first rows with the speed (m/s) that a vehicle arriving with ``v0`` at ``t0``
+    (s), the segment's end (:func:`_arrival_speed`), keeps through them on the forward
+    acceleration ``accel`` (m/s², at ``t0`` and at each row) until it first reaches rest, 0
+    from there; the rows still moving are marked closed. Unchanged if it arrived at rest."""
+    if v0 <= 0.0:
+        return stop
+    t = np.concatenate([[t0], stop["t"].to_numpy()])
+    speed = v0 + _cumulative_trapezoid(accel, t)[1:]
+    rolling = np.cumprod(speed > 0.0).astype(bool)
+    quality = stop["quality"].to_numpy() | np.where(rolling, CLOSED, 0)
+    return stop.assign(speed=np.where(rolling, speed, 0.0), quality=quality.astype(np.int16))
 
 
 def _cumulative_trapezoid(values: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray:
