@@ -1,5 +1,5 @@
-"""Benchmark: the online estimator's memory on a long log, through ``fuzzynav run --online`` and
-``fuzzynav follow``.
+"""Benchmark: the online estimator's memory on a long log, through ``fuzzynav run --online``,
+``fuzzynav run --mode closed`` and ``fuzzynav follow``.
 
 Issue 10's target: a 24-h, 100 Hz log (8.64 M samples) estimated online in at most 300 MB of
 peak RSS. A simulated 15-minute ``urban`` drive at 100 Hz is repeated, end to end, until the log
@@ -84,7 +84,7 @@ def main() -> None:
     parser.add_argument("--hours", type=float, default=24.0)
     parser.add_argument("--reference", action="store_true", help="write a 1 Hz reference too")
     parser.add_argument("--keep", type=Path, help="write the log here and keep it")
-    parser.add_argument("--only", choices=("run", "follow"), help="measure one command")
+    parser.add_argument("--only", choices=("run", "closed", "follow"), help="measure one command")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as scratch:
         folder = args.keep or Path(scratch) / "log"
@@ -96,6 +96,15 @@ def main() -> None:
         fuzzynav = [sys.executable, "-m", "fuzzynav", "-q"]
         commands = {
             "run": [*fuzzynav, "run", "--online", str(folder), "--out", f"{scratch}/out"],
+            "closed": [
+                *fuzzynav,
+                "run",
+                "--mode",
+                "closed",
+                str(folder),
+                "--out",
+                f"{scratch}/closed",
+            ],
             "follow": [*fuzzynav, "follow", str(folder / "imu.csv"), "--idle", "0.5"],
         }
         for name, command in commands.items():

@@ -63,3 +63,19 @@ def test_nuance_online_keeps_tilt_and_speed_bounded() -> None:
     scores = evaluate(est, log, baseline=result.baseline)
     assert scores.fused.heading_rms_deg <= scores.baseline.heading_rms_deg
     assert scores.fused.speed_rms < 3.0  # measured 1.8 m/s
+
+
+def test_cloudpose_closed_closes_the_speed_on_the_can_stops(cloudpose_dir: Path) -> None:
+    """Mode "closed" on the phone drive: each segment's speed closed on the CAN stops it arrives
+    at (measured 3.97 m/s RMS against the CAN speed; online 10.7, smoothed 3.8), the heading
+    online's (no calibrated magnetometer to close it on)."""
+    log = read(cloudpose_dir / "dataset1_phone.csv", can=cloudpose_dir / "dataset1_car.csv")
+    online, closed = (_evaluated(log, mode) for mode in ("online", "closed"))
+    assert closed.fused.speed_rms < 5.0
+    assert closed.fused.speed_rms < 0.5 * online.fused.speed_rms
+    assert closed.fused.heading_rms_deg <= online.fused.heading_rms_deg + 0.01
+
+
+def _evaluated(log, mode: str):
+    result = estimate(log, mode=mode)
+    return evaluate(result.estimates, log, baseline=result.baseline)

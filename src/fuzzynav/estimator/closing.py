@@ -6,29 +6,36 @@ segment's errors (the batch's closures, :mod:`.smoothing`): the gyro heading aga
 heading, the gyro pitch against the stop's accelerometer pitch (eq. 4-5), and eq. 7's speed
 against zero. They are spread back over the segment as the batch spreads them:
 
-* heading, by the Brownian bridge δψ·τ/T; its 1σ becomes the bridge's,
-  σ_f(τ)·√(1 − σ_f²(τ)/σ_f²(T)) for the online σ_f that grew since the stop the segment left;
+* heading, by the Brownian bridge δψ·τ/T; its 1σ becomes the bridge's, the online σ_f (grown
+  since the stop the segment left) combined with the σ the drift would add back from the
+  arrival, σ_f²(T) − σ_f²(τ) + σ_a² (:func:`_bridged_sigma`);
 * roll and pitch through a turn of a full circle or more: the part of their error that turns
   with the vehicle, fitted to the accelerometers over that turn and removed
   (:func:`.integrity.level_in_circles`). A tilt error fixed in the navigation frame swings the
   pitch as the vehicle circles, which the closure's random walk would misread (robustness
   matrix, mt9: garage/van pitch 2.27° closed without it, 1.44° with it; online 1.70°);
+* the speed it arrived with: the stop's first :data:`ARRIVAL_S` are held too, and the braking
+  they still hold is the speed at the stop's onset, which the online pass can declare before
+  the vehicle is still (:func:`_arrival_speed`);
 * pitch and speed, by :func:`.smoothing.close_pitch_and_speed_on_stops` on eq. 7 integrated
-  afresh from the specific force, unclamped; the speed then clamped as eq. 7 is, and the track
-  (eq. 8-9) integrated again from the segment's first row. What the closure moves the track by
-  is carried to every later row.
+  afresh from the specific force, unclamped, aimed at that speed, part by part on the turns in
+  place inside (:func:`.speedaid.spin_rests`, a skid-steer vehicle); the speed then clamped as
+  eq. 7 is;
+* the track (eq. 8-9), integrated again from the segment's first row through the stop's first
+  rows, which brake from the arrival speed to rest. What this moves the track by is carried to
+  every later row.
 
 The roll elsewhere, the baseline and the stop rows are given out as the online pass made them
-(the stops' positions moved with the track). A segment that lasts longer than
-``online.closing_hold_s`` is given out as the online pass made it, unclosed, as is the log's
-last segment if no stop ends it. Memory: the rows of one segment, at most ``closing_hold_s``
-of them (at 100 Hz and the default hour, 360,000 rows of 18 columns: 52 MB).
+(their positions moved with the track, the speed of the rows still braking). A segment that
+lasts longer than ``online.closing_hold_s`` is given out as the online pass made it, unclosed,
+as is the log's last segment if no stop ends it. Memory: the rows of one segment, at most
+``closing_hold_s`` of them, and :data:`ARRIVAL_S` of its stop (at 100 Hz and the default hour,
+360,000 rows of 17 columns with 6 of force and rates: 66 MB).
 
 What the batch's ``"smoothed"`` adds and this does not: drift rates interpolated between the
 stops that bracket a segment, the interpolated roll and the joint tilt through turns, the
-levelling on average where no stop gave a rate, the turns' speed fixes and speed-trend levelling
-where no stop ends a segment, and the closure on a skid-steer vehicle's turns in place
-(docs/estimator.md, "Closed").
+levelling on average where no stop gave a rate, the magnetometer's trend, and the turns' speed
+fixes and speed-trend levelling where no stop ends a segment (docs/estimator.md, "Closed").
 """
 
 from __future__ import annotations
@@ -61,9 +68,9 @@ _SPEED_BITS = SPEED_AT_ZERO | SPEED_LIMITED | SPEED_UNAIDED | TURN_SPEED
 #: Eq. 7's gravity is |f| averaged over this much (s) of the stop a segment leaves, its end.
 REST_S = 2.0
 #: A segment is closed once this much (s) of the stop it reached has come (or all of a shorter
-#: stop): the braking those rows still hold is the speed the segment arrived with. The online
-#: onsets came up to 3 s before the truth's stop (robustness matrix, seeds 1-10, 2.8 m/s at
-#: 0.9 m/s² of braking); 5 s holds 4.5 m/s at that braking.
+#: stop): the braking those rows still hold is the speed the segment arrived with. Of 3,142
+#: online stop onsets in the robustness matrix (seeds 1-10), 126 came while the truth still
+#: moved at 0.3 m/s or more: up to 4.1 m/s, and up to 2.8 s (median 0.7 s) before it stopped.
 ARRIVAL_S = 5.0
 
 
@@ -358,9 +365,9 @@ class StopCloser:
 def _arrival_speed(t: NDArray[np.float64], accel: NDArray[np.float64]) -> float:
     """The speed (m/s) a vehicle still had at a stop's onset ``t[0]`` (s), from the forward
     acceleration ``accel`` (m/s², f_x − g sin θ at the stop's pitch) over the stop's first rows:
-    the braking they still hold. A stop's onset can come before the vehicle is still (in
-    crawling traffic up to 3 s before, at 2.8 m/s: creep, sedan, seed 6); the closure then aims
-    eq. 7 at this speed, not at zero. At least 0."""
+    the braking they still hold. A stop's onset can come before the vehicle is still (creep,
+    sedan, tactical, seed 6: 2.75 m/s, 3.0 s before; this reads 2.80 m/s); the closure then
+    aims eq. 7 at this speed, not at zero. At least 0."""
     return max(0.0, -float(_cumulative_trapezoid(accel, t)[-1]))
 
 
