@@ -57,6 +57,25 @@ def _online_rows(t, fx, moving, pitch, yaw):
     return rows, acc, np.zeros((t.size, 3))
 
 
+def _closed_by(closer: StopCloser, rows: pd.DataFrame, acc, gyr, chunk: int | None = None):
+    """``rows`` pushed through ``closer`` in chunks of ``chunk`` rows (all at once if None),
+    then finished: the rows given out, the closer, and how many finish() gave."""
+    columns = {name: rows[name].to_numpy() for name in rows.columns}
+    size = len(rows) if chunk is None else chunk
+    parts = [
+        closer.push(
+            {name: column[a : a + size] for name, column in columns.items()},
+            acc[a : a + size],
+            gyr[a : a + size],
+        )
+        for a in range(0, len(rows), size)
+    ]
+    pushed = parts.pop()
+    last = closer.finish(pushed)
+    given = pd.concat([*(pd.DataFrame(part) for part in parts), pd.DataFrame(last)])
+    return given.reset_index(drop=True), closer, len(last["t"]) - len(pushed["t"])
+
+
 def _distance(t, speed):
     return np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
 
@@ -89,13 +108,8 @@ def test_a_segment_s_pitch_and_yaw_drifts_are_removed_on_the_stop_it_arrives_at(
     rows, acc, gyr, truth = _segment_rows(math.radians(0.01), math.radians(0.05))
     moving = rows["moving"].to_numpy() == 1
     closer = StopCloser(EstimatorSettings(), RATE)
-    size = len(rows) if chunk is None else chunk
-    parts = [
-        closer.push(rows.iloc[a : a + size], acc[a : a + size], gyr[a : a + size])
-        for a in range(0, len(rows), size)
-    ]
-    assert closer.finish() is None
-    closed = pd.concat(parts, ignore_index=True)
+    closed, closer, last = _closed_by(closer, rows, acc, gyr, chunk)
+    assert last == 0  # all given out once the stop's first 5 s had come
     assert len(closed) == len(rows)
     assert closer.closed == 1 and not closer.released
     np.testing.assert_allclose(closed["pitch"], 0.0, atol=1e-4)
@@ -127,8 +141,7 @@ def test_a_stop_declared_while_the_car_still_brakes_keeps_its_speed_to_rest():
     truth = np.clip(_distance(t, accel), 0.0, None)  # the speed: ∫ accel
     moving = (t > 2.0 + dt / 2) & (t < 20.0 - dt / 2)
     rows, acc, gyr = _online_rows(t, accel, moving, np.zeros_like(t), np.zeros_like(t))
-    closer = StopCloser(EstimatorSettings(), RATE)
-    closed = pd.concat([closer.push(rows, acc, gyr), closer.finish()], ignore_index=True)
+    closed, *_ = _closed_by(StopCloser(EstimatorSettings(), RATE), rows, acc, gyr)
     assert len(closed) == len(rows)
     np.testing.assert_allclose(closed["speed"], truth, atol=0.01)
     braking = (t >= 20.0 - dt / 2) & (t < 22.0 - dt / 2)
@@ -141,8 +154,7 @@ def test_a_stop_declared_while_the_car_still_brakes_keeps_its_speed_to_rest():
 def test_a_segment_longer_than_the_hold_is_given_out_unclosed():
     rows, acc, gyr, _ = _segment_rows(math.radians(0.01), math.radians(0.05))
     settings = EstimatorSettings(online=OnlineSettings(closing_hold_s=30.0))
-    closer = StopCloser(settings, RATE)
-    closed = closer.push(rows, acc, gyr)
+    closed, closer, _ = _closed_by(StopCloser(settings, RATE), rows, acc, gyr)
     pd.testing.assert_frame_equal(closed, rows)
     assert closer.released == 1 and closer.closed == 0
     assert "1 longer than 30 s given out unclosed" in closer.describe()
@@ -152,8 +164,9 @@ def test_the_last_segment_no_stop_ends_is_given_out_as_online():
     rows, acc, gyr, _ = _segment_rows(math.radians(0.01), math.radians(0.05))
     cut = int(61.0 * RATE)  # inside the segment, 1 s before its stop
     closer = StopCloser(EstimatorSettings(), RATE)
-    out = [closer.push(rows.iloc[:cut], acc[:cut], gyr[:cut]), closer.finish()]
-    pd.testing.assert_frame_equal(pd.concat(out, ignore_index=True), rows.iloc[:cut])
+    closed, closer, last = _closed_by(closer, rows.iloc[:cut], acc[:cut], gyr[:cut])
+    assert last == (rows["moving"].iloc[:cut] == 1).sum()  # the segment waited for finish()
+    pd.testing.assert_frame_equal(closed, rows.iloc[:cut])
     assert closer.open_end and "which no stop ends" in closer.describe()
 
 

@@ -44,7 +44,6 @@ import itertools
 import math
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 from fuzzynav.estimator.deadreckoning import _clamped_cumsum
@@ -59,6 +58,10 @@ from fuzzynav.estimator.integrity import (
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import close_pitch_and_speed_on_stops
 from fuzzynav.estimator.speedaid import spin_rests
+
+#: Rows of the online table, column by column (the closer works on them, not on DataFrames:
+#: pandas' slicing and column assignment were most of its time in 100-sample chunks).
+Rows = dict[str, NDArray]
 
 #: ``quality`` bit of a row whose heading, pitch and speed were closed on the stop it arrived at.
 CLOSED = 2048
@@ -112,40 +115,37 @@ class StopCloser:
         self.released = 0  #: segments given out unclosed: longer than closing_hold_s
         self.open_end = False  #: the log's last segment, which no stop ends, given out unclosed
         self._waiting = np.empty((0, 6))  # force and rates of the samples fed, not given out
-        self._held: list[pd.DataFrame] = []
+        self._held: list[Rows] = []
         self._held_imu: list[NDArray[np.float64]] = []
         self._held_rows = 0
         # the row given out before the held segment, with its force and rates
-        self._origin: tuple[pd.Series, NDArray[np.float64]] | None = None
+        self._origin: tuple[dict[str, float], NDArray[np.float64]] | None = None
         self._offset = np.zeros(2)  # north, east (m) the closures moved the track by
         self._open = False  # the current segment was given out unclosed
         self._was_moving = True  # the last row taken was moving (or none was taken)
         self._rest_rows = max(1, round(REST_S * rate_hz))
         self._rest = np.empty(0)  # |f| over the last stop's last REST_S (m/s²)
         self._arrival_rows = max(1, round(ARRIVAL_S * rate_hz))
-        self._arriving: list[pd.DataFrame] = []  # the first rows of the stop a segment reached
+        self._arriving: list[Rows] = []  # the first rows of the stop a segment reached
         self._arriving_imu: list[NDArray[np.float64]] = []
 
-    def push(
-        self, frame: pd.DataFrame, acc: NDArray[np.float64], gyr: NDArray[np.float64]
-    ) -> pd.DataFrame:
-        """Take the online rows ``frame`` and the specific force (m/s², (n, 3)) and body rates
-        (rad/s, (n, 3)) of the samples fed since the last call; return the rows now final."""
+    def push(self, rows: Rows, acc: NDArray[np.float64], gyr: NDArray[np.float64]) -> Rows:
+        """Take the online ``rows`` (column by column) and the specific force (m/s², (n, 3))
+        and body rates (rad/s, (n, 3)) of the samples fed since the last call; return the rows
+        now final."""
         self._waiting = np.concatenate([self._waiting, np.column_stack([acc, gyr])])
-        n = len(frame)
+        n = _size(rows)
         mine, self._waiting = self._waiting[:n], self._waiting[n:]
-        if not n:
-            return frame
-        moving = frame["moving"].to_numpy() != 0
-        bounds = [0, *(np.flatnonzero(np.diff(moving)) + 1), n]
-        out: list[pd.DataFrame] = []
+        moving = rows["moving"] != 0
+        bounds = [0, *(np.flatnonzero(np.diff(moving)) + 1), n] if n else []
+        out: list[Rows] = [_part(rows, 0, 0)]
         for a, b in itertools.pairwise(bounds):
-            part, part_imu = frame.iloc[a:b], mine[a:b]
+            part, part_imu = _part(rows, a, b), mine[a:b]
             if moving[a]:
                 out += self._moving(part, part_imu)
             else:
                 out += self._stopped(part, part_imu)
-        return pd.concat(out, ignore_index=True) if out else frame.iloc[:0]
+        return _joined(out)
 
     def describe(self) -> str:
         """What was closed, as a note."""
@@ -162,53 +162,52 @@ class StopCloser:
             text += "; the last, which no stop ends, given out unclosed"
         return text
 
-    def finish(self) -> pd.DataFrame | None:
-        """The rows still held (a stop's first rows with the segment they close; a last
-        segment no stop ends, given out unclosed), or None."""
-        out = self._arrive() if self._arriving else []
+    def finish(self, last: Rows) -> Rows:
+        """``last`` (the rows of the last :meth:`push`) and the rows still held: a stop's first
+        rows with the segment they close; a last segment no stop ends, given out unclosed."""
+        out = [last, *(self._arrive() if self._arriving else [])]
         if self._held:
             self.open_end = True
             out.append(self._shifted(self._take_held()[0]))
-        return pd.concat(out, ignore_index=True) if out else None
+        return _joined(out)
 
-    def _moving(self, part: pd.DataFrame, imu: NDArray[np.float64]) -> list[pd.DataFrame]:
+    def _moving(self, part: Rows, imu: NDArray[np.float64]) -> list[Rows]:
         out = self._arrive() if self._arriving else []  # a stop shorter than ARRIVAL_S
         self._was_moving = True
         if self._open:
             return [*out, self._shifted(part)]
         self._held.append(part)
         self._held_imu.append(imu)
-        self._held_rows += len(part)
+        self._held_rows += _size(part)
         if self._held_rows <= self.hold_rows:
             return out
         self._open = True
         self.released += 1
         return [*out, self._shifted(self._take_held()[0])]
 
-    def _stopped(self, part: pd.DataFrame, imu: NDArray[np.float64]) -> list[pd.DataFrame]:
+    def _stopped(self, part: Rows, imu: NDArray[np.float64]) -> list[Rows]:
         if not self._held:
             return self._stop_rows(part, imu)
-        room = self._arrival_rows - sum(len(rows) for rows in self._arriving)
-        self._arriving.append(part.iloc[:room])  # the segment waits for ARRIVAL_S of the stop
+        room = self._arrival_rows - sum(_size(rows) for rows in self._arriving)
+        size = _size(part)
+        self._arriving.append(_part(part, 0, room))  # the segment waits for ARRIVAL_S of it
         self._arriving_imu.append(imu[:room])
-        if len(part) < room:
+        if size < room:
             return []
         out = self._arrive()
-        if len(part) > room:
-            out += self._stop_rows(part.iloc[room:], imu[room:])
+        if size > room:
+            out += self._stop_rows(_part(part, room, size), imu[room:])
         return out
 
-    def _arrive(self) -> list[pd.DataFrame]:
+    def _arrive(self) -> list[Rows]:
         """The held segment closed on the stop whose first rows are held, and those rows."""
-        stop = pd.concat(self._arriving, ignore_index=True)
+        stop = _joined(self._arriving)
         imu = np.concatenate(self._arriving_imu)
         self._arriving, self._arriving_imu = [], []
         closed, stop = self._close(stop, imu)
         return [closed, *self._stop_rows(stop, imu, placed=True)]
 
-    def _stop_rows(
-        self, part: pd.DataFrame, imu: NDArray[np.float64], placed: bool = False
-    ) -> list[pd.DataFrame]:
+    def _stop_rows(self, part: Rows, imu: NDArray[np.float64], placed: bool = False) -> list[Rows]:
         """A stop's rows given out, moved with the track (unless ``placed`` on it already); its
         rest force kept."""
         self._open = False
@@ -217,42 +216,39 @@ class StopCloser:
         before = self._rest[:0] if self._was_moving else self._rest  # a new stop, or more of it
         self._was_moving = False
         self._rest = np.concatenate([before, magnitude])[-self._rest_rows :]
-        self._origin = (stop.iloc[-1], imu[-1])
+        self._origin = (_row(stop, -1), imu[-1])
         return [stop]
 
-    def _take_held(self) -> tuple[pd.DataFrame, NDArray[np.float64]]:
+    def _take_held(self) -> tuple[Rows, NDArray[np.float64]]:
         """The held rows and their force and rates, no longer held."""
-        frame = pd.concat(self._held, ignore_index=True)
-        imu = np.concatenate(self._held_imu)
+        rows, imu = _joined(self._held), np.concatenate(self._held_imu)
         self._held, self._held_imu, self._held_rows = [], [], 0
-        return frame, imu
+        return rows, imu
 
-    def _shifted(self, part: pd.DataFrame) -> pd.DataFrame:
+    def _shifted(self, part: Rows) -> Rows:
         """``part`` with the track moved by what the closures so far moved it."""
         if not self._offset.any():
             return part
-        part = part.copy()
-        part["north"] += self._offset[0]
-        part["east"] += self._offset[1]
-        return part
+        return part | {
+            "north": part["north"] + self._offset[0],
+            "east": part["east"] + self._offset[1],
+        }
 
-    def _close(
-        self, stop: pd.DataFrame, stop_imu: NDArray[np.float64]
-    ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    def _close(self, stop: Rows, stop_imu: NDArray[np.float64]) -> tuple[Rows, Rows]:
         """The held segment closed on the stop whose first rows are ``stop`` (``stop_imu``:
         their specific force and rates), and those rows placed on the closed track; where the
         vehicle still had a speed at the onset, it brakes to rest through them."""
-        arrival, arrival_imu = stop.iloc[0], stop_imu[0]
+        arrival, arrival_imu = _row(stop, 0), stop_imu[0]
         segment, imu = self._take_held()
         if self._origin is None:  # the log starts moving: from its first row
-            origin, first, body = segment.iloc[0], 0, segment.iloc[1:]
+            origin, first, body = _row(segment, 0), 0, _part(segment, 1, _size(segment))
             n0, e0 = origin["north"] + self._offset[0], origin["east"] + self._offset[1]
         else:
             (origin, origin_imu), first, body = self._origin, 1, segment
             imu = np.concatenate([origin_imu[None, :], imu])
             n0, e0 = origin["north"], origin["east"]  # given out already, shifted
         t, roll, pitch, yaw, speed = (
-            np.concatenate([[origin[name]], body[name].to_numpy()])
+            np.concatenate([[origin[name]], body[name]])
             for name in ("t", "roll", "pitch", "yaw", "speed")
         )
         roll, pitch, yaw = roll + self.level_roll, pitch + self.level_pitch, np.unwrap(yaw)
@@ -263,16 +259,14 @@ class StopCloser:
         self.closed += 1
         settings = self.settings
         attitude = settings.attitude
-        closed = segment.copy()
         rows = slice(first, None)  # the segment's rows among t's
-        quality = closed["quality"].to_numpy() | CLOSED
+        quality = segment["quality"] | CLOSED
+        sigma = segment["heading_sigma"]
         gravity = self._gravity(arrival_imu)
         if attitude.heading_closure:
             mismatch = math.remainder(yaw[-1] - float(arrival["yaw"]), 2.0 * math.pi)
             yaw = yaw - mismatch * tau / duration
-            closed["heading_sigma"] = _bridged_sigma(
-                closed["heading_sigma"].to_numpy(), float(arrival["heading_sigma"])
-            )
+            sigma = _bridged_sigma(sigma, float(arrival["heading_sigma"]))
         if attitude.circle_levelling:
             levelled, done = level_in_circles(
                 t,
@@ -293,7 +287,7 @@ class StopCloser:
             last = t.size - 1
             arrival_pitch = float(arrival["pitch"]) + self.level_pitch
             still = _arrival_speed(
-                np.concatenate([[t[-1]], stop["t"].to_numpy()]),
+                np.concatenate([[t[-1]], stop["t"]]),
                 np.concatenate([[fx[-1]], stop_imu[:, 0]]) - gravity * math.sin(arrival_pitch),
             )
             spins = spin_rests(
@@ -322,25 +316,27 @@ class StopCloser:
             quality &= ~_SPEED_BITS
             quality |= np.where(speed[rows] <= 0.0, SPEED_AT_ZERO, 0)
             quality |= np.where(speed[rows] >= settings.integrity.max_speed, SPEED_LIMITED, 0)
-        through = np.concatenate([t, stop["t"].to_numpy()])  # the segment, the stop's first rows
+        through = np.concatenate([t, stop["t"]])  # the segment, the stop's first rows
         north, east = _track(
             through,
-            np.concatenate([speed, stop["speed"].to_numpy()]),
-            np.concatenate([pitch, stop["pitch"].to_numpy() + self.level_pitch]),
-            np.unwrap(np.concatenate([yaw, stop["yaw"].to_numpy()])),
+            np.concatenate([speed, stop["speed"]]),
+            np.concatenate([pitch, stop["pitch"] + self.level_pitch]),
+            np.unwrap(np.concatenate([yaw, stop["yaw"]])),
             n0,
             e0,
         )
-        given = stop.iloc[-1]
-        self._offset = np.array([north[-1] - given["north"], east[-1] - given["east"]])
-        stop = stop.assign(north=north[t.size :], east=east[t.size :])
-        north, east = north[: t.size], east[: t.size]
-        closed["roll"] = roll[rows] - self.level_roll
-        closed["pitch"] = pitch[rows] - self.level_pitch
-        closed["yaw"] = np.remainder(yaw[rows] + np.pi, 2.0 * np.pi) - np.pi
-        closed["speed"], closed["north"], closed["east"] = speed[rows], north[rows], east[rows]
-        closed["quality"] = quality.astype(np.int16)
-        return closed, stop
+        self._offset = np.array([north[-1] - stop["north"][-1], east[-1] - stop["east"][-1]])
+        closed = segment | {
+            "roll": roll[rows] - self.level_roll,
+            "pitch": pitch[rows] - self.level_pitch,
+            "yaw": np.remainder(yaw[rows] + np.pi, 2.0 * np.pi) - np.pi,
+            "speed": speed[rows],
+            "north": north[first : t.size],
+            "east": east[first : t.size],
+            "quality": quality.astype(np.int16),
+            "heading_sigma": sigma,
+        }
+        return closed, stop | {"north": north[t.size :], "east": east[t.size :]}
 
     def _gravity(self, arrival_imu: NDArray[np.float64]) -> float:
         """|f| at rest (m/s²): its mean over the last :data:`REST_S` of the stop the segment
@@ -371,18 +367,34 @@ def _arrival_speed(t: NDArray[np.float64], accel: NDArray[np.float64]) -> float:
     return max(0.0, -float(_cumulative_trapezoid(accel, t)[-1]))
 
 
-def _braked(stop: pd.DataFrame, accel: NDArray[np.float64], t0: float, v0: float) -> pd.DataFrame:
+def _braked(stop: Rows, accel: NDArray[np.float64], t0: float, v0: float) -> Rows:
     """A stop's first rows with the speed (m/s) that a vehicle arriving with ``v0`` at ``t0``
     (s), the segment's end (:func:`_arrival_speed`), keeps through them on the forward
     acceleration ``accel`` (m/s², at ``t0`` and at each row) until it first reaches rest, 0
     from there; the rows still moving are marked closed. Unchanged if it arrived at rest."""
     if v0 <= 0.0:
         return stop
-    t = np.concatenate([[t0], stop["t"].to_numpy()])
+    t = np.concatenate([[t0], stop["t"]])
     speed = v0 + _cumulative_trapezoid(accel, t)[1:]
     rolling = np.cumprod(speed > 0.0).astype(bool)
-    quality = stop["quality"].to_numpy() | np.where(rolling, CLOSED, 0)
-    return stop.assign(speed=np.where(rolling, speed, 0.0), quality=quality.astype(np.int16))
+    quality = (stop["quality"] | np.where(rolling, CLOSED, 0)).astype(np.int16)
+    return stop | {"speed": np.where(rolling, speed, 0.0), "quality": quality}
+
+
+def _part(rows: Rows, a: int, b: int) -> Rows:
+    return {name: column[a:b] for name, column in rows.items()}
+
+
+def _joined(parts: list[Rows]) -> Rows:
+    return {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
+
+
+def _size(rows: Rows) -> int:
+    return len(rows["t"])
+
+
+def _row(rows: Rows, k: int) -> dict[str, float]:
+    return {name: column[k] for name, column in rows.items()}
 
 
 def _cumulative_trapezoid(values: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray:

@@ -391,21 +391,21 @@ class OnlineEstimator:
         if self._finished:
             raise FuzzynavError(f"{self._source}: update() after finish(); start a new estimator")
         t, acc, gyr, mag = self._checked(t, acc, gyr, mag)
-        frame = self._advance(t, acc, gyr, mag, finish=False)
-        return frame if self.closer is None else self.closer.push(frame, acc, gyr)
+        columns = self._advance(t, acc, gyr, mag, finish=False)
+        if self.closer is not None:
+            columns = self.closer.push(columns, acc, gyr)
+        return column_table(columns)
 
     def finish(self) -> pd.DataFrame:
         """End the log: return the rows of the samples still waiting for their look-ahead."""
         if self._finished:
-            return self._frame(np.empty((len(core.OUT_COLUMNS), 0)))
+            return column_table(self._columns(np.empty((len(core.OUT_COLUMNS), 0))))
         self._finished = True
         empty = np.empty((0, 3))
-        frame = self._advance(np.empty(0), empty, empty, empty, finish=True)
-        if self.closer is None:
-            return frame
-        frame = self.closer.push(frame, empty, empty)
-        rest = self.closer.finish()
-        return frame if rest is None else pd.concat([frame, rest], ignore_index=True)
+        columns = self._advance(np.empty(0), empty, empty, empty, finish=True)
+        if self.closer is not None:
+            columns = self.closer.finish(self.closer.push(columns, empty, empty))
+        return column_table(columns)
 
     @property
     def stops(self) -> pd.DataFrame:
@@ -485,7 +485,7 @@ class OnlineEstimator:
 
     def _advance(
         self, t: NDArray, acc: NDArray, gyr: NDArray, mag: NDArray, *, finish: bool
-    ) -> pd.DataFrame:
+    ) -> dict[str, NDArray]:
         c = self._compiled
         waiting = int(self._s[core.N_SEEN] - self._s[core.N_FINAL])
         room = t.size + waiting + 1  # every sample not yet final may become final now
@@ -497,10 +497,10 @@ class OnlineEstimator:
             t, acc, gyr, mag, finish, out, stops,
         )  # fmt: skip
         self._stops.extend(stops[:n_stops].copy())
-        return self._frame(out[:, :n_out])
+        return self._columns(out[:, :n_out])
 
-    def _frame(self, by_column: NDArray[np.float64]) -> pd.DataFrame:
-        """The table of the kernel's output (``OUT_COLUMNS``, n)."""
+    def _columns(self, by_column: NDArray[np.float64]) -> dict[str, NDArray]:
+        """The table's columns from the kernel's output (``OUT_COLUMNS``, n)."""
         names = core.OUT_COLUMNS if self._baseline else ONLINE_COLUMNS
         columns = {name: by_column[k] for k, name in enumerate(names)}
         if self.calibration is not None:
@@ -508,7 +508,7 @@ class OnlineEstimator:
             columns["pitch"] = columns["pitch"] - self.calibration.level_pitch
         columns["moving"] = columns["moving"].astype(np.int8)
         columns["quality"] = columns["quality"].astype(np.int16)
-        return column_table(columns)
+        return columns
 
 
 def _read_only(array: NDArray[np.float64]) -> NDArray[np.float64]:
