@@ -66,6 +66,28 @@ def online_rates(log) -> None:
         )
 
 
+def closed_rates(log) -> None:
+    """Mode "closed" (the online estimator with each segment closed on its stop): one call and
+    100-sample chunks. No target of its own; the online pass is its floor."""
+    from fuzzynav.estimator.online import OnlineEstimator
+
+    t, acc, gyr, mag = log.t, log.acc, log.gyr, log.mag
+    n = t.size
+
+    def feed(chunk: int) -> None:
+        est = OnlineEstimator(metadata=log.metadata, baseline=True, closing=True)
+        for a in range(0, n, chunk):
+            est.update(t[a : a + chunk], acc[a : a + chunk], gyr[a : a + chunk], mag[a : a + chunk])
+        est.finish()
+
+    whole = n / best_of(3, lambda: feed(n))
+    chunked = n / best_of(1, lambda: feed(100))
+    print(
+        f"closed (online + each segment closed on its stop), one call: {whole / 1e6:.2f} M "
+        f"samples/s; update() in 100-sample chunks: {chunked / 1e6:.3f} M samples/s"
+    )
+
+
 @numba.njit(cache=True)
 def _two_heun_steps(t, gyr):
     """The fused and the gyro-only attitude of the online pass alone: two Heun steps of the full
@@ -170,6 +192,7 @@ def main() -> None:
     )
 
     online_rates(drive.log)
+    closed_rates(drive.log)
     attitude_ceiling(drive.log)
     peer_rates(drive.log)
 

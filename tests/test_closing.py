@@ -7,6 +7,7 @@ the run read whole."""
 from __future__ import annotations
 
 import itertools
+import json
 import math
 
 import numpy as np
@@ -285,3 +286,18 @@ def test_a_closed_run_read_in_parts_gives_the_run_read_whole(drive_dir, tmp_path
         assert (parts_dir / name).read_bytes() == (whole_dir / name).read_bytes(), name
     assert done.result.notes == expected.result.notes
     assert any("closed on the stop they arrived at" in note for note in done.result.notes)
+
+
+def test_run_mode_closed_from_the_command_line(drive_dir, tmp_path, capsys):
+    """`fuzzynav run --mode closed` on a canonical log: read in parts, its estimates closed
+    (quality bit 2048 on most moving rows), what was closed in metrics.json and the report."""
+    from fuzzynav.cli import main
+
+    out = tmp_path / "out"
+    assert main(["-q", "run", "--mode", "closed", str(drive_dir), "--out", str(out)]) == 0
+    estimates = pd.read_csv(out / "estimates.csv")
+    moving = estimates["moving"] == 1
+    assert ((estimates["quality"][moving] & CLOSED) > 0).mean() > 0.9
+    closing = json.loads((out / "metrics.json").read_text())["integrity"]["closing"]
+    assert closing["segments_closed"] >= 9 and closing["closed_s"] > 0.9 * moving.sum() / 50.0
+    assert "closed on the stop they arrived at" in (out / "report.html").read_text()

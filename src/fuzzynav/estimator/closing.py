@@ -147,6 +147,15 @@ class StopCloser:
                 out += self._stopped(part, part_imu)
         return _joined(out)
 
+    def record(self) -> dict[str, int | bool]:
+        """What was closed, for the integrity record (``metrics.json``)."""
+        return {
+            "segments_closed": self.closed,
+            "turns_in_place": self.spins,
+            "segments_unclosed_longer_than_hold": self.released,
+            "last_segment_unclosed": self.open_end,
+        }
+
     def describe(self) -> str:
         """What was closed, as a note."""
         text = (

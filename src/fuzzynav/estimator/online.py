@@ -58,13 +58,13 @@ from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator import _online as core
 from fuzzynav.estimator.adaptation import high_onset
 from fuzzynav.estimator.calibration import Calibration
+from fuzzynav.estimator.closing import CLOSED, StopCloser
 from fuzzynav.estimator.frames import column_table, estimates_frame
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.sensorlog import LogMetadata, SensorLog
 
 if TYPE_CHECKING:
-    from fuzzynav.estimator.closing import StopCloser
     from fuzzynav.estimator.result import Result
 
 #: The rows :meth:`OnlineEstimator.update` returns: ``estimates.csv``'s columns.
@@ -335,8 +335,6 @@ class OnlineEstimator:
         self._source = (metadata.source if metadata is not None else "") or "OnlineEstimator"
         self.closer = None
         if closing:
-            from fuzzynav.estimator.closing import StopCloser
-
             level = (
                 (0.0, 0.0)
                 if calibration is None
@@ -524,7 +522,7 @@ ONLINE_QUALITY = {
     256: "speed unaided: more than integrity.max_unaided_s since the last rest (eq. 7's error "
     "grows without bound until the next)",
     512: "speed corrected by the speed fixes of turns (f_y = V ω_z) since the last rest",
-    2048: "heading, pitch and speed closed on the stop the segment arrived at (mode closed)",
+    CLOSED: "heading, pitch and speed closed on the stop the segment arrived at (mode closed)",
 }
 
 
@@ -672,6 +670,8 @@ class OnlineSummary:
             "flagged_s": {text: float(seconds[bit]) for bit, text in QUALITY_BITS.items()},
             "heading_disagreement": {"max_heading_gap_deg": math.degrees(self.max_gap)},
         }
+        if closer is not None:
+            integrity["closing"] = closer.record() | {"closed_s": float(seconds[CLOSED])}
         return tuple(notes), table, integrity
 
 
