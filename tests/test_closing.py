@@ -100,7 +100,7 @@ def _segment_rows(drift_pitch: float, drift_yaw: float, duration: float = 60.0):
     return rows, acc, gyr, {"speed": speed, "north": _distance(t, speed)}
 
 
-@pytest.mark.parametrize("chunk", [None, 1, 37])
+@pytest.mark.parametrize("chunk", [None, 3, 37])
 def test_a_segment_s_pitch_and_yaw_drifts_are_removed_on_the_stop_it_arrives_at(chunk):
     """Pitch drifting 0.01 °/s and yaw 0.05 °/s over a 60-s segment: the online speed falls to
     the clamp at 0 before the arrival and the heading is 3° off there. Closed, pitch and heading
@@ -271,30 +271,23 @@ def drive_dir(tmp_path_factory):
     return directory
 
 
-def test_a_closed_run_read_in_parts_gives_the_run_read_whole(drive_dir, tmp_path, monkeypatch):
-    whole_dir, parts_dir = tmp_path / "whole", tmp_path / "parts"
+def test_run_mode_closed_reads_a_canonical_log_in_parts_as_it_would_whole(
+    drive_dir, tmp_path, monkeypatch
+):
+    """`fuzzynav run --mode closed` on a canonical log, read in parts of 997 rows: the same
+    tables byte for byte as the run with the log read whole; its estimates closed (quality bit
+    2048 on most moving rows), what was closed in metrics.json and in the report."""
+    from fuzzynav.cli import main
+
+    whole_dir, out = tmp_path / "whole", tmp_path / "out"
     whole_dir.mkdir()
-    parts_dir.mkdir()
     expected = run(drive_dir, mode="closed")
     assert not expected.streamed
     expected.write(whole_dir, report=False)
     monkeypatch.setattr(canonical, "PART_ROWS", 997)
-    done = run(drive_dir, mode="closed", stream_to=parts_dir)
-    assert done.streamed
-    done.write(parts_dir, report=False)
-    for name in ("estimates.csv", "baseline.csv", "stops.csv", "diagnostics.csv"):
-        assert (parts_dir / name).read_bytes() == (whole_dir / name).read_bytes(), name
-    assert done.result.notes == expected.result.notes
-    assert any("closed on the stop they arrived at" in note for note in done.result.notes)
-
-
-def test_run_mode_closed_from_the_command_line(drive_dir, tmp_path, capsys):
-    """`fuzzynav run --mode closed` on a canonical log: read in parts, its estimates closed
-    (quality bit 2048 on most moving rows), what was closed in metrics.json and the report."""
-    from fuzzynav.cli import main
-
-    out = tmp_path / "out"
     assert main(["-q", "run", "--mode", "closed", str(drive_dir), "--out", str(out)]) == 0
+    for name in ("estimates.csv", "baseline.csv", "stops.csv", "diagnostics.csv"):
+        assert (out / name).read_bytes() == (whole_dir / name).read_bytes(), name
     estimates = pd.read_csv(out / "estimates.csv")
     moving = estimates["moving"] == 1
     assert ((estimates["quality"][moving] & CLOSED) > 0).mean() > 0.9

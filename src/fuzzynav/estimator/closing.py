@@ -94,8 +94,10 @@ class StopCloser:
         The calibration's level tilt (rad), which the online rows have taken off: eq. 7 and the
         levelling need the tilt in the accelerometer's frame.
 
-    Feed :meth:`push` every frame the online estimator gives out, with the specific force and
-    rates of the samples fed to it since the last call; the rows it returns are final.
+    Feed :meth:`push` the rows (column by column) the online pass gives out at every call, with
+    the specific force and rates of the samples fed to it in that call, and :meth:`finish` the
+    last; the rows they return are final. :class:`~fuzzynav.estimator.online.OnlineEstimator`
+    with ``closing=True`` does this.
     """
 
     def __init__(
