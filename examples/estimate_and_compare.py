@@ -1,5 +1,6 @@
 """Calibrate on one drive, estimate another, and compare the fused estimate with the gyro-only
-baseline and the truth - the paper's experiment on the simulator, in a dozen lines.
+baseline and the truth - the paper's experiment on the simulator, in a dozen lines - then the
+estimator's three modes on the same drive.
 
 Run: python examples/estimate_and_compare.py
 """
@@ -36,6 +37,15 @@ def main() -> None:
         f"false {stops.false_stops}, F1 {stops.f1:.3f}"
     )
     print(result.stops[["t_start", "t_end", "heading_source"]].to_string(index=False))
+
+    # the three modes: the whole log (default), causal with an 8-s latency, and causal with each
+    # stretch then closed on the stop it reaches (one stretch in memory at a time)
+    print(f"\n{'mode':10s}{'heading std (deg)':>19s}{'speed std (m/s)':>17s}{'final (m)':>11s}")
+    for mode in ("smoothed", "online", "closed"):
+        s = score(
+            fuzzynav.estimate(drive.log, calibration=calibration, mode=mode).estimates, drive.truth
+        )
+        print(f"{mode:10s}{s.heading_std_deg:>19.2f}{s.speed_std:>17.3f}{s.final_position:>11.1f}")
 
 
 if __name__ == "__main__":
