@@ -152,6 +152,25 @@ def test_a_stop_declared_while_the_car_still_brakes_keeps_its_speed_to_rest():
     assert closed["north"].iloc[-1] == pytest.approx(100.0, abs=0.05)
 
 
+def test_a_closure_the_clamp_breaks_keeps_the_online_pitch_and_speed():
+    """A segment whose eq. 7 falls to −20 m/s in 20 s and comes back to 0 at the stop: unclamped
+    nothing is left to close, but clamped at 0 (held at 0, then rising to 20 m/s) it arrives at
+    20 m/s. The closure misses the arrival's speed and is refused: pitch and speed stay online's,
+    the heading is still closed, and the note says so."""
+    dt = 1.0 / RATE
+    t = np.arange(0.0, 70.0 + dt / 2, dt)
+    moving = (t > 2.0 + dt / 2) & (t < 62.0 - dt / 2)
+    accel = np.where(moving & (t <= 22.0), -1.0, 0.0) + np.where((t > 22.0) & (t <= 42.0), 1.0, 0.0)
+    yaw = np.where(moving, math.radians(0.05) * np.clip(t - 2.0, 0.0, None), 0.0)
+    rows, acc, gyr = _online_rows(t, accel, moving, np.zeros_like(t), yaw)
+    closed, closer, _ = _closed_by(StopCloser(EstimatorSettings(), RATE), rows, acc, gyr)
+    assert closer.closed == 1 and closer.refused == 1
+    np.testing.assert_array_equal(closed["pitch"], rows["pitch"])
+    np.testing.assert_array_equal(closed["speed"], rows["speed"])
+    np.testing.assert_allclose(closed["yaw"], 0.0, atol=1e-4)  # the heading bridge still holds
+    assert "the pitch and speed of 1 kept as online" in closer.describe()
+
+
 def test_a_segment_longer_than_the_hold_is_given_out_unclosed():
     rows, acc, gyr, _ = _segment_rows(math.radians(0.01), math.radians(0.05))
     settings = EstimatorSettings(online=OnlineSettings(closing_hold_s=30.0))

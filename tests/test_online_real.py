@@ -79,3 +79,21 @@ def test_cloudpose_closed_closes_the_speed_on_the_can_stops(cloudpose_dir: Path)
 def _evaluated(log, mode: str):
     result = estimate(log, mode=mode)
     return evaluate(result.estimates, log, baseline=result.baseline)
+
+
+def test_husky_keeps_the_speed_where_the_closure_breaks(husky_bag: Path) -> None:
+    """The Husky robot's 237-s first segment: closed on its stop, eq. 7 sits at the clamp for
+    18 % of it and misses the stop by 11 m/s, so its pitch and speed are left as they were and
+    the notes say so. Measured: closed 2.22 m/s RMS as online (3.68 before the check),
+    smoothed 0.94 (6.68 before)."""
+    from fuzzynav.pipeline import run
+
+    done = {mode: run(husky_bag, mode=mode) for mode in ("online", "closed", "smoothed")}
+    scores = {
+        mode: evaluate(d.result.estimates, d.log, baseline=d.result.baseline).fused
+        for mode, d in done.items()
+    }
+    assert scores["closed"].speed_rms <= scores["online"].speed_rms + 0.01
+    assert scores["smoothed"].speed_rms < 1.5
+    assert any("kept as online" in note for note in done["closed"].result.notes)
+    assert any("left as before it" in note for note in done["smoothed"].result.notes)

@@ -153,9 +153,9 @@ def test_the_mounting_from_the_vehicle_speed_holds_its_uncertainty(angles) -> No
 
 
 @pytest.mark.realdata
-@pytest.mark.parametrize("mode", [[], ["--online"]])
+@pytest.mark.parametrize("mode", [[], ["--online"], ["--mode", "closed"]])
 def test_the_husky_bag_runs_with_no_option(husky_bag, tmp_path, capsys, mode) -> None:
-    """Online, too: the bag's last 0.27 s, which the log's end cut short, is no stop."""
+    """Online and closed, too: the bag's last 0.27 s, which the log's end cut short, is no stop."""
     out = tmp_path / "husky"
     assert main(["-q", "run", str(husky_bag), "--out", str(out), *mode]) == 0
     printed = capsys.readouterr().out

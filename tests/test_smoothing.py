@@ -133,3 +133,15 @@ def test_a_speed_that_stays_physical_is_not_levelled() -> None:
         result = estimate(log)
         assert not ((result.estimates["quality"] & 1024) > 0).any()
         assert not any("from the speed's trend" in n for n in result.notes)
+
+
+def test_a_closure_the_clamp_broke_is_told_from_one_that_landed() -> None:
+    """A closed speed that ends 2 m/s above the arrival with 20 % of its samples at 0 broke the
+    closure's linear model; one that ends there with 5 % at 0, or within 0.5 m/s of it, did
+    not."""
+    from fuzzynav.estimator.smoothing import clamp_breaks
+
+    speed = np.concatenate([np.zeros(20), np.linspace(0.1, 2.0, 80)])
+    assert clamp_breaks(speed, 0.0)
+    assert not clamp_breaks(speed, 1.6)  # within 0.5 m/s of its end
+    assert not clamp_breaks(np.concatenate([np.zeros(5), np.linspace(0.1, 2.0, 95)]), 0.0)

@@ -56,7 +56,12 @@ from fuzzynav.estimator.integrity import (
     level_in_circles,
 )
 from fuzzynav.estimator.settings import EstimatorSettings
-from fuzzynav.estimator.smoothing import close_pitch_and_speed_on_stops
+from fuzzynav.estimator.smoothing import (
+    CLAMP_SHARE,
+    MISS_TOLERANCE,
+    clamp_breaks,
+    close_pitch_and_speed_on_stops,
+)
 from fuzzynav.estimator.speedaid import spin_rests
 
 #: Rows of the online table, column by column (the closer works on them, not on DataFrames:
@@ -114,6 +119,7 @@ class StopCloser:
         self.rate_hz = rate_hz
         self.closed = 0  #: segments closed on a stop
         self.spins = 0  #: turns in place a segment was also closed on (a skid-steer vehicle)
+        self.refused = 0  #: segments whose pitch and speed closure missed the arrival speed
         self.released = 0  #: segments given out unclosed: longer than closing_hold_s
         self.open_end = False  #: the log's last segment, which no stop ends, given out unclosed
         self._waiting = np.empty((0, 6))  # force and rates of the samples fed, not given out
@@ -154,6 +160,7 @@ class StopCloser:
         return {
             "segments_closed": self.closed,
             "turns_in_place": self.spins,
+            "pitch_and_speed_kept_online": self.refused,
             "segments_unclosed_longer_than_hold": self.released,
             "last_segment_unclosed": self.open_end,
         }
@@ -166,6 +173,12 @@ class StopCloser:
         )
         if self.spins:
             text += f", also on {self.spins} turns in place (a skid-steer vehicle spinning)"
+        if self.refused:
+            text += (
+                f"; the pitch and speed of {self.refused} kept as online (closed, eq. 7 sat at "
+                f"0 for more than {CLAMP_SHARE:.0%} of it and missed the arrival's speed by more "
+                f"than {MISS_TOLERANCE:g} m/s)"
+            )
         if self.released:
             hold = self.settings.online.closing_hold_s
             text += f"; {self.released} longer than {hold:g} s given out unclosed"
@@ -294,39 +307,16 @@ class StopCloser:
                 roll, pitch = levelled[:, 0], levelled[:, 1].copy()
                 quality |= np.where(changed[rows], CIRCLE_LEVELLED, 0)
         if attitude.pitch_speed_closure:
-            fx, v0 = imu[:, 0], float(speed[0])
-            last = t.size - 1
-            arrival_pitch = float(arrival["pitch"]) + self.level_pitch
-            still = _arrival_speed(
-                np.concatenate([[t[-1]], stop["t"]]),
-                np.concatenate([[fx[-1]], stop_imu[:, 0]]) - gravity * math.sin(arrival_pitch),
+            closure = self._pitch_and_speed(
+                t, pitch, speed, imu, first, arrival, stop, stop_imu, gravity
             )
-            spins = spin_rests(
-                t, imu[:, :3], imu[:, 3:], np.arange(t.size) >= first, settings.speed_aid,
-                self.rate_hz,
-            )  # fmt: skip
-            # eq. 7 aimed at the arrival's speed from the last rest inside (a turn in place) on
-            aim = still * (np.arange(t.size) > max(spins, default=0))
-
-            def unclamped(p: NDArray[np.float64]) -> NDArray[np.float64]:
-                return v0 + _cumulative_trapezoid(fx - gravity * np.sin(p), t) - aim
-
-            close_pitch_and_speed_on_stops(
-                t, pitch, [(first, last)], {last + 1: arrival_pitch}, unclamped,
-                np.full(t.size, gravity), anchors=spins,
-            )  # fmt: skip
-            if spins:
-                self.spins += len(spins)
-            speed = self._clamped(fx - gravity * np.sin(pitch), t, v0)
-            stop = _braked(
-                stop,
-                np.concatenate([[fx[-1]], stop_imu[:, 0]]) - gravity * math.sin(arrival_pitch),
-                t[-1],
-                still,
-            )
-            quality &= ~_SPEED_BITS
-            quality |= np.where(speed[rows] <= 0.0, SPEED_AT_ZERO, 0)
-            quality |= np.where(speed[rows] >= settings.integrity.max_speed, SPEED_LIMITED, 0)
+            if closure is None:
+                self.refused += 1
+            else:
+                pitch, speed, stop = closure
+                quality &= ~_SPEED_BITS
+                quality |= np.where(speed[rows] <= 0.0, SPEED_AT_ZERO, 0)
+                quality |= np.where(speed[rows] >= settings.integrity.max_speed, SPEED_LIMITED, 0)
         through = np.concatenate([t, stop["t"]])  # the segment, the stop's first rows
         north, east = _track(
             through,
@@ -348,6 +338,47 @@ class StopCloser:
             "heading_sigma": sigma,
         }
         return closed, stop | {"north": north[t.size :], "east": east[t.size :]}
+
+    def _pitch_and_speed(
+        self,
+        t: NDArray[np.float64],
+        pitch: NDArray[np.float64],
+        speed: NDArray[np.float64],
+        imu: NDArray[np.float64],
+        first: int,
+        arrival: dict[str, float],
+        stop: Rows,
+        stop_imu: NDArray[np.float64],
+        gravity: float,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], Rows] | None:
+        """The segment's pitch and speed closed on the stop, and the stop's first rows braked
+        to rest from the arrival speed; None where the clamped speed so closed misses the
+        arrival speed with much of the segment at the clamp (:func:`.smoothing.clamp_breaks`)."""
+        fx, v0 = imu[:, 0], float(speed[0])
+        last = t.size - 1
+        arrival_pitch = float(arrival["pitch"]) + self.level_pitch
+        stop_accel = np.concatenate([[fx[-1]], stop_imu[:, 0]]) - gravity * math.sin(arrival_pitch)
+        still = _arrival_speed(np.concatenate([[t[-1]], stop["t"]]), stop_accel)
+        spins = spin_rests(
+            t, imu[:, :3], imu[:, 3:], np.arange(t.size) >= first, self.settings.speed_aid,
+            self.rate_hz,
+        )  # fmt: skip
+        # eq. 7 aimed at the arrival's speed from the last rest inside (a turn in place) on
+        aim = still * (np.arange(t.size) > max(spins, default=0))
+
+        def unclamped(p: NDArray[np.float64]) -> NDArray[np.float64]:
+            return v0 + _cumulative_trapezoid(fx - gravity * np.sin(p), t) - aim
+
+        closed = pitch.copy()
+        close_pitch_and_speed_on_stops(
+            t, closed, [(first, last)], {last + 1: arrival_pitch}, unclamped,
+            np.full(t.size, gravity), anchors=spins,
+        )  # fmt: skip
+        speed = self._clamped(fx - gravity * np.sin(closed), t, v0)
+        if clamp_breaks(speed[first:], still):
+            return None
+        self.spins += len(spins)
+        return closed, speed, _braked(stop, stop_accel, t[-1], still)
 
     def _gravity(self, arrival_imu: NDArray[np.float64]) -> float:
         """|f| at rest (m/s²): its mean over the last :data:`REST_S` of the stop the segment

@@ -69,6 +69,9 @@ from fuzzynav.estimator.result import STOP_COLUMNS, Result, check_estimable
 from fuzzynav.estimator.selfcal import self_calibrate
 from fuzzynav.estimator.settings import EstimatorSettings
 from fuzzynav.estimator.smoothing import (
+    CLAMP_SHARE,
+    MISS_TOLERANCE,
+    clamp_breaks,
     close_heading_on_stops,
     close_pitch_and_speed_on_stops,
     speed_trend_pitch,
@@ -486,6 +489,7 @@ def _moving_solution(
         spins = spin_rests(
             t, acc, _roll_compensated(gyr, applied), segments.moving, settings.speed_aid, rate
         )
+        before = attitude[:, 1].copy()
         close_pitch_and_speed_on_stops(
             t, attitude[:, 1], segments.moves, arrivals, unclamped, gravity, anchors=spins
         )
@@ -495,6 +499,20 @@ def _moving_solution(
                 "spinning: no speed, its tilt from the accelerometers)"
             )
         speed, north, east = reckon(attitude, gravity)
+        broken = [
+            (a, b)
+            for a, b in segments.moves
+            if b + 1 in arrivals and clamp_breaks(speed[a : b + 1], 0.0)
+        ]
+        if broken:
+            for a, b in broken:
+                attitude[a : b + 1, 1] = before[a : b + 1]
+            speed, north, east = reckon(attitude, gravity)
+            notes.append(
+                f"the pitch and speed closure of {len(broken)} segment(s) left as before it: "
+                f"closed, eq. 7 sat at 0 for more than {CLAMP_SHARE:.0%} of it and did not reach "
+                f"rest at its stop (within {MISS_TOLERANCE:g} m/s)"
+            )
     if settings.integrity.enabled and settings.integrity.speed_trend and solutions:
         note = _level_open_end(t, segments, attitude, gravity, quality, reckon, settings)
         if note:

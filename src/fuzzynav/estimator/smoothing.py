@@ -26,6 +26,20 @@ from numpy.typing import NDArray
 
 from fuzzynav.runs import correlation_time
 
+#: A segment's pitch and speed closure is refused (its pitch and speed kept as they were) when
+#: the speed it gives, clamped at 0 as eq. 7 is, misses the arrival speed by more than
+#: ``MISS_TOLERANCE`` (m/s) with more than ``CLAMP_SHARE`` of the segment at the clamp: the
+#: closure is linear in eq. 7 unclamped, and long stretches at the clamp break it. Of mode
+#: "closed"'s 3,142 closures in the robustness matrix (seeds 1-10), 99 % land within 0.05 m/s
+#: of the arrival speed, 99.9 % within 0.9, and none has more than 6.8 % of its segment at the
+#: clamp (p99.9 3.2 %). The real phone drive's 107-s segment misses by 1.8 m/s with 2 % at
+#: the clamp, and closing it still brings its speed RMS from 10.4 to 4.0 m/s. The real Husky
+#: robot's first segment (237 s, no stop before it) misses by 11.3 m/s with 17.9 % at the
+#: clamp, and closing it made its speed RMS 3.68 m/s against online's 2.22. Only that one real
+#: case lies beyond.
+MISS_TOLERANCE = 0.5
+CLAMP_SHARE = 0.10
+
 
 def close_heading_on_stops(
     t: NDArray[np.float64],
@@ -49,6 +63,14 @@ def close_heading_on_stops(
         yaw[first : last + 1] -= (
             mismatch * (t[first : last + 1] - t[origin]) / (t[last] - t[origin])
         )
+
+
+def clamp_breaks(speed: NDArray[np.float64], arrival: float) -> bool:
+    """Whether a segment's closed speed ``speed`` (m/s, clamped at 0 as eq. 7 is) broke the
+    closure's linear model: it misses the ``arrival`` speed (m/s) at its end by more than
+    :data:`MISS_TOLERANCE` with more than :data:`CLAMP_SHARE` of its samples at the clamp."""
+    at_clamp = float(np.mean(speed <= 0.0)) if speed.size else 0.0
+    return abs(float(speed[-1]) - arrival) > MISS_TOLERANCE and at_clamp > CLAMP_SHARE
 
 
 def pitch_correction(
