@@ -168,7 +168,7 @@ def test_a_closure_the_clamp_breaks_keeps_the_online_pitch_and_speed():
     np.testing.assert_array_equal(closed["pitch"], rows["pitch"])
     np.testing.assert_array_equal(closed["speed"], rows["speed"])
     np.testing.assert_allclose(closed["yaw"], 0.0, atol=1e-4)  # the heading bridge still holds
-    assert "the pitch and speed of 1 kept as online" in closer.describe()
+    assert "the pitch and speed of 1 of them kept as online" in closer.describe()
 
 
 def test_a_segment_longer_than_the_hold_is_given_out_unclosed():

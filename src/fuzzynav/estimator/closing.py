@@ -168,16 +168,16 @@ class StopCloser:
     def describe(self) -> str:
         """What was closed, as a note."""
         text = (
-            f"{self.closed} moving segments closed on the stop they arrived at (quality bit "
+            f"{self.closed} moving segment(s) closed on the stop they arrived at (quality bit "
             f"{CLOSED})"
         )
         if self.spins:
             text += f", also on {self.spins} turns in place (a skid-steer vehicle spinning)"
         if self.refused:
             text += (
-                f"; the pitch and speed of {self.refused} kept as online (closed, eq. 7 sat at "
-                f"0 for more than {CLAMP_SHARE:.0%} of it and missed the arrival's speed by more "
-                f"than {MISS_TOLERANCE:g} m/s)"
+                f"; the pitch and speed of {self.refused} of them kept as online (closed, eq. 7 "
+                f"sat at 0 for more than {CLAMP_SHARE:.0%} of it and missed the arrival's speed by "
+                f"more than {MISS_TOLERANCE:g} m/s)"
             )
         if self.released:
             hold = self.settings.online.closing_hold_s
