@@ -1,4 +1,5 @@
-"""Shared fixtures: the real recorded drives in ../shared/data (skipped when absent)."""
+"""Shared fixtures: the real recorded drives in ../shared/data (skipped when absent), and a
+simulated urban drive written as a canonical log."""
 
 from __future__ import annotations
 
@@ -26,3 +27,16 @@ def husky_bag() -> Path:
     if not bag.is_file():
         pytest.skip(f"real data not present at {bag} (it sits beside the checkout in CI)")
     return bag
+
+
+@pytest.fixture(scope="session")
+def urban_log_dir(tmp_path_factory) -> Path:
+    """A simulated urban drive at 50 Hz (seed 4) with its truth, as a canonical log on disk."""
+    from fuzzynav.sim import SimulationSettings, simulate
+    from fuzzynav.tables import write_log, write_table
+
+    drive = simulate("urban", SimulationSettings(seed=4, rate_hz=50.0))
+    directory = tmp_path_factory.mktemp("urban") / "log"
+    write_log(drive.log, directory)
+    write_table(drive.truth, directory / "truth.csv")
+    return directory

@@ -24,7 +24,6 @@ from fuzzynav.pipeline import run
 from fuzzynav.readers import canonical
 from fuzzynav.scoring import robustness
 from fuzzynav.sim import SimulationSettings, simulate
-from fuzzynav.tables import write_log, write_table
 
 G = 9.80665
 RATE = 100.0
@@ -282,12 +281,9 @@ def test_closed_speed_beats_online_and_keeps_its_tilt(scenario, vehicle, grade, 
 
 
 @pytest.fixture(scope="module")
-def drive_dir(tmp_path_factory):
-    drive = simulate("urban", SimulationSettings(seed=4, rate_hz=50.0))
-    directory = tmp_path_factory.mktemp("urban") / "log"
-    write_log(drive.log, directory)
-    write_table(drive.truth, directory / "truth.csv")
-    return directory
+def drive_dir(urban_log_dir):
+    """A simulated urban drive at 50 Hz with its truth, as a canonical log on disk."""
+    return urban_log_dir
 
 
 def test_run_mode_closed_reads_a_canonical_log_in_parts_as_it_would_whole(

@@ -15,21 +15,16 @@ from fuzzynav.errors import LogFormatError
 from fuzzynav.pipeline import ReadOptions, run
 from fuzzynav.readers import canonical
 from fuzzynav.readers.canonical import open_parts
-from fuzzynav.sim import SimulationSettings, simulate
 from fuzzynav.streaming import RowKeeper
-from fuzzynav.tables import write_log, write_table
+from fuzzynav.tables import write_table
 
 TABLES = ("estimates.csv", "baseline.csv", "stops.csv", "diagnostics.csv", "errors.csv")
 
 
 @pytest.fixture(scope="module")
-def drive_dir(tmp_path_factory):
+def drive_dir(urban_log_dir):
     """A simulated urban drive at 50 Hz with its truth, as a canonical log on disk."""
-    drive = simulate("urban", SimulationSettings(seed=4, rate_hz=50.0))
-    directory = tmp_path_factory.mktemp("urban") / "log"
-    write_log(drive.log, directory)
-    write_table(drive.truth, directory / "truth.csv")
-    return directory
+    return urban_log_dir
 
 
 @pytest.fixture(scope="module")
