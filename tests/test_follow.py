@@ -109,3 +109,25 @@ def test_units_are_checked(recorded):
                       *r.split(",")[4:]]) for r in rows]  # fmt: skip
     with pytest.raises(LogFormatError, match="looks like g"):
         follow(io.StringIO(header + "".join(in_g)), lambda _: None)
+
+
+def test_follow_closed_prints_the_closed_rows(recorded, tmp_path):
+    """`--closed`: the rows of the stream, each segment closed on the stop it reaches (bit
+    2048), the same as OnlineEstimator(closing=True) on the whole log."""
+    lines, _ = recorded
+    path = tmp_path / "imu.csv"
+    path.write_text("".join(lines))
+    result = subprocess.run(
+        [sys.executable, "-m", "fuzzynav", "-q", "follow", str(path), "--closed", "--idle", "0.2"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    imu = pd.read_csv(path).to_numpy()
+    est = OnlineEstimator(rate_hz=20.0, closing=True)
+    whole = [est.update(imu[:, 0], imu[:, 1:4], imu[:, 4:7], imu[:, 7:10]), est.finish()]
+    expected = pd.concat(whole, ignore_index=True)
+    got = _parse(result.stdout)
+    _agree(got, expected)
+    assert (got["quality"] & 2048 > 0).any()

@@ -409,6 +409,12 @@ def _build_parser() -> argparse.ArgumentParser:
         default=5.0,
         help="a file that has not grown for this long (s) has ended (default 5)",
     )
+    fol.add_argument(
+        "--closed",
+        action="store_true",
+        help="close each stretch on the stop it reaches before printing it (mode closed): its "
+        "rows come out once 5 s of that stop have",
+    )
     fol.set_defaults(handler=_cmd_follow)
 
     demo = commands.add_parser(
@@ -684,7 +690,7 @@ def _cmd_follow(args: argparse.Namespace, console: Console) -> int:
         write,
         settings=settings,
         calibration=calibration,
-        follow_settings=FollowSettings(rate_hz=args.rate, idle_s=args.idle),
+        follow_settings=FollowSettings(rate_hz=args.rate, idle_s=args.idle, closing=args.closed),
     )
     console.progress(f"{rows:,} rows written")
     return 0

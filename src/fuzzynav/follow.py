@@ -49,11 +49,15 @@ class FollowSettings:
         Wait (s) between reads of a file that has no new line.
     idle_s : float
         A growing file that has not grown for this long (s) has ended.
+    closing : bool
+        Mode ``"closed"``: each moving segment's rows are printed once the stop it reaches has
+        closed it (:class:`~fuzzynav.estimator.closing.StopCloser`), not after the fixed latency.
     """
 
     rate_hz: float | None = None
     poll_s: float = 0.05
     idle_s: float = 5.0
+    closing: bool = False
 
 
 class _Lines:
@@ -252,7 +256,11 @@ def _start(
         )
     metadata = LogMetadata(rate_hz=rate, source=name)
     return OnlineEstimator(
-        settings, calibration, metadata=metadata, initial_heading=initial_heading
+        settings,
+        calibration,
+        metadata=metadata,
+        initial_heading=initial_heading,
+        closing=follow_settings.closing,
     )
 
 
