@@ -38,7 +38,8 @@ batch):
   since the last rest, which also corrects the acceleration from then on.
 
 The batch's closures, bracketing rates and level-on-average trend need the next stop or the whole
-log and are not online.
+log and are not online; mode ``"closed"`` adds the closures one segment at a time
+(:mod:`.closing`).
 """
 
 from __future__ import annotations
@@ -277,8 +278,9 @@ class OnlineEstimator:
     closing : bool
         Close each moving segment on the accepted stop it arrives at
         (:class:`~fuzzynav.estimator.closing.StopCloser`, mode ``"closed"``): a segment's rows
-        are then given out when that stop's first row is final, or unclosed once the segment
-        outlasts ``online.closing_hold_s``; their latency is no longer fixed. Default False.
+        are then given out once the first 5 s of that stop are final (all of a shorter one), or
+        unclosed once the segment outlasts ``online.closing_hold_s``; their latency is no
+        longer fixed. Default False.
 
     Examples
     --------
@@ -586,7 +588,7 @@ def start_online(
     mode = (
         f"closed: the online estimate (final {est.latency_s:g} s after its sample) with each "
         "moving segment's heading, pitch and speed closed on the stop it arrives at, given out "
-        f"when that stop is accepted (segments up to {settings.online.closing_hold_s:g} s)"
+        f"once 5 s of that stop have come (segments up to {settings.online.closing_hold_s:g} s)"
         if closing
         else f"online: every estimate final {est.latency_s:g} s after its sample (no closure "
         "on the next stop)"
