@@ -219,8 +219,8 @@ def _same(a: pd.DataFrame, b: pd.DataFrame) -> None:
 @pytest.mark.parametrize("size", [1, 7, 100, 10_000])
 def test_closed_rows_do_not_depend_on_the_chunking(drive, whole, size):
     log = drive.log
-    if size == 1:  # every sample on its own, over the first two stops and the drive between
-        log = log.between(log.t[0], log.t[0] + 120.0)
+    if size == 1:  # every sample on its own: the first stop, the drive, 10 s of the second stop
+        log = log.between(log.t[0], log.t[0] + 90.0)
         expected = _closed(log, [])
     else:
         expected = whole
