@@ -1,10 +1,11 @@
-"""A canonical log estimated online in parts: memory that does not grow with the log.
+"""A canonical log estimated online (or closed) in parts: memory that does not grow with the log.
 
 :func:`run_streamed` reads the IMU table :data:`~fuzzynav.readers.canonical.PART_ROWS` rows at a
 time (:mod:`fuzzynav.readers.canonical`), feeds each part to one
-:class:`~fuzzynav.estimator.online.OnlineEstimator` and appends the rows that became final to
-``estimates.csv``, ``baseline.csv`` and ``diagnostics.csv`` as they come. What the log holds
-besides is small and read whole (``log.toml``, the reference). An
+:class:`~fuzzynav.estimator.online.OnlineEstimator` (in mode ``"closed"`` with its
+:class:`~fuzzynav.estimator.closing.StopCloser`, which holds one moving segment) and appends the
+rows that became final to ``estimates.csv``, ``baseline.csv`` and ``diagnostics.csv`` as they
+come. What the log holds besides is small and read whole (``log.toml``, the reference). An
 :class:`~fuzzynav.evaluation.Evaluator` takes the errors at the reference's epochs as the rows
 pass; of the rows themselves, a :class:`RowKeeper` keeps only what the stop scores, the truth
 scores and the report need:
