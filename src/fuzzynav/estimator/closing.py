@@ -46,7 +46,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzynav.estimator.deadreckoning import _clamped_cumsum
+from fuzzynav.calculus import cumulative_trapezoid
+from fuzzynav.estimator.deadreckoning import _clamped_cumsum, track
 from fuzzynav.estimator.integrity import (
     CIRCLE_LEVELLED,
     SPEED_AT_ZERO,
@@ -318,14 +319,13 @@ class StopCloser:
                 quality |= np.where(speed[rows] <= 0.0, SPEED_AT_ZERO, 0)
                 quality |= np.where(speed[rows] >= settings.integrity.max_speed, SPEED_LIMITED, 0)
         through = np.concatenate([t, stop["t"]])  # the segment, the stop's first rows
-        north, east = _track(
+        north, east = track(  # eq. 8-9 from the first row's position, as the online pass
             through,
             np.concatenate([speed, stop["speed"]]),
             np.concatenate([pitch, stop["pitch"] + self.level_pitch]),
             np.unwrap(np.concatenate([yaw, stop["yaw"]])),
-            n0,
-            e0,
         )
+        north, east = north + n0, east + e0
         self._offset = np.array([north[-1] - stop["north"][-1], east[-1] - stop["east"][-1]])
         closed = segment | {
             "roll": roll[rows] - self.level_roll,
@@ -367,7 +367,7 @@ class StopCloser:
         aim = still * (np.arange(t.size) > max(spins, default=0))
 
         def unclamped(p: NDArray[np.float64]) -> NDArray[np.float64]:
-            return v0 + _cumulative_trapezoid(fx - gravity * np.sin(p), t) - aim
+            return v0 + cumulative_trapezoid(fx - gravity * np.sin(p), t) - aim
 
         closed = pitch.copy()
         close_pitch_and_speed_on_stops(
@@ -406,7 +406,7 @@ def _arrival_speed(t: NDArray[np.float64], accel: NDArray[np.float64]) -> float:
     the braking they still hold. A stop's onset can come before the vehicle is still (creep,
     sedan, tactical, seed 6: 2.75 m/s, 3.0 s before; this reads 2.80 m/s); the closure then
     aims eq. 7 at this speed, not at zero. At least 0."""
-    return max(0.0, -float(_cumulative_trapezoid(accel, t)[-1]))
+    return max(0.0, -float(cumulative_trapezoid(accel, t)[-1]))
 
 
 def _braked(stop: Rows, accel: NDArray[np.float64], t0: float, v0: float) -> Rows:
@@ -417,7 +417,7 @@ def _braked(stop: Rows, accel: NDArray[np.float64], t0: float, v0: float) -> Row
     if v0 <= 0.0:
         return stop
     t = np.concatenate([[t0], stop["t"]])
-    speed = v0 + _cumulative_trapezoid(accel, t)[1:]
+    speed = v0 + cumulative_trapezoid(accel, t)[1:]
     rolling = np.cumprod(speed > 0.0).astype(bool)
     quality = (stop["quality"] | np.where(rolling, CLOSED, 0)).astype(np.int16)
     return stop | {"speed": np.where(rolling, speed, 0.0), "quality": quality}
@@ -437,25 +437,6 @@ def _size(rows: Rows) -> int:
 
 def _row(rows: Rows, k: int) -> dict[str, float]:
     return {name: column[k] for name, column in rows.items()}
-
-
-def _cumulative_trapezoid(values: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray:
-    return np.concatenate([[0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * np.diff(t))])
-
-
-def _track(
-    t: NDArray[np.float64],
-    speed: NDArray[np.float64],
-    pitch: NDArray[np.float64],
-    yaw: NDArray[np.float64],
-    north0: float,
-    east0: float,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Eq. 8-9 from (``north0``, ``east0``) (m) at the first sample, as the online pass does."""
-    ground = speed * np.cos(pitch)
-    north = north0 + _cumulative_trapezoid(ground * np.cos(yaw), t)
-    east = east0 + _cumulative_trapezoid(ground * np.sin(yaw), t)
-    return north, east
 
 
 def _bridged_sigma(sigma: NDArray[np.float64], arrival: float) -> NDArray[np.float64]:
