@@ -6,7 +6,6 @@ the run read whole."""
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 
@@ -19,11 +18,11 @@ from hypothesis import strategies as st
 from fuzzynav.estimator import EstimatorSettings, estimate
 from fuzzynav.estimator.closing import CLOSED, StopCloser
 from fuzzynav.estimator.compiled import OnlineSettings
-from fuzzynav.estimator.online import OnlineEstimator
 from fuzzynav.pipeline import run
 from fuzzynav.readers import canonical
 from fuzzynav.scoring import robustness
 from fuzzynav.sim import SimulationSettings, simulate
+from onlinerows import assert_same_rows, rows_of
 
 G = 9.80665
 RATE = 100.0
@@ -195,25 +194,13 @@ def drive():
     return simulate("paper", SimulationSettings(seed=3, sensor_seed=0))
 
 
-def _closed(log, cuts, **kwargs) -> pd.DataFrame:
-    est = OnlineEstimator(metadata=log.metadata, baseline=True, closing=True, **kwargs)
-    edges = [0, *cuts, len(log)]
-    rows = [
-        est.update(log.t[a:b], log.acc[a:b], log.gyr[a:b], log.mag[a:b])
-        for a, b in itertools.pairwise(edges)
-    ]
-    return pd.concat([*rows, est.finish()], ignore_index=True)
+def _closed(log, cuts) -> pd.DataFrame:
+    return rows_of(log, cuts, closing=True)
 
 
 @pytest.fixture(scope="module")
 def whole(drive) -> pd.DataFrame:
     return _closed(drive.log, [])
-
-
-def _same(a: pd.DataFrame, b: pd.DataFrame) -> None:
-    assert list(a.columns) == list(b.columns)
-    assert len(a) == len(b)
-    np.testing.assert_allclose(a.to_numpy(float), b.to_numpy(float), rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("size", [1, 7, 100, 10_000])
@@ -224,26 +211,23 @@ def test_closed_rows_do_not_depend_on_the_chunking(drive, whole, size):
         expected = _closed(log, [])
     else:
         expected = whole
-    _same(_closed(log, list(range(size, len(log), size))), expected)
+    assert_same_rows(_closed(log, list(range(size, len(log), size))), expected)
 
 
 @settings(max_examples=6, deadline=None)
 @given(st.lists(st.integers(min_value=1, max_value=7095), max_size=12, unique=True))
 def test_closed_random_splits_equal_whole(drive, whole, cuts):
-    _same(_closed(drive.log, sorted(cuts)), whole)
+    assert_same_rows(_closed(drive.log, sorted(cuts)), whole)
 
 
 def test_closed_is_online_with_its_segments_closed(drive, whole):
     """The stop rows and the baseline are online's (the stops' positions moved with the track,
     the speed of a stop's first rows where the vehicle was still braking); every segment
     between two stops is closed."""
-    est = OnlineEstimator(metadata=drive.log.metadata, baseline=True)
-    log = drive.log
-    online = pd.concat([est.update(log.t, log.acc, log.gyr, log.mag), est.finish()])
-    online = online.reset_index(drop=True)
+    online = rows_of(drive.log, [])
     stopped = online["moving"].to_numpy() == 0
     same = [c for c in online.columns if c.startswith("baseline")]
-    _same(whole[same], online[same])
+    assert_same_rows(whole[same], online[same])
     for name in ("roll", "pitch", "yaw"):
         np.testing.assert_array_equal(whole[name][stopped], online[name][stopped])
     braking = stopped & (whole["quality"].to_numpy() & CLOSED > 0)

@@ -3,7 +3,6 @@ close to the truth of a simulated drive, and one-line errors for bad input."""
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -17,6 +16,7 @@ from fuzzynav.estimator import EstimatorSettings, estimate
 from fuzzynav.estimator.compiled import OnlineSettings, required_latency_s
 from fuzzynav.estimator.online import ONLINE_COLUMNS, OnlineEstimator
 from fuzzynav.sim import SimulationSettings, simulate
+from onlinerows import assert_same_rows, fed, rows_of
 
 
 @pytest.fixture(scope="module")
@@ -25,32 +25,9 @@ def drive():
     return simulate("paper", SimulationSettings(seed=3, sensor_seed=0))
 
 
-def _feed(log, cuts, **kwargs) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The online rows of ``log`` fed in the pieces that ``cuts`` (sample indices) separate, and
-    the stops table."""
-    est = OnlineEstimator(metadata=log.metadata, baseline=True, **kwargs)
-    edges = [0, *cuts, len(log)]
-    rows = [
-        est.update(log.t[a:b], log.acc[a:b], log.gyr[a:b], log.mag[a:b])
-        for a, b in itertools.pairwise(edges)
-    ]
-    return pd.concat([*rows, est.finish()], ignore_index=True), est.stops
-
-
-def _run(log, cuts, **kwargs) -> pd.DataFrame:
-    """The online rows of ``log`` fed in the pieces that ``cuts`` (sample indices) separate."""
-    return _feed(log, cuts, **kwargs)[0]
-
-
 @pytest.fixture(scope="module")
 def whole(drive) -> pd.DataFrame:
-    return _run(drive.log, [])
-
-
-def _same(a: pd.DataFrame, b: pd.DataFrame) -> None:
-    assert list(a.columns) == list(b.columns)
-    assert len(a) == len(b)
-    np.testing.assert_allclose(a.to_numpy(float), b.to_numpy(float), rtol=0, atol=1e-9)
+    return rows_of(drive.log, [])
 
 
 @pytest.mark.parametrize("size", [1, 7, 100, 10_000])
@@ -58,16 +35,16 @@ def test_chunked_equals_whole(drive, whole, size):
     log = drive.log
     if size == 1:  # every sample on its own, over the first two stops and the drive between
         log = log.between(log.t[0], log.t[0] + 120.0)
-        expected = _run(log, [])
+        expected = rows_of(log, [])
     else:
         expected = whole
-    _same(_run(log, list(range(size, len(log), size))), expected)
+    assert_same_rows(rows_of(log, list(range(size, len(log), size))), expected)
 
 
 @settings(max_examples=8, deadline=None)
 @given(st.lists(st.integers(min_value=1, max_value=7095), max_size=12, unique=True))
 def test_random_splits_equal_whole(drive, whole, cuts):
-    _same(_run(drive.log, sorted(cuts)), whole)
+    assert_same_rows(rows_of(drive.log, sorted(cuts)), whole)
 
 
 @pytest.mark.parametrize("size", [7, 1_000])
@@ -77,10 +54,10 @@ def test_a_crawl_s_stops_are_the_same_whatever_the_chunking(size):
     log = simulate(
         "creep", SimulationSettings(seed=4, vehicle="sedan", grade="mt9", rate_hz=100.0)
     ).log.between(0.0, 120.0)
-    whole, stops = _feed(log, [], starts_at_rest=True)
+    whole, stops = fed(log, [], starts_at_rest=True)
     assert stops["rejected_because"].str.contains("judged again from where").any()
-    chunked, chunked_stops = _feed(log, list(range(size, len(log), size)), starts_at_rest=True)
-    _same(chunked, whole)
+    chunked, chunked_stops = fed(log, list(range(size, len(log), size)), starts_at_rest=True)
+    assert_same_rows(chunked, whole)
     pd.testing.assert_frame_equal(chunked_stops, stops)
 
 
@@ -97,7 +74,7 @@ def test_rows_are_final_after_the_latency(drive, whole):
         done = max(m - latency, 0)
         assert est.samples_seen == m
         assert len(rows) == done - max(got - latency, 0)
-        _same(
+        assert_same_rows(
             rows.reset_index(drop=True),
             whole.iloc[max(got - latency, 0) : done].reset_index(drop=True),
         )
@@ -163,7 +140,7 @@ def test_frame_input_matches_arrays(drive, whole):
     log = drive.log
     est = OnlineEstimator(metadata=log.metadata, baseline=True)
     rows = pd.concat([est.update(log.imu), est.finish()], ignore_index=True)
-    _same(rows, whole)
+    assert_same_rows(rows, whole)
 
 
 @pytest.mark.parametrize(
