@@ -368,3 +368,36 @@ def test_the_kernel_has_one_signature_for_writable_and_read_only_input() -> None
         est.update(*arrays)
         est.finish()
     assert len(core.advance.signatures) == 1
+
+
+def test_the_kernels_anchored_sines_are_libms_to_an_ulp_or_two() -> None:
+    """The kernel's attitude sines and cosines (``_sin_cos``) come from an anchor moved by a
+    Taylor series: along walks of attitude-sized steps (1e-4 to 5e-3 rad, the anchor renewed
+    beyond 1/64 rad), after jumps, from no anchor at all and from any anchor within reach, they
+    are within 4.5e-16 (two ulps near 1) of np.sin and np.cos, and the anchor is taken anew
+    only beyond ``ANCHOR_REACH``."""
+    from fuzzynav.estimator._online import ANCHOR_REACH, _sin_cos
+
+    rng = np.random.default_rng(21)
+    anchor = np.full(3, np.nan)
+    worst = 0.0
+    renewed = {}
+    for scale in (1e-4, 1e-3, 5e-3):
+        renewed[scale] = 0
+        angles = np.cumsum(rng.normal(0.0, scale, 20_000)) + rng.uniform(-3.0, 3.0)
+        for x in np.concatenate([angles, rng.uniform(-40.0, 40.0, 200)]):
+            before = anchor[0]
+            s, c = _sin_cos(anchor, 0, x)
+            worst = max(worst, abs(s - np.sin(x)), abs(c - np.cos(x)))
+            if anchor[0] != before:
+                renewed[scale] += 1
+                assert not abs(x - before) <= ANCHOR_REACH and anchor[0] == x
+    assert worst <= 4.5e-16
+    # a walk of 1e-3 rad per sample (6 °/s at 100 Hz) leaves a 1/64-rad band about every
+    # (0.0156 / 0.001)² = 245 samples: some 80 renewals in 20,000, besides the 200 jumps
+    assert renewed[1e-3] < 200 + 200 and renewed[1e-4] < 200 + 20
+    for d in np.linspace(-ANCHOR_REACH, ANCHOR_REACH, 101):  # any anchor within reach
+        a = 0.7 + d
+        anchor = np.array([a, np.sin(a), np.cos(a)])
+        s, c = _sin_cos(anchor, 0, 0.7)
+        assert abs(s - np.sin(0.7)) <= 4.5e-16 and abs(c - np.cos(0.7)) <= 4.5e-16

@@ -511,8 +511,13 @@ def heun_step(a0, a1, a2, wx0, wy0, wz0, wx1, wy1, wz1, e0, e1, e2, dt):
 def full_rates(phi: float, theta: float, wx: float, wy: float, wz: float):
     """The full eq. 1-3: the Euler rates (rad/s) of the body rates (wx, wy, wz; rad/s) at roll
     φ and pitch θ (rad)."""
-    sf, cf = np.sin(phi), np.cos(phi)
-    tt, ct = np.tan(theta), np.cos(theta)
+    return euler_rates(np.sin(phi), np.cos(phi), np.tan(theta), np.cos(theta), wx, wy, wz)
+
+
+@numba.njit(cache=True, inline="always")
+def euler_rates(sf: float, cf: float, tt: float, ct: float, wx: float, wy: float, wz: float):
+    """Eq. 1-3 with the trigonometry given: sin φ, cos φ, tan θ and cos θ, and the body rates
+    (wx, wy, wz; rad/s). Returns the Euler rates (rad/s)."""
     return wx + sf * tt * wy + cf * tt * wz, cf * wy - sf * wz, (sf * wy + cf * wz) / ct
 
 

@@ -18,8 +18,7 @@ from numba.core.cpu import CPUTargetOptions
 from fuzzynav.estimator._kernels import (
     centroid_room,
     centroid_table,
-    full_rates,
-    heun_step,
+    euler_rates,
     rate_one,
 )
 
@@ -56,7 +55,7 @@ def _layout(*names: str) -> tuple[int, ...]:
  POOL_W, POOL_WR, POOL_WRR, RATE_SIGMA, ARW, LAST_REST_T, LAST_RATE_T, REF_G, SHAKE_W, SHAKE_G,
  SHAKE_F, INITIAL_YAW, INITIAL_SPEED, CAND_T, STOP_HEADING, ANCHOR_T, KF_P, KF_T, CORR_A, CORR_J,
  CORR_T, S_TRAIL_YAW, S_TRAIL_FY, S_TRAIL_WZ, SEG, STOP_FORCE, LAST_AID_T, INITIAL_TILT,
- TURNED, F_SIZE) = _layout(
+ TURNED, ANCHORS, F_SIZE) = _layout(
     "s_lag_f*3", "s_lag_t", "s_aj*3", "s_fwd_f", "s_fwd_t", "s_smooth_g*3", "s_smooth_f*3",
     "s_sc_g*3", "s_sc_g2*3", "s_sc_f*3", "s_sc_f2*3", "t0", "scale", "stopped_since",
     "low_since", "att*3", "base*3", "speed", "north", "east", "accel_prev", "gn_prev", "ge_prev",
@@ -66,8 +65,14 @@ def _layout(*names: str) -> tuple[int, ...]:
     "arw", "last_rest_t", "last_rate_t", "ref_g*3", "shake_w", "shake_g", "shake_f",
     "initial_yaw", "initial_speed", "cand_t", "stop_heading", "anchor_t", "kf_p*9", "kf_t",
     "corr_a", "corr_j", "corr_t", "s_trail_yaw", "s_trail_fy", "s_trail_wz", "seg*3",
-    "stop_force", "last_aid_t", "initial_tilt*2", "turned",
+    "stop_force", "last_aid_t", "initial_tilt*2", "turned", f"anchors*{3 * 10}",
 )  # fmt: skip
+
+# the angles whose sine and cosine :func:`_sin_cos` takes from an anchor (3 slots each, from
+# ANCHORS): the fused, gyro-only and segment attitudes' roll, pitch and yaw, and a stop's tilt
+(A_ROLL, A_PITCH, A_YAW, B_ROLL, B_PITCH, B_YAW, G_ROLL, G_PITCH, R_ROLL, R_PITCH) = (
+    ANCHORS + 3 * j for j in range(10)
+)
 
 # int state
 (N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
@@ -180,6 +185,7 @@ def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     f[SCALE] = 1.0
     f[RATE_SIGMA] = f[ARW] = f[LAST_RATE_T] = f[LAST_REST_T] = f[STOP_HEADING] = np.nan
     f[INITIAL_TILT] = f[INITIAL_TILT + 1] = np.nan
+    f[ANCHORS:F_SIZE] = np.nan  # no anchor yet: the first use takes the sine and cosine exactly
     s = np.zeros(I_SIZE, np.int64)
     s[MOTION] = s[FIRED] = s[PROV_STOP_START] = s[SETTLE_ONSET] = -1
     s[VERDICT] = s[CAND_START] = s[DECIDED] = s[JUDGE_AT] = -1
@@ -197,7 +203,8 @@ def new_scratch(capacity: int, rows, rule_terms, out_traps, static) -> tuple[np.
     """The pass's scratch, made once per estimator: the kernel allocates nothing, so that it is
     compiled without reference counting (``_nrt=False``; the counting of each array passed to a
     function took a fifth of the pass). ``work`` (``WORK_ROWS``, capacity), then the rating's
-    room: its inputs, memberships, rule and set strengths, the centroid's points and table."""
+    room: its inputs, memberships, rule and set strengths, the centroid's points and table;
+    last, the tile the output rows are gathered in (:func:`_flush`)."""
     table, known = centroid_table(out_traps)
     return (
         np.zeros((WORK_ROWS, capacity)),
@@ -208,7 +215,22 @@ def new_scratch(capacity: int, rows, rule_terms, out_traps, static) -> tuple[np.
         np.empty(centroid_room(static, out_traps)),
         table,
         known,
+        np.empty((TILE, len(OUT_COLUMNS))),
     )
+
+
+#: Output rows gathered row by row before they go to the output's columns: one sample's row
+#: written across 17 columns at once cost an eighth of the pass.
+TILE = 64
+
+
+@numba.njit(cache=True, inline="always")
+def _flush(tile, out, first, n):
+    """Rows ``first`` .. n − 1 of the output from the tile (row ``first`` at tile row 0) into
+    the output's columns."""
+    for c in range(tile.shape[1]):
+        for r in range(first, n):
+            out[c, r] = tile[r - first, c]
 
 
 @numba.njit(cache=True, inline="always")
@@ -275,10 +297,10 @@ def _causal(ring, f, s, hist, fp, ip, i):
     for c in range(3):
         _slide(f, S_LAG_F + c, ring[row, ACC + c], ring[old, ACC + c], i >= lag)
     _slide(f, S_LAG_T, rel, ring[old, T] - f[T0], i >= lag)
-    n = min(i + 1, lag)
-    for c in range(3):
-        ring[row, MEAN_F + c] = f[S_LAG_F + c] / n
-    ring[row, MEAN_T] = f[S_LAG_T] / n
+    inv = 1.0 / min(i + 1, lag)  # each mean a product with its count's inverse: a division
+    for c in range(3):  # took a third of the stage
+        ring[row, MEAN_F + c] = f[S_LAG_F + c] * inv
+    ring[row, MEAN_T] = f[S_LAG_T] * inv
     # jerk (eq. 10-12 over the time scale), and its term of the accumulated jerk
     first = 2 * lag - 1 if lag > 1 else 1
     valid = i >= first
@@ -303,9 +325,9 @@ def _causal(ring, f, s, hist, fp, ip, i):
     old = (i - fwd) & mask
     _slide(f, S_FWD_F, ring[row, ACC], ring[old, ACC], i >= fwd)
     _slide(f, S_FWD_T, rel, ring[old, T] - f[T0], i >= fwd)
-    n = min(i + 1, fwd)
-    ring[row, FWD_MEAN] = f[S_FWD_F] / n
-    ring[row, FWD_T] = f[S_FWD_T] / n
+    inv = 1.0 / min(i + 1, fwd)
+    ring[row, FWD_MEAN] = f[S_FWD_F] * inv
+    ring[row, FWD_T] = f[S_FWD_T] * inv
     ring[row, FWD_JERK] = 0.0
     if i >= 2 * fwd - 1:
         back = (i - fwd) & mask
@@ -315,14 +337,14 @@ def _causal(ring, f, s, hist, fp, ip, i):
     # the 1-s scatter of the averaged gyro and force
     smooth, sw = ip[P_SMOOTH], ip[P_SCATTER_WINDOW]
     old = (i - smooth) & mask
-    n = min(i + 1, smooth)
+    inv = 1.0 / min(i + 1, smooth)
     for c in range(3):
         _slide(f, S_SMOOTH_G + c, ring[row, GYR + c], ring[old, GYR + c], i >= smooth)
         _slide(f, S_SMOOTH_F + c, ring[row, ACC + c], ring[old, ACC + c], i >= smooth)
-        ring[row, SMOOTH_G + c] = f[S_SMOOTH_G + c] / n
-        ring[row, SMOOTH_F + c] = f[S_SMOOTH_F + c] / n
+        ring[row, SMOOTH_G + c] = f[S_SMOOTH_G + c] * inv
+        ring[row, SMOOTH_F + c] = f[S_SMOOTH_F + c] * inv
     old = (i - sw) & mask
-    n = min(i + 1, sw)
+    inv = 1.0 / min(i + 1, sw)
     var_g = var_f = 0.0
     for c in range(3):
         g, a = ring[row, SMOOTH_G + c], ring[row, SMOOTH_F + c]
@@ -331,9 +353,9 @@ def _causal(ring, f, s, hist, fp, ip, i):
         _slide(f, S_SC_G2 + c, g * g, g0 * g0, i >= sw)
         _slide(f, S_SC_F + c, a, a0, i >= sw)
         _slide(f, S_SC_F2 + c, a * a, a0 * a0, i >= sw)
-        mg, ma = f[S_SC_G + c] / n, f[S_SC_F + c] / n
-        var_g += max(f[S_SC_G2 + c] / n - mg * mg, 0.0)
-        var_f += max(f[S_SC_F2 + c] / n - ma * ma, 0.0)
+        mg, ma = f[S_SC_G + c] * inv, f[S_SC_F + c] * inv
+        var_g += max(f[S_SC_G2 + c] * inv - mg * mg, 0.0)
+        var_f += max(f[S_SC_F2 + c] * inv - ma * ma, 0.0)
     ring[row, SCATTER_G] = np.sqrt(var_g)
     ring[row, SCATTER_F] = np.sqrt(var_f)
     # trailing means for the roll while moving: the yaw rate, f_y and ω_z for its centripetal part
@@ -344,9 +366,9 @@ def _causal(ring, f, s, hist, fp, ip, i):
     old = (i - roll_len) & mask
     _slide(f, S_TRAIL_FY, ring[row, ACC + 1], ring[old, ACC + 1], i >= roll_len)
     _slide(f, S_TRAIL_WZ, ring[row, GYR + 2], ring[old, GYR + 2], i >= roll_len)
-    n = min(i + 1, roll_len)
-    ring[row, TRAIL_FY] = f[S_TRAIL_FY] / n
-    ring[row, TRAIL_WZ] = f[S_TRAIL_WZ] / n
+    inv = 1.0 / min(i + 1, roll_len)
+    ring[row, TRAIL_FY] = f[S_TRAIL_FY] * inv
+    ring[row, TRAIL_WZ] = f[S_TRAIL_WZ] * inv
     # the certain motion so far, and the vibration scale from it (re-read once a second)
     total = ring[row, AJ] + ring[row, AJ + 1] + ring[row, AJ + 2]
     if i >= sw and ring[row, SCATTER_G] > fp[P_ACTIVE_STD] and np.isfinite(total):
@@ -733,16 +755,54 @@ def _turning_ahead(ring, f, s, fp, ip, k, last):
     return s[TURN_COUNT] > 0
 
 
+#: How far (rad) an angle may be from its anchor for :func:`_sin_cos`'s series: at 1/64 rad the
+#: first terms left out, d⁷/7! and d⁸/8!, are below 5e-17, less than half a unit in the last
+#: place of a sine or cosine near 1.
+ANCHOR_REACH = 1.0 / 64.0
+
+
 @numba.njit(cache=True, inline="always")
-def _heun(f, at, ring, before, now, e0, e1, e2, dt):
-    """:func:`._kernels.heun_step` less the drift rates (e0, e1, e2) from the attitude in
-    f[at : at + 3], between ring rows ``before`` and ``now``; returns the new attitude without
-    storing it."""
+def _sin_cos(f, at, x):
+    """sin x and cos x (x in rad) from the anchor in f[at : at + 3], an angle and its sine and
+    cosine: by the angle sum, with the Taylor series of the difference d from the anchor while
+    |d| ≤ ``ANCHOR_REACH``; beyond it exactly, and x is the new anchor. An attitude moves by far
+    less than that from one sample to the next, so the pass takes few sines and cosines
+    (libm's took two thirds of its time), and each value is within an ulp or two of libm's
+    whatever the history: the anchor's own are exact."""
+    d = x - f[at]
+    if abs(d) <= ANCHOR_REACH:  # False for the NaN of no anchor
+        d2 = d * d
+        sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0))
+        cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0))
+        s0, c0 = f[at + 1], f[at + 2]
+        return s0 * cd + c0 * sd, c0 * cd - s0 * sd
+    sx, cx = np.sin(x), np.cos(x)
+    f[at], f[at + 1], f[at + 2] = x, sx, cx
+    return sx, cx
+
+
+@numba.njit(cache=True, inline="always")
+def _rates(f, anchor, phi, theta, wx, wy, wz):
+    """Eq. 1-3 (:func:`._kernels.euler_rates`) at roll φ and pitch θ (rad), their sines and
+    cosines from the anchors ``anchor`` and ``anchor + 3``."""
+    sf, cf = _sin_cos(f, anchor, phi)
+    st, ct = _sin_cos(f, anchor + 3, theta)
+    return euler_rates(sf, cf, st / ct, ct, wx, wy, wz)
+
+
+@numba.njit(cache=True, inline="always")
+def _heun(f, at, anchor, ring, before, now, e0, e1, e2, dt):
+    """One Heun step of the full eq. 1-3 (as :func:`._kernels.heun_step`), less the drift rates
+    (e0, e1, e2; rad/s), from the attitude in f[at : at + 3] between ring rows ``before`` and
+    ``now``, its roll's and pitch's sines and cosines from the anchors at ``anchor``; returns
+    the new attitude without storing it."""
     w, u = ring[before], ring[now]
-    return heun_step(
-        f[at], f[at + 1], f[at + 2], w[GYR], w[GYR + 1], w[GYR + 2], u[GYR], u[GYR + 1],
-        u[GYR + 2], e0, e1, e2, dt,
-    )  # fmt: skip
+    a0, a1, a2 = f[at], f[at + 1], f[at + 2]
+    r0, r1, r2 = _rates(f, anchor, a0, a1, w[GYR], w[GYR + 1], w[GYR + 2])
+    r0, r1, r2 = r0 - e0, r1 - e1, r2 - e2
+    q0, q1, q2 = _rates(f, anchor, a0 + dt * r0, a1 + dt * r1, u[GYR], u[GYR + 1], u[GYR + 2])
+    q0, q1, q2 = q0 - e0, q1 - e1, q2 - e2
+    return a0 + 0.5 * dt * (r0 + q0), a1 + 0.5 * dt * (r1 + q1), a2 + 0.5 * dt * (r2 + q2)
 
 
 @numba.njit(cache=True)
@@ -768,9 +828,10 @@ def _close_stop(ring, f, s, fp, ip, k, stops, n_stops):
             e0, e1, e2 = f[STOP_SUM], f[STOP_SUM + 1], f[STOP_SUM + 2]
             for j in range(k - ip[P_TRIM_END], k):
                 g = j & mask
-                r0, r1, r2 = full_rates(
-                    f[STOP_TILT], f[STOP_TILT + 1], ring[g, GYR], ring[g, GYR + 1], ring[g, GYR + 2]
-                )
+                r0, r1, r2 = _rates(
+                    f, R_ROLL, f[STOP_TILT], f[STOP_TILT + 1], ring[g, GYR], ring[g, GYR + 1],
+                    ring[g, GYR + 2],
+                )  # fmt: skip
                 e0 -= r0
                 e1 -= r1
                 e2 -= r2
@@ -867,7 +928,7 @@ def _open_candidate(ring, f, s, hist, fp, ip, work, k, last, t, n_stops):
 
 
 @numba.njit(cache=True, inline="always")  # as the per-sample helpers it calls: 16 % faster
-def _finalize(ring, f, s, hist, fp, ip, work, k, last, out, n_out, stops, n_stops):
+def _finalize(ring, f, s, hist, fp, ip, work, k, last, tile, out, n_out, stops, n_stops):
     """Make sample k final, with the samples up to ``last`` known: its candidate judged (when it
     opens one), its attitude, speed, track, quality and baseline advanced and written."""
     cap = ring.shape[0]
@@ -913,13 +974,16 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, out, n_out, stops, n_stop
         _start(ring, f, s, fp, ip, at_rest, last)
     else:
         dt = t - ring[before, T]
-        f[BASE], f[BASE + 1], f[BASE + 2] = _heun(f, BASE, ring, before, row, 0.0, 0.0, 0.0, dt)
-        accel = ring[row, ACC] - f[B_GRAVITY] * np.sin(f[BASE + 1])
+        base = _heun(f, BASE, B_ROLL, ring, before, row, 0.0, 0.0, 0.0, dt)
+        f[BASE], f[BASE + 1], f[BASE + 2] = base
+        sin_pitch, cos_pitch = _sin_cos(f, B_PITCH, base[1])
+        accel = ring[row, ACC] - f[B_GRAVITY] * sin_pitch
         speed = f[B_SPEED] + 0.5 * (f[B_ACCEL_PREV] + accel) * dt
         f[B_SPEED] = max(speed, 0.0) if ip[P_NON_NEGATIVE] else speed
         f[B_ACCEL_PREV] = accel
-        ground = f[B_SPEED] * np.cos(f[BASE + 1])
-        north, east = ground * np.cos(f[BASE + 2]), ground * np.sin(f[BASE + 2])
+        ground = f[B_SPEED] * cos_pitch
+        sin_yaw, cos_yaw = _sin_cos(f, B_YAW, base[2])
+        north, east = ground * cos_yaw, ground * sin_yaw
         f[B_NORTH] += 0.5 * (f[B_GN_PREV] + north) * dt
         f[B_EAST] += 0.5 * (f[B_GE_PREV] + east) * dt
         f[B_GN_PREV], f[B_GE_PREV] = north, east
@@ -938,9 +1002,11 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, out, n_out, stops, n_stop
             if ring[before, AT_REST] == 1.0:  # a segment begins: its gyro-only yaw from here
                 f[SEG], f[SEG + 1], f[SEG + 2] = f[ATT], f[ATT + 1], f[ATT + 2]
                 s[GYRO_YAW] = ip[P_GYRO_YAW] and f[e + 2] == 0.0
-            roll, pitch, yaw = _heun(f, ATT, ring, before, row, f[e], f[e + 1], f[e + 2], dt)
+            roll, pitch, yaw = _heun(
+                f, ATT, A_ROLL, ring, before, row, f[e], f[e + 1], f[e + 2], dt
+            )
             if s[GYRO_YAW]:  # no yaw rate to apply: the yaw is the gyros' (eq. 1-3 in full)
-                seg = _heun(f, SEG, ring, before, row, f[e], f[e + 1], 0.0, dt)
+                seg = _heun(f, SEG, G_ROLL, ring, before, row, f[e], f[e + 1], 0.0, dt)
                 f[SEG], f[SEG + 1], f[SEG + 2] = seg
                 yaw = seg[2]
             # eq. 4 on the averaged f_y while moving and not turning; its centripetal part ω̄_z V
@@ -958,7 +1024,7 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, out, n_out, stops, n_stop
                 quality |= TILT_HELD
             f[ATT], f[ATT + 1], f[ATT + 2] = roll, pitch, yaw
             f[TURNED] += abs(ring[row, GYR + 2] - f[e + 2]) * dt
-            accel = ring[row, ACC] - f[GRAVITY] * np.sin(pitch) - _correction(f, t)
+            accel = ring[row, ACC] - f[GRAVITY] * _sin_cos(f, A_PITCH, pitch)[0] - _correction(f, t)
             speed = f[SPEED] + 0.5 * (f[ACCEL_PREV] + accel) * dt
             if ip[P_NON_NEGATIVE] and speed <= 0.0:
                 speed = 0.0
@@ -984,10 +1050,12 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, out, n_out, stops, n_stop
     if at_rest:
         s[FIXED] = 0
     roll, pitch, yaw = f[ATT], f[ATT + 1], f[ATT + 2]
-    f[ACCEL_PREV] = ring[row, ACC] - f[GRAVITY] * np.sin(pitch) - _correction(f, t)
+    sin_pitch, cos_pitch = _sin_cos(f, A_PITCH, pitch)
+    f[ACCEL_PREV] = ring[row, ACC] - f[GRAVITY] * sin_pitch - _correction(f, t)
     if k > 0:
-        ground = f[SPEED] * np.cos(pitch)
-        north, east = ground * np.cos(yaw), ground * np.sin(yaw)
+        ground = f[SPEED] * cos_pitch
+        sin_yaw, cos_yaw = _sin_cos(f, A_YAW, yaw)
+        north, east = ground * cos_yaw, ground * sin_yaw
         dt = t - ring[before, T]
         f[NORTH] += 0.5 * (f[GN_PREV] + north) * dt
         f[EAST] += 0.5 * (f[GE_PREV] + east) * dt
@@ -1013,8 +1081,11 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, out, n_out, stops, n_stop
         0.0 if at_rest else 1.0, float(quality), _heading_sigma(f, fp, t),
         f[BASE], f[BASE + 1], _wrap(f[BASE + 2]), f[B_SPEED], f[B_NORTH], f[B_EAST],
     )  # fmt: skip
+    at = n_out % TILE
     for c in range(len(written)):
-        out[c, n_out] = written[c]
+        tile[at, c] = written[c]
+    if at == TILE - 1:
+        _flush(tile, out, n_out - at, n_out + 1)
     s[N_FINAL] = k + 1
     return n_out + 1, n_stops
 
@@ -1046,7 +1117,7 @@ def _accelerometer_roll(ring, f, ip, k, last, pitch, aided):
             lateral -= rate * f[SPEED]
         elif abs(rate) > STRAIGHT:
             return np.nan
-    ratio = lateral / (f[GRAVITY] * np.cos(pitch))
+    ratio = lateral / (f[GRAVITY] * _sin_cos(f, A_PITCH, pitch)[1])
     return -np.arcsin(min(max(ratio, -1.0), 1.0))
 
 
@@ -1292,7 +1363,7 @@ def _accumulate_stop(f, s, ip, ring, row):
     """A final stop sample's Euler rates (at the stop's attitude) into the stop's sums and its
     1-s blocks (eq. 13)."""
     gx, gy, gz = ring[row, GYR], ring[row, GYR + 1], ring[row, GYR + 2]
-    r0, r1, r2 = full_rates(f[STOP_TILT], f[STOP_TILT + 1], gx, gy, gz)
+    r0, r1, r2 = _rates(f, R_ROLL, f[STOP_TILT], f[STOP_TILT + 1], gx, gy, gz)
     f[STOP_SUM] += r0
     f[STOP_SUM + 1] += r1
     f[STOP_SUM + 2] += r2
@@ -1323,14 +1394,15 @@ def _heading_sigma(f, fp, t):
     if not np.isfinite(f[RATE_SIGMA]):
         return np.nan
     since = t - f[ANCHOR_T]
-    rate = np.hypot(f[RATE_SIGMA], fp[P_DRIFT_WALK] * np.sqrt(max(t - f[LAST_RATE_T], 0.0)))
-    return np.sqrt((rate * since) ** 2 + f[ARW] ** 2 * since)
+    walk = fp[P_DRIFT_WALK]
+    rate2 = f[RATE_SIGMA] ** 2 + walk * walk * max(t - f[LAST_RATE_T], 0.0)  # (rad/s)²
+    return np.sqrt(rate2 * since * since + f[ARW] ** 2 * since)
 
 
 @numba.njit(cache=True, **NO_REFCOUNTS)
 def advance(
     ring, f, s, hist, fp, ip, rows, rule_terms, rule_output, out_traps, static,
-    work, x, memberships, rules, sets, points, table, known,
+    work, x, memberships, rules, sets, points, table, known, tile,
     t_new, acc_new, gyr_new, mag_new, finish, out, stops,
 ):  # fmt: skip
     """Feed the samples ``t_new`` (s), ``acc_new`` (m/s²), ``gyr_new`` (rad/s), ``mag_new``
@@ -1382,9 +1454,11 @@ def advance(
             break
         while s[N_FINAL] <= final_until:
             n_out, n_stops = _finalize(
-                ring, f, s, hist, fp, ip, work, s[N_FINAL], known_until, out, n_out, stops, n_stops
-            )
+                ring, f, s, hist, fp, ip, work, s[N_FINAL], known_until, tile, out, n_out, stops,
+                n_stops,
+            )  # fmt: skip
     if finish and s[N_SEEN] > 0 and s[VERDICT] >= 0:
         n_stops = _close_stop(ring, f, s, fp, ip, s[N_SEEN], stops, n_stops)
         s[VERDICT] = -1
+    _flush(tile, out, n_out - n_out % TILE, n_out)
     return n_out, n_stops
