@@ -268,6 +268,29 @@ def test_a_stop_in_crawling_traffic_is_judged_on_its_quiet_part():
     assert np.abs(speed[(t > 54.0) & (t < 98.0)]).max() < 3.0
 
 
+@pytest.mark.parametrize(
+    ("scenario", "vehicle", "seed", "rate", "window"),
+    [
+        # a crawl's candidate refused, then judged anew where the force was steady: steady
+        # braking at 1 m/s² from 2.75 m/s, 3.0 s before the sedan was still (at 97.64 s)
+        ("creep", "sedan", 6, 100.0, (93.0, 99.0)),
+        # a jolt 1.3 s into the braking (2.2 m/s²) had ended the stop's settling, and the onset
+        # stayed 2 s before the van was still (at 265.14 s), at 3.8 m/s
+        ("urban", "van", 3, 50.0, (262.0, 266.0)),
+    ],
+)
+def test_a_stop_begins_where_the_braking_ends(scenario, vehicle, seed, rate, window):
+    """No stop begins while the vehicle still rolls at 0.3 m/s or more, and through the braking
+    the online speed follows it (it went to 0 at the early onset: an error of up to 3.8 m/s)."""
+    drive, result, stopped = _online_stops(scenario, vehicle, "tactical", seed, rate)
+    t, v = drive.truth["t"].to_numpy(), drive.truth["speed"].to_numpy()
+    onsets = np.flatnonzero(np.diff(stopped.astype(int)) == 1) + 1
+    assert onsets.size >= 5 and (v[onsets] < 0.3).all()
+    braking = (t > window[0]) & (t < window[1]) & (v > 0.01)
+    assert not stopped[braking & (v > 0.3)].any()
+    assert np.abs(result.estimates["speed"].to_numpy() - v)[braking].max() < 0.6
+
+
 def test_a_van_s_idle_shake_does_not_tilt_its_stops():
     """Roundabout, seed 4: the van's 3-Hz idle shake moves the median of single force samples by
     0.1° of pitch over an 8-s look; the median of the stop's 1-s mean forces is its mean's

@@ -457,7 +457,11 @@ def _table2(ring, f, s, fp, ip, work, i):
         if previous == 1:
             s[SETTLE_ONSET] = i
     onset = s[SETTLE_ONSET]
-    if onset >= 0 and (state != 0 or i == onset + ip[P_LATENCY]):
+    # a rule-4 start not yet confirmed may be a jolt, after which the stop goes on (urban, van,
+    # seed 3: a jolt 1.3 s into a stop's braking had ended its settling, and the onset stayed
+    # 2 s before the van was still, at 3.8 m/s): settled once it is confirmed or undone
+    unsure = state != 0 and s[FIRED] >= 0 and not s[CONFIRMED]
+    if onset >= 0 and ((state != 0 and not unsure) or i == onset + ip[P_LATENCY]):
         # the stop is over, or its onset is about to be made final: settle it on what is known
         end = onset
         while end + 1 <= i and ring[(end + 1) & mask, STATE] == 0:
@@ -517,6 +521,28 @@ def _settle(ring, s, fp, ip, work, onset, end):
             for k in range(max(onset, s[N_FINAL]), j):
                 ring[k & mask, STATE] = 1
             return
+
+
+@numba.njit(cache=True)
+def _braking(ring, fp, ip, work, k, last):
+    """Whether the forward force at k (its ``settle_window_s`` mean) is off the value that the
+    samples from ``max_settle_s`` later settle to (their median, up to ``last``) by more than
+    ``settle_tolerance``: a vehicle braking steadily, which :func:`_motion`'s still (no
+    scatter, no turning, a steady force) cannot tell from one at rest. A stop judged anew from
+    there began up to 3 s before the vehicle was still (creep, sedan, tactical, seed 6: at
+    2.75 m/s under 1 m/s² of braking), and its speed went to 0 at once. False where less than
+    a window is known beyond ``max_settle_s``."""
+    mask = ring.shape[0] - 1
+    window, first = ip[P_SETTLE_WINDOW], k + ip[P_MAX_SETTLE]
+    if last + 1 - first < window:
+        return False
+    force = work[W_SERIES, : last + 1 - first]
+    for j in range(first, last + 1):
+        force[j - first] = ring[j & mask, ACC]
+    mean = 0.0
+    for j in range(k, k + window):
+        mean += ring[j & mask, ACC]
+    return abs(mean / window - _sample_median(force)) > fp[P_SETTLE_TOL]
 
 
 @numba.njit(cache=True, inline="always")
@@ -962,8 +988,12 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, tile, out, n_out, stops, 
             at_rest = False
         elif refused and moving:
             s[SEEN_MOTION] = 1
-        elif refused and still and (s[SEEN_MOTION] or k - s[CAND_START] >= ip[P_LATENCY]):
-            # still again after moving, or a window later: judged anew on what follows
+        elif (
+            refused
+            and still
+            and (s[SEEN_MOTION] or k - s[CAND_START] >= ip[P_LATENCY])
+            and not (ip[P_SETTLE] and _braking(ring, fp, ip, work, k, last))
+        ):  # still again after moving, or a window later: judged anew on what follows
             n_stops = _close_stop(ring, f, s, fp, ip, k, stops, n_stops)
             n_stops = _open_candidate(ring, f, s, hist, fp, ip, work, k, last, t, n_stops)
             at_rest = s[VERDICT] == 0

@@ -404,8 +404,9 @@ def _arrival_speed(t: NDArray[np.float64], accel: NDArray[np.float64]) -> float:
     """The speed (m/s) a vehicle still had at a stop's onset ``t[0]`` (s), from the forward
     acceleration ``accel`` (m/s², f_x − g sin θ at the stop's pitch) over the stop's first rows:
     the braking they still hold. A stop's onset can come before the vehicle is still (creep,
-    sedan, tactical, seed 6: 2.75 m/s, 3.0 s before; this reads 2.80 m/s); the closure then
-    aims eq. 7 at this speed, not at zero. At least 0."""
+    sedan, tactical, seed 6, before the online pass waited for a steady braking to end:
+    2.75 m/s, 3.0 s before; this read 2.80 m/s); the closure then aims eq. 7 at this speed,
+    not at zero. At least 0."""
     return max(0.0, -float(cumulative_trapezoid(accel, t)[-1]))
 
 
