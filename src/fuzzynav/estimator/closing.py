@@ -15,8 +15,8 @@ against zero. They are spread back over the segment as the batch spreads them:
   pitch as the vehicle circles, which the closure's random walk would misread (robustness
   matrix, mt9: garage/van pitch 2.27° closed without it, 1.44° with it; online 1.70°);
 * the speed it arrived with: the stop's first :data:`ARRIVAL_S` are held too, and the braking
-  they still hold is the speed at the stop's onset, which the online pass can declare before
-  the vehicle is still (:func:`_arrival_speed`);
+  they still hold is the speed at the stop's onset, should the online pass have declared it
+  before the vehicle was still (:func:`_arrival_speed`);
 * pitch and speed, by :func:`.smoothing.close_pitch_and_speed_on_stops` on eq. 7 integrated
   afresh from the specific force, unclamped, aimed at that speed, part by part on the turns in
   place inside (:func:`.speedaid.spin_rests`, a skid-steer vehicle); the speed then clamped as
@@ -80,6 +80,8 @@ REST_S = 2.0
 #: stop): the braking those rows still hold is the speed the segment arrived with. Of 3,142
 #: online stop onsets in the robustness matrix (seeds 1-10), 126 came while the truth still
 #: moved at 0.3 m/s or more: up to 4.1 m/s, and up to 2.8 s (median 0.7 s) before it stopped.
+#: The online pass now waits for a steady braking to end (none of 3,140); this stays for a
+#: braking it cannot see.
 ARRIVAL_S = 5.0
 
 
