@@ -305,22 +305,27 @@ def _causal(ring, f, s, hist, fp, ip, i):
     first = 2 * lag - 1 if lag > 1 else 1
     valid = i >= first
     back = (i - lag) & mask
-    for c in range(3):
-        if not valid:
+    dt = t - ring[(i - 1) & mask, T] if i > 0 else 0.0
+    if not valid:
+        for c in range(3):
             ring[row, JERK + c] = np.nan
-        elif lag == 1:
-            ring[row, JERK + c] = (ring[row, ACC + c] - ring[back, ACC + c]) / (t - ring[back, T])
-        else:
-            ring[row, JERK + c] = (ring[row, MEAN_F + c] - ring[back, MEAN_F + c]) / (
-                ring[row, MEAN_T] - ring[back, MEAN_T]
-            )
-        dt = t - ring[(i - 1) & mask, T] if i > 0 else 0.0
-        ring[row, AJ_TERM + c] = abs(ring[row, JERK + c]) * dt if valid else 0.0
+            ring[row, AJ_TERM + c] = 0.0
+    else:
+        at, span = (
+            (ACC, t - ring[back, T])
+            if lag == 1
+            else (MEAN_F, ring[row, MEAN_T] - ring[back, MEAN_T])
+        )
+        for c in range(3):
+            jerk = (ring[row, at + c] - ring[back, at + c]) / span
+            ring[row, JERK + c] = jerk
+            ring[row, AJ_TERM + c] = abs(jerk) * dt
     old = (i - window) & mask
     count = min(i + 1 - first, window) if valid else 0
+    per = window / count if count > 0 else np.nan  # NaN before the first jerk
     for c in range(3):
         _slide(f, S_AJ + c, ring[row, AJ_TERM + c], ring[old, AJ_TERM + c], i >= window)
-        ring[row, AJ + c] = f[S_AJ + c] * window / count if count > 0 else np.nan
+        ring[row, AJ + c] = f[S_AJ + c] * per
     # rule 4's forward jerk
     old = (i - fwd) & mask
     _slide(f, S_FWD_F, ring[row, ACC], ring[old, ACC], i >= fwd)
