@@ -220,7 +220,7 @@ def new_scratch(capacity: int, rows, rule_terms, out_traps, static) -> tuple[np.
 
 
 #: Output rows gathered row by row before they go to the output's columns: one sample's row
-#: written across 17 columns at once cost an eighth of the pass.
+#: written across 17 columns at once cost about an eighth of the pass.
 TILE = 64
 
 
@@ -297,8 +297,8 @@ def _causal(ring, f, s, hist, fp, ip, i):
     for c in range(3):
         _slide(f, S_LAG_F + c, ring[row, ACC + c], ring[old, ACC + c], i >= lag)
     _slide(f, S_LAG_T, rel, ring[old, T] - f[T0], i >= lag)
-    inv = 1.0 / min(i + 1, lag)  # each mean a product with its count's inverse: a division
-    for c in range(3):  # took a third of the stage
+    inv = 1.0 / min(i + 1, lag)  # each mean a product with its count's inverse
+    for c in range(3):
         ring[row, MEAN_F + c] = f[S_LAG_F + c] * inv
     ring[row, MEAN_T] = f[S_LAG_T] * inv
     # jerk (eq. 10-12 over the time scale), and its term of the accumulated jerk
@@ -797,9 +797,9 @@ def _sin_cos(f, at, x):
     """sin x and cos x (x in rad) from the anchor in f[at : at + 3], an angle and its sine and
     cosine: by the angle sum, with the Taylor series of the difference d from the anchor while
     |d| ≤ ``ANCHOR_REACH``; beyond it exactly, and x is the new anchor. An attitude moves by far
-    less than that from one sample to the next, so the pass takes few sines and cosines
-    (libm's took two thirds of its time), and each value is within an ulp or two of libm's
-    whatever the history: the anchor's own are exact."""
+    less than that from one sample to the next, so the pass calls libm seldom (its sines,
+    cosines and tangents had been a fifth to a third of the pass), and each value is within an
+    ulp or two of libm's whatever the history: the anchor's own are exact."""
     d = x - f[at]
     if abs(d) <= ANCHOR_REACH:  # False for the NaN of no anchor
         d2 = d * d
