@@ -511,18 +511,10 @@ def _settle(ring, s, fp, ip, work, onset, end):
     ``settle_tolerance`` of the median f_x from ``max_settle_s`` after the onset to the stop's
     last sample known, ``end`` (the batch's ``motion._settle_stop_onsets``, whose median runs to
     the stop's end; online that is the same once the stop ends within the latency)."""
-    cap = ring.shape[0]
-    mask = cap - 1
-    window, longest = ip[P_SETTLE_WINDOW], ip[P_MAX_SETTLE]
-    force = work[W_SERIES, : end + 1 - onset - longest]
-    for k in range(onset + longest, end + 1):
-        force[k - onset - longest] = ring[k & mask, ACC]
-    rest = _sample_median(force)
-    for j in range(onset, onset + longest + 1):
-        mean = 0.0
-        for k in range(j, j + window):
-            mean += ring[k & mask, ACC]
-        if abs(mean / window - rest) <= fp[P_SETTLE_TOL]:
+    mask = ring.shape[0] - 1
+    rest = _settled_force(ring, ip, work, onset, end)
+    for j in range(onset, onset + ip[P_MAX_SETTLE] + 1):
+        if abs(_window_force(ring, ip, j) - rest) <= fp[P_SETTLE_TOL]:
             for k in range(max(onset, s[N_FINAL]), j):
                 ring[k & mask, STATE] = 1
             return
@@ -532,22 +524,38 @@ def _settle(ring, s, fp, ip, work, onset, end):
 def _braking(ring, fp, ip, work, k, last):
     """Whether the forward force at k (its ``settle_window_s`` mean) is off the value that the
     samples from ``max_settle_s`` later settle to (their median, up to ``last``) by more than
-    ``settle_tolerance``: a vehicle braking steadily, which :func:`_motion`'s still (no
-    scatter, no turning, a steady force) cannot tell from one at rest. A stop judged anew from
-    there began up to 3 s before the vehicle was still (creep, sedan, tactical, seed 6: at
-    2.75 m/s under 1 m/s² of braking), and its speed went to 0 at once. False where less than
-    a window is known beyond ``max_settle_s``."""
-    mask = ring.shape[0] - 1
-    window, first = ip[P_SETTLE_WINDOW], k + ip[P_MAX_SETTLE]
-    if last + 1 - first < window:
+    ``settle_tolerance``, the test :func:`_settle` makes of an onset: a vehicle braking
+    steadily, which :func:`_motion`'s still (no scatter, no turning, a steady force) cannot
+    tell from one at rest. A stop judged anew from there began up to 3 s before the vehicle was
+    still (creep, sedan, tactical, seed 6: at 2.75 m/s under 1 m/s² of braking), and its speed
+    went to 0 at once. False where less than a window is known beyond ``max_settle_s``."""
+    if last + 1 - (k + ip[P_MAX_SETTLE]) < ip[P_SETTLE_WINDOW]:
         return False
-    force = work[W_SERIES, : last + 1 - first]
-    for j in range(first, last + 1):
-        force[j - first] = ring[j & mask, ACC]
+    rest = _settled_force(ring, ip, work, k, last)
+    return abs(_window_force(ring, ip, k) - rest) > fp[P_SETTLE_TOL]
+
+
+@numba.njit(cache=True, inline="always")
+def _settled_force(ring, ip, work, onset, end):
+    """The median f_x (m/s²) from ``max_settle_s`` after ``onset`` to ``end``: the force a stop
+    that began at ``onset`` settles to."""
+    mask = ring.shape[0] - 1
+    first = onset + ip[P_MAX_SETTLE]
+    force = work[W_SERIES, : end + 1 - first]
+    for k in range(first, end + 1):
+        force[k - first] = ring[k & mask, ACC]
+    return _sample_median(force)
+
+
+@numba.njit(cache=True, inline="always")
+def _window_force(ring, ip, j):
+    """The mean f_x (m/s²) over the ``settle_window_s`` from sample j on."""
+    mask = ring.shape[0] - 1
+    window = ip[P_SETTLE_WINDOW]
     mean = 0.0
-    for j in range(k, k + window):
-        mean += ring[j & mask, ACC]
-    return abs(mean / window - _sample_median(force)) > fp[P_SETTLE_TOL]
+    for k in range(j, j + window):
+        mean += ring[k & mask, ACC]
+    return mean / window
 
 
 @numba.njit(cache=True, inline="always")
