@@ -28,6 +28,18 @@ def rows_of(log, cuts, **kwargs) -> pd.DataFrame:
     return fed(log, cuts, **kwargs)[0]
 
 
+def assert_chunking_changes_nothing(
+    log, whole: pd.DataFrame, size: int, single_s: float, **kwargs
+) -> None:
+    """The rows of ``log`` fed in chunks of ``size`` samples are ``whole``, its rows fed at once;
+    one sample at a time (``size`` 1) only over its first ``single_s`` (s), against that stretch
+    fed at once. ``kwargs`` go to :class:`OnlineEstimator`."""
+    if size == 1:
+        log = log.between(log.t[0], log.t[0] + single_s)
+        whole = rows_of(log, [], **kwargs)
+    assert_same_rows(rows_of(log, list(range(size, len(log), size)), **kwargs), whole)
+
+
 def assert_same_rows(a: pd.DataFrame, b: pd.DataFrame) -> None:
     assert list(a.columns) == list(b.columns)
     assert len(a) == len(b)

@@ -22,7 +22,7 @@ from fuzzynav.pipeline import run
 from fuzzynav.readers import canonical
 from fuzzynav.scoring import robustness
 from fuzzynav.sim import SimulationSettings, simulate
-from onlinerows import assert_same_rows, rows_of
+from onlinerows import assert_chunking_changes_nothing, assert_same_rows, rows_of
 
 G = 9.80665
 RATE = 100.0
@@ -205,13 +205,8 @@ def whole(drive) -> pd.DataFrame:
 
 @pytest.mark.parametrize("size", [1, 7, 100, 10_000])
 def test_closed_rows_do_not_depend_on_the_chunking(drive, whole, size):
-    log = drive.log
-    if size == 1:  # every sample on its own: the first stop, the drive, 10 s of the second stop
-        log = log.between(log.t[0], log.t[0] + 90.0)
-        expected = _closed(log, [])
-    else:
-        expected = whole
-    assert_same_rows(_closed(log, list(range(size, len(log), size))), expected)
+    # every sample on its own over the first 90 s: the first stop, the drive, 10 s of the second
+    assert_chunking_changes_nothing(drive.log, whole, size, single_s=90.0, closing=True)
 
 
 @settings(max_examples=6, deadline=None)

@@ -16,7 +16,7 @@ from fuzzynav.estimator import EstimatorSettings, estimate
 from fuzzynav.estimator.compiled import OnlineSettings, required_latency_s
 from fuzzynav.estimator.online import ONLINE_COLUMNS, OnlineEstimator
 from fuzzynav.sim import SimulationSettings, simulate
-from onlinerows import assert_same_rows, fed, rows_of
+from onlinerows import assert_chunking_changes_nothing, assert_same_rows, fed, rows_of
 
 
 @pytest.fixture(scope="module")
@@ -32,13 +32,8 @@ def whole(drive) -> pd.DataFrame:
 
 @pytest.mark.parametrize("size", [1, 7, 100, 10_000])
 def test_chunked_equals_whole(drive, whole, size):
-    log = drive.log
-    if size == 1:  # every sample on its own, over the first two stops and the drive between
-        log = log.between(log.t[0], log.t[0] + 120.0)
-        expected = rows_of(log, [])
-    else:
-        expected = whole
-    assert_same_rows(rows_of(log, list(range(size, len(log), size))), expected)
+    # every sample on its own over the first 120 s: the first two stops and the drive between
+    assert_chunking_changes_nothing(drive.log, whole, size, single_s=120.0)
 
 
 @settings(max_examples=8, deadline=None)
