@@ -59,7 +59,7 @@ from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator import _online as core
 from fuzzynav.estimator.adaptation import high_onset
 from fuzzynav.estimator.calibration import Calibration
-from fuzzynav.estimator.closing import CLOSED, StopCloser
+from fuzzynav.estimator.closing import ARRIVAL_S, CLOSED, StopCloser
 from fuzzynav.estimator.frames import column_table, estimates_frame
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.settings import EstimatorSettings
@@ -588,7 +588,8 @@ def start_online(
     mode = (
         f"closed: the online estimate (final {est.latency_s:g} s after its sample) with each "
         "moving segment's heading, pitch and speed closed on the stop it arrives at, given out "
-        f"once 5 s of that stop have come (segments up to {settings.online.closing_hold_s:g} s)"
+        f"once {ARRIVAL_S:g} s of that stop have come (segments up to "
+        f"{settings.online.closing_hold_s:g} s)"
         if closing
         else f"online: every estimate final {est.latency_s:g} s after its sample (no closure "
         "on the next stop)"
