@@ -419,3 +419,51 @@ def test_the_kernels_anchored_sines_are_libms_to_an_ulp_or_two() -> None:
         anchor = np.array([a, np.sin(a), np.cos(a)])
         s, c = _sin_cos(anchor, 0, 0.7)
         assert abs(s - np.sin(0.7)) <= 4.5e-16 and abs(c - np.cos(0.7)) <= 4.5e-16
+
+
+@pytest.fixture(scope="module")
+def no_stop():
+    """`cruise` with the paper's MEMS class at 20 Hz: 9 minutes and no stop, so no eq. 13 rate
+    ever measures the gyros' drift (the gyros alone tilt 60° and more)."""
+    drive = simulate("cruise", SimulationSettings(rate_hz=20.0, vehicle="compact", seed=1))
+    return drive, rows_of(drive.log, [])
+
+
+def _tilt_error_deg(rows: pd.DataFrame, truth: pd.DataFrame, prefix: str = "") -> np.ndarray:
+    at = np.searchsorted(truth["t"].to_numpy(), rows["t"].to_numpy()).clip(0, len(truth) - 1)
+    return np.degrees(
+        np.abs(
+            rows[[prefix + "roll", prefix + "pitch"]].to_numpy()
+            - truth[["roll", "pitch"]].to_numpy()[at]
+        )
+    ).max(axis=1)
+
+
+def test_a_drive_that_never_stops_has_its_tilt_levelled(no_stop):
+    drive, rows = no_stop
+    error = _tilt_error_deg(rows, drive.truth)
+    t = rows["t"].to_numpy() - rows["t"].iloc[0]
+    assert _tilt_error_deg(rows, drive.truth, "baseline_")[t >= 120.0].max() > 40.0
+    # measured 1.9° (the pitch levelled at 95 s, once the drift outgrew what a speed change
+    # could fake); 40°, held at the bound, before the levelling
+    assert error[t >= 120.0].max() < 2.5
+    levelled = (rows["quality"].to_numpy() & 32) > 0
+    assert not levelled[t < 20.0].any() and levelled[t >= 20.0].all()  # the roll's from 20 s
+    # the levelled tilt leaves the heading to the gyros: eq. 1-3 from the segment's start
+    np.testing.assert_allclose(rows["yaw"], rows["baseline_yaw"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("size", [7, 1000])
+def test_the_levelling_is_the_same_whatever_the_chunking(no_stop, size):
+    drive, rows = no_stop
+    assert_chunking_changes_nothing(drive.log, rows, size, single_s=0.0)
+
+
+@pytest.mark.parametrize(("scenario", "grade"), [("mountain", "tactical"), ("cruise", "tactical")])
+def test_a_good_gyro_on_a_road_that_climbs_is_not_levelled(scenario, grade):
+    # minutes on +8 % and -9 % grades: the road's pitch is in the accelerometers' too, so it does
+    # not read as drift; a tactical gyro's own drift never reaches a road's 5°
+    drive = simulate(scenario, SimulationSettings(rate_hz=20.0, vehicle="compact", grade=grade))
+    rows = rows_of(drive.log, [])
+    assert not (rows["quality"].to_numpy() & 32).any()
+    assert _tilt_error_deg(rows, drive.truth).max() < 1.0  # measured 0.75°, the gyros' 0.9°

@@ -55,7 +55,7 @@ def _layout(*names: str) -> tuple[int, ...]:
  POOL_W, POOL_WR, POOL_WRR, RATE_SIGMA, ARW, LAST_REST_T, LAST_RATE_T, REF_G, SHAKE_W, SHAKE_G,
  SHAKE_F, INITIAL_YAW, INITIAL_SPEED, CAND_T, STOP_HEADING, ANCHOR_T, KF_P, KF_T, CORR_A, CORR_J,
  CORR_T, S_TRAIL_YAW, S_TRAIL_FY, S_TRAIL_WZ, SEG, STOP_FORCE, LAST_AID_T, INITIAL_TILT,
- TURNED, ANCHORS, F_SIZE) = _layout(
+ TURNED, LEVEL_T, LEVEL_RAW, LEVEL_ROLL, LEVEL_FIT, ANCHORS, F_SIZE) = _layout(
     "s_lag_f*3", "s_lag_t", "s_aj*3", "s_fwd_f", "s_fwd_t", "s_smooth_g*3", "s_smooth_f*3",
     "s_sc_g*3", "s_sc_g2*3", "s_sc_f*3", "s_sc_f2*3", "t0", "scale", "stopped_since",
     "low_since", "att*3", "base*3", "speed", "north", "east", "accel_prev", "gn_prev", "ge_prev",
@@ -65,7 +65,8 @@ def _layout(*names: str) -> tuple[int, ...]:
     "arw", "last_rest_t", "last_rate_t", "ref_g*3", "shake_w", "shake_g", "shake_f",
     "initial_yaw", "initial_speed", "cand_t", "stop_heading", "anchor_t", "kf_p*9", "kf_t",
     "corr_a", "corr_j", "corr_t", "s_trail_yaw", "s_trail_fy", "s_trail_wz", "seg*3",
-    "stop_force", "last_aid_t", "initial_tilt*2", "turned", f"anchors*{3 * 10}",
+    "stop_force", "last_aid_t", "initial_tilt*2", "turned", "level_t", "level_raw*2",
+    "level_roll", "level_fit*10", f"anchors*{3 * 10}",
 )  # fmt: skip
 
 # the angles whose sine and cosine :func:`_sin_cos` takes from an anchor (3 slots each, from
@@ -78,11 +79,12 @@ def _layout(*names: str) -> tuple[int, ...]:
 (N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
  VERDICT, CAND_START, STOP_COUNT, BLOCK_COUNT, BLOCKS, RATED_STOPS, HAS_REF_G, ACCEPTED,
  DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, REST_COUNT, INITIAL_REST, SEEN_MOTION,
- JUDGE_AT, I_SIZE) = _layout(
+ JUDGE_AT, LEVELLED, I_SIZE) = _layout(
     "n_seen", "n_final", "motion", "fired", "confirmed", "prov_stop_start", "settle_onset",
     "active_count", "verdict", "cand_start", "stop_count", "block_count", "blocks",
     "rated_stops", "has_ref_g", "accepted", "decided", "stop_by_stop*3", "fixed",
     "turn_count", "gyro_yaw", "rest_count", "initial_rest", "seen_motion", "judge_at",
+    "levelled*2",
 )  # fmt: skip
 
 # float parameters
@@ -95,7 +97,8 @@ def _layout(*names: str) -> tuple[int, ...]:
  P_SOFT_IRON, P_HEADING_BIAS, P_HEADING_SCALE, P_DECLINATION, P_FIELD_REF, P_FIELD_TOL,
  P_FIELD_VARIATION, P_FIX_SPREAD, P_FIX_MAX_SIGMA, P_FIX_ACCEL, P_FIX_RATE, P_FIX_INDEPENDENT,
  P_INITIAL_SPEED_SIGMA, P_TURN_RATE, P_TRIM_RATE, P_TRIM_FORCE, P_REST_QUANTILE, P_REST_HEADROOM,
- P_LOW_ALONE, P_LONE_WALK, FP_SIZE) = _layout(
+ P_LOW_ALONE, P_LONE_WALK, P_LEVEL_MIN, P_LEVEL_TILT, P_LEVEL_MEMORY, P_LEVEL_SPEED,
+ FP_SIZE) = _layout(
     "move_level", "stop_level", "jerk_criterion", "hold", "confirm", "confirm_level", "persist",
     "arm", "onset_jerk", "settle_tol", "active_std", "high_onset", "min_scale", "max_scale",
     "max_residual", "max_gyro_bias", "max_tilt_bias", "max_scatter", "max_relative",
@@ -106,6 +109,7 @@ def _layout(*names: str) -> tuple[int, ...]:
     "declination", "field_ref", "field_tol", "field_variation", "fix_spread", "fix_max_sigma",
     "fix_accel", "fix_rate", "fix_independent", "initial_speed_sigma", "turn_rate",
     "trim_rate", "trim_force", "rest_quantile", "rest_headroom", "low_alone*3", "lone_walk",
+    "level_min", "level_tilt", "level_memory", "level_speed",
 )  # fmt: skip
 
 # int parameters
@@ -164,14 +168,8 @@ HIST_LO, HIST_PER_DECADE, HIST_BINS = -5.0, 40, 360  # log10 bins from 1e-5
 #: minute at 8-20 m/s) has 81 % of its 2-s yaw-rate means below 0.15 °/s, so eq. 4 still takes
 #: most of a real road's roll.
 STRAIGHT = np.radians(0.15)
-TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE, SPEED_UNAIDED, TURN_SPEED = (
-    2,
-    4,
-    8,
-    16,
-    256,
-    512,
-)
+TILT_HELD, SPEED_AT_ZERO, SPEED_LIMITED, NO_DRIFT_RATE, LEVELLED_BIT = 2, 4, 8, 16, 32
+SPEED_UNAIDED, TURN_SPEED = 256, 512
 
 
 def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -966,6 +964,68 @@ def _open_candidate(ring, f, s, hist, fp, ip, work, k, last, t, n_stops):
     return n_stops
 
 
+@numba.njit(cache=True, inline="always")
+def _fit_add(f, c, t, d, keep):
+    """A sample (t s, d rad) of axis c's least-squares line (:func:`_fit`), the earlier ones'
+    weights multiplied by ``keep``."""
+    at = LEVEL_FIT + 5 * c
+    f[at] = keep * f[at] + 1.0
+    f[at + 1] = keep * f[at + 1] + t
+    f[at + 2] = keep * f[at + 2] + t * t
+    f[at + 3] = keep * f[at + 3] + d
+    f[at + 4] = keep * f[at + 4] + t * d
+
+
+@numba.njit(cache=True, inline="always")
+def _fit(f, c):
+    """Axis c's least-squares line d = a + b t: (a rad, b rad/s); NaN with fewer than 3."""
+    at = LEVEL_FIT + 5 * c
+    n, st, stt, sd, std = f[at], f[at + 1], f[at + 2], f[at + 3], f[at + 4]
+    spread = n * stt - st * st
+    if n < 3.0 or spread <= 0.0:
+        return np.nan, np.nan
+    slope = (n * std - st * sd) / spread
+    return (sd - slope * st) / n, slope
+
+
+@numba.njit(cache=True)
+def _level(f, s, fp, c, t, angle, reference, keep):
+    """The tilt's axis c (0 roll, 1 pitch) levelled, in a moving segment while no stop has given
+    a drift rate (the batch's :func:`.integrity.level_gyros`, causal). A line in the time ``t``
+    (s) since the segment began is fitted to the tilt the gyros carry from its start
+    (``LEVEL_RAW``, nothing levelled) less a ``reference`` (rad), by least squares that forget
+    at ``keep`` per sample (``level_memory_s``):
+
+    * pitch: the accelerometers' asin(f_x / g). The road's grade is in both, so it does not read
+      as drift, and the vehicle's dV/dt in f_x averages out, its speed being bounded;
+    * roll: the roll at the segment's start (the installation's, from the stop or the log's
+      first second): a land vehicle's roll is bounded and averages to almost nothing. (f_y would
+      bring V ω_z, with no speed to take it out.)
+
+    Its slope is the gyros' drift. It is applied (renewed at each sample) once ``level_min_s``
+    has passed and the drift moves the tilt over that time by more than ``level_tilt`` (more
+    than a road could), and for the pitch by more than a speed change of ``level_speed_change``
+    at the fit's edge could fake as well (dV/dt in f_x: 6 ΔV / (g t) rad of tilt). Then the
+    angle is the gyros' less the whole line: the reference's on average over the memory.
+    Returns ``angle`` (rad), so levelled."""
+    if np.isfinite(reference):
+        _fit_add(f, c, t, f[LEVEL_RAW + c] - reference, keep)
+    if t < fp[P_LEVEL_MIN]:
+        return angle
+    offset, drift = _fit(f, c)
+    if not np.isfinite(drift):
+        return angle
+    bound = fp[P_LEVEL_TILT]
+    if c == 1:  # as much as a speed change at the fit's edge can fake: 6 ΔV / (g t)
+        bound += 6.0 * fp[P_LEVEL_SPEED] / (f[GRAVITY] * t)
+    if not s[LEVELLED + c] and abs(drift) * t > bound:
+        s[LEVELLED + c] = 1
+    if not s[LEVELLED + c]:
+        return angle
+    f[RATE_APPLIED + c] = drift
+    return f[LEVEL_RAW + c] - offset - drift * t
+
+
 @numba.njit(cache=True, inline="always")  # as the per-sample helpers it calls: 16 % faster
 def _finalize(ring, f, s, hist, fp, ip, work, k, last, tile, out, n_out, stops, n_stops):
     """Make sample k final, with the samples up to ``last`` known: its candidate judged (when it
@@ -1045,11 +1105,30 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, tile, out, n_out, stops, 
             if ring[before, AT_REST] == 1.0:  # a segment begins: its gyro-only yaw from here
                 f[SEG], f[SEG + 1], f[SEG + 2] = f[ATT], f[ATT + 1], f[ATT + 2]
                 s[GYRO_YAW] = ip[P_GYRO_YAW] and f[e + 2] == 0.0
+            level = ip[P_INTEGRITY] and s[RATED_STOPS] == 0  # no stop gave a drift rate
+            if level and (ring[before, AT_REST] == 1.0 or k == 1):  # levelled from here
+                f[LEVEL_T] = 0.0
+                f[LEVEL_RAW], f[LEVEL_RAW + 1] = f[ATT], f[ATT + 1]
+                f[LEVEL_ROLL] = f[ATT]
+                f[LEVEL_FIT : LEVEL_FIT + 10] = 0.0
+                s[LEVELLED] = s[LEVELLED + 1] = 0
+                f[e] = f[e + 1] = 0.0
             roll, pitch, yaw = _heun(
                 f, ATT, A_ROLL, ring, before, row, f[e], f[e + 1], f[e + 2], dt
             )
-            if s[GYRO_YAW]:  # no yaw rate to apply: the yaw is the gyros' (eq. 1-3 in full)
-                seg = _heun(f, SEG, G_ROLL, ring, before, row, f[e], f[e + 1], 0.0, dt)
+            if level:  # the gyros' own tilt, nothing levelled
+                f[LEVEL_T] += dt
+                f[LEVEL_RAW] += roll - f[ATT] + f[e] * dt
+                f[LEVEL_RAW + 1] += pitch - f[ATT + 1] + f[e + 1] * dt
+                gravity = f[GRAVITY]
+                along = min(max(ring[row, ACC] / gravity, -1.0), 1.0)
+                keep = np.exp(-dt / fp[P_LEVEL_MEMORY])
+                pitch = _level(f, s, fp, 1, f[LEVEL_T], pitch, np.arcsin(along), keep)
+                roll = _level(f, s, fp, 0, f[LEVEL_T], roll, f[LEVEL_ROLL], keep)
+            if s[GYRO_YAW]:  # no yaw rate to apply: the yaw is the gyros' (eq. 1-3 in full),
+                rated = s[RATED_STOPS] > 0  # with the stops' roll and pitch rates, not levelled
+                e0, e1 = (f[e], f[e + 1]) if rated else (0.0, 0.0)
+                seg = _heun(f, SEG, G_ROLL, ring, before, row, e0, e1, 0.0, dt)
                 f[SEG], f[SEG + 1], f[SEG + 2] = seg
                 yaw = seg[2]
             # eq. 4 on the averaged f_y while moving and not turning; its centripetal part ω̄_z V
@@ -1065,6 +1144,8 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, tile, out, n_out, stops, 
             if ip[P_INTEGRITY] and max(abs(roll), abs(pitch)) > fp[P_MAX_TILT]:
                 roll, pitch = f[ATT], f[ATT + 1]  # a land vehicle's tilt is bounded: hold it
                 quality |= TILT_HELD
+            if level and (s[LEVELLED] or s[LEVELLED + 1]):
+                quality |= LEVELLED_BIT
             f[ATT], f[ATT + 1], f[ATT + 2] = roll, pitch, yaw
             f[TURNED] += abs(ring[row, GYR + 2] - f[e + 2]) * dt
             accel = ring[row, ACC] - f[GRAVITY] * _sin_cos(f, A_PITCH, pitch)[0] - _correction(f, t)

@@ -35,10 +35,32 @@ class OnlineSettings:
         segment (s) held until the stop it arrives at closes it; a longer one is given out as
         the online pass made it. It bounds the memory: at 100 Hz the default hour holds
         360,000 rows.
+    level_min_s : float
+        A moving segment that no stop gave a drift rate has its roll and pitch levelled
+        (:func:`._online._level`; the batch's ``integrity.level_min_s``) once it has lasted this
+        long (s) and the fitted drift moves the tilt over it by more than
+        ``integrity.level_tilt`` (a road's) and, for the pitch, than ``level_speed_change``
+        could fake. Default 20 s (the two bounds decide; on simulated cruise and mountain
+        drives, every vehicle, no tactical gyro was levelled even at 10 s).
+    level_speed_change : float
+        The speed change (m/s) whose dV/dt in f_x the pitch's fit must not take for drift: at
+        the fit's edge it tilts the line by 6 ΔV / (g t²) rad/s. Default 20 m/s, a merge from
+        10 to 30 m/s. The real comma2k19 minute speeds up from 11 to 20 m/s in its first 8 s,
+        which reads as 0.35 °/s over 20 s and 0.09 °/s over 60 s: with 5° alone its good gyros
+        were levelled at 20 s and the speed went from 4.4 to 7.5 m/s RMS.
+    level_memory_s : float
+        The time constant (s) over which that fit forgets its samples. Default 120 s: short
+        against the MEMS grades' in-run bias (τ = 300 s), so the fit follows the bias as it
+        wanders; long against the vehicle's own accelerations, whose dV/dt is in f_x (10 m/s of
+        speed change reads as 0.5° over 120 s); and 4× the 30 s at which the fit's scatter took a
+        tactical gyro's tilt for drift on the mountain drive (at 60 s it did not).
     """
 
     latency_s: float = 8.0
     closing_hold_s: float = 3600.0
+    level_min_s: float = 20.0
+    level_speed_change: float = 20.0
+    level_memory_s: float = 120.0
 
 
 def required_latency_s(settings: EstimatorSettings) -> float:

@@ -192,6 +192,10 @@ def _compile(
         core.P_REST_QUANTILE: vibration.rest_quantile,
         core.P_REST_HEADROOM: vibration.rest_headroom,
         core.P_LONE_WALK: integrity.lone_stop_walk,
+        core.P_LEVEL_MIN: settings.online.level_min_s,
+        core.P_LEVEL_TILT: integrity.level_tilt,
+        core.P_LEVEL_MEMORY: settings.online.level_memory_s,
+        core.P_LEVEL_SPEED: settings.online.level_speed_change,
     }
     for c, variable in enumerate(settings.fuzzy.inputs):  # where Low alone holds (Medium's start)
         values[core.P_LOW_ALONE + c] = variable.term("Medium").a
@@ -519,8 +523,11 @@ def _read_only(array: NDArray[np.float64]) -> NDArray[np.float64]:
     return view
 
 
-#: What two ``quality`` bits mean online, where no stop is known ahead.
+#: What some ``quality`` bits mean online, where no stop is known ahead.
 ONLINE_QUALITY = {
+    32: "roll and pitch levelled (no stop gave a drift rate): their drift fitted over the last "
+    "online.level_memory_s, the pitch against the accelerometers' (f_x), the roll against the "
+    "segment's first",
     256: "speed unaided: more than integrity.max_unaided_s since the last rest (eq. 7's error "
     "grows without bound until the next)",
     512: "speed corrected by the speed fixes of turns (f_y = V ω_z) since the last rest",

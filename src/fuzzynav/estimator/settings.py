@@ -185,6 +185,7 @@ POSITIVE = frozenset(
         "integrity.max_speed",
         "integrity.max_drift_rate",
         "integrity.max_unaided_s",
+        "online.level_memory_s",
         "magnetic_drift.window_s",
         "speed_aid.window_s",
         "speed_aid.smoothing_s",

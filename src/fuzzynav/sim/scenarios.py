@@ -431,6 +431,48 @@ def garage() -> Scenario:
     )
 
 
+def mountain() -> Scenario:
+    """9 minutes of mountain road that begins on the move and never stops."""
+    g = Segment
+    segments = (
+        _cruise(20.0),
+        g("grade", grade=8.0, distance=120.0),
+        _cruise(60.0),  # a minute up an 8 % climb: a tilt that stays is not drift
+        _turn("left", 120, 60, bank=4.0),
+        _cruise(40.0),
+        g("grade", grade=10.0, distance=80.0),
+        _cruise(30.0),
+        _turn("right", 150, 50, bank=5.0),
+        _cruise(30.0),
+        g("grade", grade=0.0, distance=100.0),  # the pass
+        _cruise(40.0),
+        g("grade", grade=-9.0, distance=120.0),
+        _cruise(70.0),  # the long descent
+        _turn("left", 90, 40, bank=4.0),
+        _cruise(30.0),
+        _brake(6.0, 1.0),
+        _cruise(20.0),
+        _go(14.0, 0.8),
+        g("grade", grade=-4.0, distance=100.0),
+        _cruise(40.0),
+        g("grade", grade=0.0, distance=100.0),
+        _cruise(40.0),
+    )
+    return Scenario(
+        name="mountain",
+        description=(
+            "9 minutes of mountain road that starts at 12 m/s and never stops: minutes on "
+            "grades of +8 %, +10 % and -9 %, banked hairpins (4-5 deg), 6-14 m/s; the hard case "
+            "for levelling a tilt where no stop measures the gyro drift."
+        ),
+        segments=segments,
+        initial_heading_deg=30.0,
+        initial_speed=12.0,
+        roughness=0.8,
+        disturbances_per_hour=12.0,
+    )
+
+
 SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "paper": paper,
     "urban": urban,
@@ -443,6 +485,7 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "creep": creep,
     "robot": robot,
     "garage": garage,
+    "mountain": mountain,
 }
 
 
