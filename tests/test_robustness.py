@@ -567,14 +567,17 @@ def test_levelling_recovers_roll_and_pitch_gyro_biases_of_a_long_segment() -> No
     bias = np.array([math.radians(0.3), math.radians(-0.2), math.radians(0.25)])
     gyr = bias + 0.002 * rng.standard_normal((t.size, 3))
     settings = IntegritySettings()
-    found, drift = level_gyros(t, gyr, (0.0, 0.0, 0.0), settings)
+    level = np.tile([0.0, 0.0, -9.80665], (t.size, 1))  # at a steady speed, f_x = 0
+    found, drift = level_gyros(t, gyr, level, (0.0, 0.0, 0.0), 9.80665, settings)
     np.testing.assert_allclose(found[:2], bias[:2], atol=math.radians(0.002))
     assert found[2] == 0.0  # heading is not bounded: its bias is not observable this way
     assert max(abs(d) for d in drift) * 300.0 < settings.level_tilt
     short = t < 30.0  # shorter than level_min_s: left alone
-    assert not level_gyros(t[short], gyr[short], (0.0, 0.0, 0.0), settings)[0].any()
+    assert not level_gyros(t[short], gyr[short], level[short], (0.0,) * 3, 9.80665, settings)[
+        0
+    ].any()
     tiny = np.full_like(gyr, math.radians(0.01))  # 3° over 300 s: a road could do that
-    assert not level_gyros(t, tiny, (0.0, 0.0, 0.0), settings)[0].any()
+    assert not level_gyros(t, tiny, level, (0.0, 0.0, 0.0), 9.80665, settings)[0].any()
 
 
 def test_a_candidate_accelerating_throughout_is_never_still() -> None:

@@ -39,15 +39,10 @@ class OnlineSettings:
         A moving segment that no stop gave a drift rate has its roll and pitch levelled
         (:func:`._online._level`; the batch's ``integrity.level_min_s``) once it has lasted this
         long (s) and the fitted drift moves the tilt over it by more than
-        ``integrity.level_tilt`` (a road's) and, for the pitch, than ``level_speed_change``
-        could fake. Default 20 s (the two bounds decide; on simulated cruise and mountain
-        drives, every vehicle, no tactical gyro was levelled even at 10 s).
-    level_speed_change : float
-        The speed change (m/s) whose dV/dt in f_x the pitch's fit must not take for drift: at
-        the fit's edge it tilts the line by 6 ΔV / (g t²) rad/s. Default 20 m/s, a merge from
-        10 to 30 m/s. The real comma2k19 minute speeds up from 11 to 20 m/s in its first 8 s,
-        which reads as 0.35 °/s over 20 s and 0.09 °/s over 60 s: with 5° alone its good gyros
-        were levelled at 20 s and the speed went from 4.4 to 7.5 m/s RMS.
+        ``integrity.level_tilt`` (a road's) and, for the pitch, than
+        ``integrity.level_speed_change`` could fake. Default 20 s (the two bounds decide; on
+        simulated cruise and mountain drives, every vehicle, no tactical gyro was levelled even
+        at 10 s).
     level_memory_s : float
         The time constant (s) over which that fit forgets its samples. Default 120 s: short
         against the MEMS grades' in-run bias (τ = 300 s), so the fit follows the bias as it
@@ -59,7 +54,6 @@ class OnlineSettings:
     latency_s: float = 8.0
     closing_hold_s: float = 3600.0
     level_min_s: float = 20.0
-    level_speed_change: float = 20.0
     level_memory_s: float = 120.0
 
 

@@ -718,7 +718,9 @@ def _fused_attitude(
         gyros = gyr[lo : b + 1]
         bias = np.zeros(3)
         if settings.integrity.enabled and no_drift_rate:
-            bias, drift = level_gyros(t[lo : b + 1], gyros, tuple(state), settings.integrity)
+            bias, drift = level_gyros(
+                t[lo : b + 1], gyros, acc[lo : b + 1], tuple(state), g, settings.integrity
+            )
             if bias.any() or any(drift):
                 gyros, rates = gyros - bias, (*drift, rates[2])
                 quality[a : b + 1] |= LEVELLED

@@ -115,6 +115,12 @@ class IntegritySettings:
     level_tilt : float
         Largest change (rad) of a road's roll or pitch trend over a segment: a fitted trend whose
         change over the segment is below this is left alone (default 5°: a 9 % grade).
+    level_speed_change : float
+        The speed change (m/s) whose dV/dt in f_x a pitch trend fitted against f_x must not take
+        for drift (:func:`speed_faked_tilt`; batch and online). Default 20 m/s, a merge from 10
+        to 30 m/s. The real comma2k19 minute speeds up from 11 to 20 m/s in its first 8 s, which
+        reads as 0.35 °/s over 20 s and 0.09 °/s over 60 s: online, with 5° alone, its good
+        gyros were levelled at 20 s and its speed went from 4.4 to 7.5 m/s RMS.
     speed_trend : bool
         Beyond the paper (batch): a moving segment of ``level_min_s`` or more that no stop ends,
         after a stop, whose unclamped eq. 7 speed leaves ± ``max_speed``, has the pitch drift
@@ -141,6 +147,7 @@ class IntegritySettings:
     max_unaided_s: float = 30.0
     level_min_s: float = 60.0
     level_tilt: float = math.radians(5.0)
+    level_speed_change: float = 20.0
     speed_trend: bool = True
     speed_trend_significance: float = 3.0
 
@@ -148,7 +155,9 @@ class IntegritySettings:
 def level_gyros(
     t: NDArray[np.float64],
     gyr: NDArray[np.float64],
+    acc: NDArray[np.float64],
     initial: tuple[float, float, float],
+    gravity: float,
     settings: IntegritySettings,
 ) -> tuple[NDArray[np.float64], tuple[float, float]]:
     """Roll and pitch gyro biases of a moving segment from its tilt being bounded.
@@ -158,14 +167,26 @@ def level_gyros(
     degrees of tilt is second order). What the mean leaves, the least-squares trend of the tilt
     that the corrected gyros integrate to (full eq. 1-3) gives as Euler-rate drift.
 
+    Only where the gyros drift: the trend of the tilt they carry uncorrected, the roll's and
+    the pitch's less the accelerometers' asin(f_x / g) (the road's grade is in both), must move
+    an angle over the segment by more than ``level_tilt`` (and the pitch by more than
+    :func:`speed_faked_tilt` as well). The mean alone cannot tell: on a mountain road the yaw
+    turned through the road's tilt is in it (ψ̇ sin θ in the x rate; a 150° hairpin on a 10 %
+    grade adds 15° to its integral), and on the simulated one it read as 0.026 °/s of drift in a
+    tactical gyro whose tilt stayed within 0.9° of the truth, and levelled it to 2.5° off.
+
     Parameters
     ----------
     t : ndarray, shape (n,)
         Times (s).
     gyr : ndarray, shape (n, 3)
         Body rates (rad/s).
+    acc : ndarray, shape (n, 3)
+        Specific force (m/s²).
     initial : tuple of float
         Roll, pitch, yaw (rad) at ``t[0]``.
+    gravity : float
+        g (m/s²).
     settings : IntegritySettings
 
     Returns
@@ -182,6 +203,15 @@ def level_gyros(
     bias = np.zeros(3)
     if span < settings.level_min_s:
         return bias, (0.0, 0.0)
+    along = np.arcsin(np.clip(acc[:, 0] / gravity, -1.0, 1.0))
+    centred = t - t.mean()
+    raw = integrate_gyros(t, gyr, initial)
+    tilt = np.column_stack([raw[:, 0], raw[:, 1] - along])
+    trend = np.abs(centred @ (tilt - tilt.mean(axis=0)) / (centred @ centred)) * span
+    if trend[0] <= settings.level_tilt and trend[1] <= settings.level_tilt + speed_faked_tilt(
+        span, gravity, settings
+    ):
+        return bias, (0.0, 0.0)
     mean = gyr[:, :2].mean(axis=0)
     bias[:2] = np.where(np.abs(mean) * span > settings.level_tilt, mean, 0.0)
     attitude = integrate_gyros(t, gyr - bias, initial)
@@ -189,6 +219,13 @@ def level_gyros(
     slopes = centred @ (attitude[:, :2] - attitude[:, :2].mean(axis=0)) / (centred @ centred)
     drift = tuple(float(k) if abs(k) * span > settings.level_tilt else 0.0 for k in slopes)
     return bias, drift
+
+
+def speed_faked_tilt(span: float, gravity: float, settings: IntegritySettings) -> float:
+    """The tilt (rad) that a speed change of ``level_speed_change`` fakes over ``span`` s in the
+    trend of a pitch taken against f_x, whose dV/dt is in f_x: an impulse of ΔV / g at the end
+    of the fit tilts the least-squares line by 6 ΔV / (g T²), 6 ΔV / (g T) over the span."""
+    return 6.0 * settings.level_speed_change / (gravity * span)
 
 
 def hold_tilt(attitude: NDArray[np.float64], bound: float, skip: int = 0) -> NDArray[np.bool_]:

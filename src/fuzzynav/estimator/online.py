@@ -195,7 +195,7 @@ def _compile(
         core.P_LEVEL_MIN: settings.online.level_min_s,
         core.P_LEVEL_TILT: integrity.level_tilt,
         core.P_LEVEL_MEMORY: settings.online.level_memory_s,
-        core.P_LEVEL_SPEED: settings.online.level_speed_change,
+        core.P_LEVEL_SPEED: integrity.level_speed_change,
     }
     for c, variable in enumerate(settings.fuzzy.inputs):  # where Low alone holds (Medium's start)
         values[core.P_LOW_ALONE + c] = variable.term("Medium").a
