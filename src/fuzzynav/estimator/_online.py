@@ -1003,9 +1003,10 @@ def _level(f, s, fp, c, t, angle, reference, keep):
       bring V ω_z, with no speed to take it out.)
 
     Its slope is the gyros' drift. It is applied (renewed at each sample) once ``level_min_s``
-    has passed and the drift moves the tilt over that time by more than ``level_tilt`` (more
-    than a road could), and for the pitch by more than a speed change of ``level_speed_change``
-    at the fit's edge could fake as well (dV/dt in f_x: 6 ΔV / (g t) rad of tilt). Then the
+    has passed and the drift moves the tilt over the fit's span T (the time so far, at most two
+    memories) by more than ``level_tilt`` (more than a road could), and for the pitch by more
+    than a speed change of ``level_speed_change`` at the fit's edge could fake as well (dV/dt in
+    f_x: 6 ΔV / (g T) rad of tilt). Then the
     angle is the gyros' less the whole line: the reference's on average over the memory.
     Returns ``angle`` (rad), so levelled."""
     if np.isfinite(reference):
@@ -1015,10 +1016,11 @@ def _level(f, s, fp, c, t, angle, reference, keep):
     offset, drift = _fit(f, c)
     if not np.isfinite(drift):
         return angle
+    span = min(t, 2.0 * fp[P_LEVEL_MEMORY])  # the fit's: a uniform one of 2.3 memories is as sure
     bound = fp[P_LEVEL_TILT]
-    if c == 1:  # as much as a speed change at the fit's edge can fake: 6 ΔV / (g t)
-        bound += 6.0 * fp[P_LEVEL_SPEED] / (f[GRAVITY] * t)
-    if not s[LEVELLED + c] and abs(drift) * t > bound:
+    if c == 1:  # as much as a speed change at the fit's edge can fake: 6 ΔV / (g T)
+        bound += 6.0 * fp[P_LEVEL_SPEED] / (f[GRAVITY] * span)
+    if not s[LEVELLED + c] and abs(drift) * span > bound:
         s[LEVELLED + c] = 1
     if not s[LEVELLED + c]:
         return angle

@@ -118,9 +118,12 @@ class IntegritySettings:
     level_speed_change : float
         The speed change (m/s) whose dV/dt in f_x a pitch trend fitted against f_x must not take
         for drift (:func:`speed_faked_tilt`; batch and online). Default 20 m/s, a merge from 10
-        to 30 m/s. The real comma2k19 minute speeds up from 11 to 20 m/s in its first 8 s, which
-        reads as 0.35 °/s over 20 s and 0.09 °/s over 60 s: online, with 5° alone, its good
-        gyros were levelled at 20 s and its speed went from 4.4 to 7.5 m/s RMS.
+        to 30 m/s, at a segment's start: a good gyro's tilt is not levelled for it. The real
+        comma2k19 minute speeds up from 11 to 20 m/s in its first 8 s, which read as 0.35 °/s
+        of drift over its first 20 s: online, with 5° alone, its good gyros were levelled at
+        20 s and its speed went from 4.4 to 7.5 m/s RMS. At 10 m/s it was not levelled either,
+        and ``cruise``'s MEMS pitch was levelled sooner (1.2° RMS after 90 s against 2.3°), but an
+        on-ramp's 20 m/s would fake twice the bound.
     speed_trend : bool
         Beyond the paper (batch): a moving segment of ``level_min_s`` or more that no stop ends,
         after a stop, whose unclamped eq. 7 speed leaves ± ``max_speed``, has the pitch drift
