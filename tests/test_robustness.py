@@ -580,6 +580,25 @@ def test_levelling_recovers_roll_and_pitch_gyro_biases_of_a_long_segment() -> No
     assert not level_gyros(t, tiny, level, (0.0, 0.0, 0.0), 9.80665, settings)[0].any()
 
 
+@pytest.mark.parametrize(("grade", "levelled"), [("tactical", False), ("mt9", True)])
+def test_the_batch_levels_only_gyros_that_drift(grade: str, levelled: bool) -> None:
+    """`mountain`: 9 minutes, no stop, 360° of hairpins on +8 % to -9 % grades. The mean x rate
+    holds the yaw turned on a grade (ψ̇ sin θ) and read as drift in a tactical gyro, whose
+    heading then came out 0.14-0.18° worse than its gyros'; the uncorrected tilt's trend (the
+    pitch's against f_x) does not move, so it is left alone. A MEMS gyro's does."""
+    from fuzzynav.scoring import robustness
+    from fuzzynav.sim import SimulationSettings, simulate
+
+    drive = simulate("mountain", SimulationSettings(rate_hz=20.0, vehicle="compact", grade=grade))
+    result = estimate(drive.log)
+    assert ((result.estimates["quality"].to_numpy() & 32) > 0).any() == levelled
+    scores = robustness(result.estimates, result.baseline, drive.truth)
+    if levelled:  # measured 9.6° against 99.6°
+        assert scores.aligned_heading_rms_deg < 0.2 * scores.aligned_gyro_heading_rms_deg
+    else:  # measured equal, 0.73°
+        assert scores.aligned_heading_rms_deg <= scores.aligned_gyro_heading_rms_deg + 1e-6
+
+
 def test_a_candidate_accelerating_throughout_is_never_still() -> None:
     """A vehicle creeping off with a rising push (0.5 m/s³) reads as still to its gyros: the
     force never stays within trim_force (0.15 m/s²) of its median for the 1 s a stop needs."""
