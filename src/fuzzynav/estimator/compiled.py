@@ -48,7 +48,8 @@ class OnlineSettings:
         against the MEMS grades' in-run bias (τ = 300 s), so the fit follows the bias as it
         wanders; long against the vehicle's own accelerations, whose dV/dt is in f_x (10 m/s of
         speed change reads as 0.5° over 120 s); and 4× the 30 s at which the fit's scatter took a
-        tactical gyro's tilt for drift on the mountain drive (at 60 s it did not).
+        tactical gyro's tilt for drift on the mountain drive (at 60 s it did not; both measured
+        before the speed bound, which only makes levelling rarer).
     """
 
     latency_s: float = 8.0
