@@ -1006,9 +1006,8 @@ def _level(f, s, fp, c, t, angle, reference, keep):
     has passed and the drift moves the tilt over the fit's span T (the time so far, at most two
     memories) by more than ``level_tilt`` (more than a road could), and for the pitch by more
     than a speed change of ``level_speed_change`` at the fit's edge could fake as well (dV/dt in
-    f_x: 6 ΔV / (g T) rad of tilt). Then the
-    angle is the gyros' less the whole line: the reference's on average over the memory.
-    Returns ``angle`` (rad), so levelled."""
+    f_x: 6 ΔV / (g T) rad of tilt). Then the angle is the gyros' less the whole line: the
+    reference's on average over the memory. Returns ``angle`` (rad), so levelled."""
     if np.isfinite(reference):
         _fit_add(f, c, t, f[LEVEL_RAW + c] - reference, keep)
     if t < fp[P_LEVEL_MIN]:
