@@ -459,11 +459,14 @@ def test_the_levelling_is_the_same_whatever_the_chunking(no_stop, size):
     assert_chunking_changes_nothing(drive.log, rows, size, single_s=0.0)
 
 
-@pytest.mark.parametrize(("scenario", "grade"), [("mountain", "tactical"), ("cruise", "tactical")])
-def test_a_good_gyro_on_a_road_that_climbs_is_not_levelled(scenario, grade):
-    # minutes on +8 % and -9 % grades: the road's pitch is in the accelerometers' too, so it does
-    # not read as drift; a tactical gyro's own drift never reaches a road's 5°
-    drive = simulate(scenario, SimulationSettings(rate_hz=20.0, vehicle="compact", grade=grade))
+@pytest.mark.parametrize("scenario", ["mountain", "cruise"])
+def test_a_good_gyro_is_not_levelled_where_the_road_climbs_or_never_stops(scenario):
+    # `mountain`: minutes on +8 % and -9 % grades, whose pitch is in the accelerometers' too, so
+    # it does not read as drift; on either, a tactical gyro's own drift never reaches a road's 5°
+    drive = simulate(
+        scenario, SimulationSettings(rate_hz=20.0, vehicle="compact", grade="tactical")
+    )
     rows = rows_of(drive.log, [])
     assert not (rows["quality"].to_numpy() & 32).any()
-    assert _tilt_error_deg(rows, drive.truth).max() < 1.0  # measured 0.75°, the gyros' 0.9°
+    # measured 0.75° (mountain) and 0.94° (cruise), the gyros' alone 0.9° and 0.95°
+    assert _tilt_error_deg(rows, drive.truth).max() < 1.0
