@@ -574,3 +574,12 @@ def integrate_tilt(
         pitch[k] = pitch[k - 1] + 0.5 * (previous + rate) * dt
         previous = rate
     return roll, pitch
+
+
+@numba.njit(cache=True, inline="always")
+def speed_faked_tilt(span: float, gravity: float, speed_change: float) -> float:
+    """The tilt (rad) that a speed change of ``speed_change`` (m/s) fakes over ``span`` s in the
+    trend of a pitch taken against f_x, whose dV/dt is in f_x: an impulse of ΔV / g at the end
+    of the fit tilts the least-squares line by 6 ΔV / (g T²), 6 ΔV / (g T) over the span (the
+    levelling's bound, batch and online: ``integrity.level_speed_change``)."""
+    return 6.0 * speed_change / (gravity * span)

@@ -20,6 +20,7 @@ from fuzzynav.estimator._kernels import (
     centroid_table,
     euler_rates,
     rate_one,
+    speed_faked_tilt,
 )
 
 TWO_PI = 2.0 * np.pi  # rad
@@ -1008,8 +1009,7 @@ def _level(f, s, fp, c, t, angle, reference, keep):
     than a speed change of ``level_speed_change`` at the fit's edge could fake as well (dV/dt in
     f_x: 6 ΔV / (g T) rad of tilt). Then the angle is the gyros' less the whole line: the
     reference's on average over the memory. Returns ``angle`` (rad), so levelled."""
-    if np.isfinite(reference):
-        _fit_add(f, c, t, f[LEVEL_RAW + c] - reference, keep)
+    _fit_add(f, c, t, f[LEVEL_RAW + c] - reference, keep)
     if t < fp[P_LEVEL_MIN]:
         return angle
     offset, drift = _fit(f, c)
@@ -1017,8 +1017,8 @@ def _level(f, s, fp, c, t, angle, reference, keep):
         return angle
     span = min(t, 2.0 * fp[P_LEVEL_MEMORY])  # the fit's: a uniform one of 2.3 memories is as sure
     bound = fp[P_LEVEL_TILT]
-    if c == 1:  # as much as a speed change at the fit's edge can fake: 6 ΔV / (g T)
-        bound += 6.0 * fp[P_LEVEL_SPEED] / (f[GRAVITY] * span)
+    if c == 1:  # as much as a speed change at the fit's edge can fake
+        bound += speed_faked_tilt(span, f[GRAVITY], fp[P_LEVEL_SPEED])
     if not s[LEVELLED + c] and abs(drift) * span > bound:
         s[LEVELLED + c] = 1
     if not s[LEVELLED + c]:
@@ -1127,8 +1127,7 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, tile, out, n_out, stops, 
                 pitch = _level(f, s, fp, 1, f[LEVEL_T], pitch, np.arcsin(along), keep)
                 roll = _level(f, s, fp, 0, f[LEVEL_T], roll, f[LEVEL_ROLL], keep)
             if s[GYRO_YAW]:  # no yaw rate to apply: the yaw is the gyros' (eq. 1-3 in full),
-                rated = s[RATED_STOPS] > 0  # with the stops' roll and pitch rates, not levelled
-                e0, e1 = (f[e], f[e + 1]) if rated else (0.0, 0.0)
+                e0, e1 = (0.0, 0.0) if level else (f[e], f[e + 1])  # the stops' tilt rates
                 seg = _heun(f, SEG, G_ROLL, ring, before, row, e0, e1, 0.0, dt)
                 f[SEG], f[SEG + 1], f[SEG + 2] = seg
                 yaw = seg[2]

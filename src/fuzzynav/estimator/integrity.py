@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fuzzynav.calculus import cumulative_trapezoid
+from fuzzynav.estimator._kernels import speed_faked_tilt
 from fuzzynav.estimator.euler import integrate_gyros
 from fuzzynav.estimator.static import StopSolution
 from fuzzynav.runs import intervals, samples, second_means
@@ -116,13 +117,13 @@ class IntegritySettings:
         Largest change (rad) of a road's roll or pitch trend over a segment: a fitted trend whose
         change over the segment is below this is left alone (default 5°: a 9 % grade).
     level_speed_change : float
-        The speed change (m/s) whose dV/dt in f_x a pitch trend fitted against f_x must not take
-        for drift (:func:`speed_faked_tilt`; batch and online). Default 20 m/s, a merge from 10
-        to 30 m/s, at a segment's start: a good gyro's tilt is not levelled for it. The real
-        comma2k19 minute speeds up from 11 to 20 m/s in its first 8 s, which read as 0.35 °/s
-        of drift over its first 20 s: online, with 5° alone, its good gyros were levelled at
-        20 s and its speed went from 4.4 to 7.5 m/s RMS. At 10 m/s it was not levelled either,
-        and ``cruise``'s MEMS pitch was levelled sooner (1.2° RMS after 90 s against 2.3°), but an
+        The speed change (m/s) whose dV/dt in f_x a pitch trend fitted against f_x must not take for
+        drift (:func:`._kernels.speed_faked_tilt`; batch and online). Default 20 m/s, a merge from
+        10 to 30 m/s, at a segment's start: a good gyro's tilt is not levelled for it. The real
+        comma2k19 minute speeds up from 11 to 20 m/s in its first 8 s, which read as 0.35 °/s of
+        drift over its first 20 s: online, with 5° alone, its good gyros were levelled at 20 s and
+        its speed went from 4.4 to 7.5 m/s RMS. At 10 m/s it was not levelled either, and
+        ``cruise``'s MEMS pitch was levelled sooner (1.2° RMS after 90 s against 2.3°), but an
         on-ramp's 20 m/s would fake twice the bound.
     speed_trend : bool
         Beyond the paper (batch): a moving segment of ``level_min_s`` or more that no stop ends,
@@ -170,11 +171,11 @@ def level_gyros(
     degrees of tilt is second order). What the mean leaves, the least-squares trend of the tilt
     that the corrected gyros integrate to (full eq. 1-3) gives as Euler-rate drift.
 
-    Only where the gyros drift: the trend of the tilt they carry uncorrected, the roll's and
-    the pitch's less the accelerometers' asin(f_x / g) (the road's grade is in both), must move
-    an angle over the segment by more than ``level_tilt`` (and the pitch by more than
-    :func:`speed_faked_tilt` as well). The mean alone cannot tell: on a mountain road the yaw
-    turned through the road's tilt is in it (ψ̇ sin θ in the x rate; a 150° hairpin on a 10 %
+    Only where the gyros drift: the trend of the tilt they carry uncorrected, the roll's and the
+    pitch's less the accelerometers' asin(f_x / g) (the road's grade is in both), must move an angle
+    over the segment by more than ``level_tilt`` (and the pitch by more than
+    :func:`._kernels.speed_faked_tilt` as well). The mean alone cannot tell: on a mountain road the
+    yaw turned through the road's tilt is in it (ψ̇ sin θ in the x rate; a 150° hairpin on a 10 %
     grade adds 15° to its integral), and on the simulated one it read as 0.026 °/s of drift in a
     tactical gyro whose tilt stayed within 0.9° of the truth, and levelled it to 2.5° off.
 
@@ -206,29 +207,23 @@ def level_gyros(
     bias = np.zeros(3)
     if span < settings.level_min_s:
         return bias, (0.0, 0.0)
-    along = np.arcsin(np.clip(acc[:, 0] / gravity, -1.0, 1.0))
     centred = t - t.mean()
+
+    def slopes(tilt: NDArray[np.float64]) -> NDArray[np.float64]:  # least-squares trends (rad/s)
+        return centred @ (tilt - tilt.mean(axis=0)) / (centred @ centred)
+
+    along = np.arcsin(np.clip(acc[:, 0] / gravity, -1.0, 1.0))
     raw = integrate_gyros(t, gyr, initial)
-    tilt = np.column_stack([raw[:, 0], raw[:, 1] - along])
-    trend = np.abs(centred @ (tilt - tilt.mean(axis=0)) / (centred @ centred)) * span
-    if trend[0] <= settings.level_tilt and trend[1] <= settings.level_tilt + speed_faked_tilt(
-        span, gravity, settings
-    ):
+    roll, pitch = np.abs(slopes(np.column_stack([raw[:, 0], raw[:, 1] - along]))) * span
+    faked = speed_faked_tilt(span, gravity, settings.level_speed_change)
+    if roll <= settings.level_tilt and pitch <= settings.level_tilt + faked:
         return bias, (0.0, 0.0)
     mean = gyr[:, :2].mean(axis=0)
     bias[:2] = np.where(np.abs(mean) * span > settings.level_tilt, mean, 0.0)
-    attitude = integrate_gyros(t, gyr - bias, initial)
-    centred = t - t.mean()
-    slopes = centred @ (attitude[:, :2] - attitude[:, :2].mean(axis=0)) / (centred @ centred)
-    drift = tuple(float(k) if abs(k) * span > settings.level_tilt else 0.0 for k in slopes)
+    attitude = integrate_gyros(t, gyr - bias, initial) if bias.any() else raw
+    trends = slopes(attitude[:, :2])
+    drift = tuple(float(k) if abs(k) * span > settings.level_tilt else 0.0 for k in trends)
     return bias, drift
-
-
-def speed_faked_tilt(span: float, gravity: float, settings: IntegritySettings) -> float:
-    """The tilt (rad) that a speed change of ``level_speed_change`` fakes over ``span`` s in the
-    trend of a pitch taken against f_x, whose dV/dt is in f_x: an impulse of ΔV / g at the end
-    of the fit tilts the least-squares line by 6 ΔV / (g T²), 6 ΔV / (g T) over the span."""
-    return 6.0 * settings.level_speed_change / (gravity * span)
 
 
 def hold_tilt(attitude: NDArray[np.float64], bound: float, skip: int = 0) -> NDArray[np.bool_]:
