@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import tomllib
@@ -11,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fuzzynav.cli import main
+from fuzzynav.cli import _seconds, main
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -113,7 +114,7 @@ def test_dump_scenario_then_simulate_it(tmp_path) -> None:
     table = tmp_path / "mine.toml"
     assert main(["-q", "simulate", "--scenario", "urban", "--dump-scenario", str(table)]) == 0
     assert main(["-q", "simulate", "--segments", str(table), "--out", str(tmp_path / "a")]) == 0
-    assert main(["-q", "simulate", "--scenario", "urban", "--out", str(tmp_path / "b")]) == 0
+    assert main(["-q", "simulate", "--scenario", "urban", "-o", str(tmp_path / "b")]) == 0
     assert (tmp_path / "a" / "imu.csv").read_bytes() == (tmp_path / "b" / "imu.csv").read_bytes()
 
 
@@ -132,6 +133,12 @@ def test_errors_are_one_line_without_traceback(args, fragment) -> None:
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("fuzzynav: error: ") and fragment in lines[0]
     assert "Traceback" not in result.stderr
+
+
+def test_a_duration_nothing_measured_reads_n_a() -> None:
+    """The metrics table's latencies: signed seconds, or "n/a" (no stop matched), never "nan"."""
+    assert _seconds(0.4213) == "+0.42 s" and _seconds(-7.324) == "-7.32 s"
+    assert _seconds(math.nan) == "n/a"
 
 
 def test_simulate_without_out_is_a_usage_error() -> None:

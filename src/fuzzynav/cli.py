@@ -288,7 +288,7 @@ def _build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="write the segment table as TOML to FILE (a start for your own) and stop",
     )
-    sim.add_argument("--out", type=Path, help="output directory")
+    sim.add_argument("-o", "--out", type=Path, help="output directory")
     _add_overwrite_option(sim)
     sim.set_defaults(handler=_cmd_simulate, parser=sim)
 
@@ -328,7 +328,7 @@ def _build_parser() -> argparse.ArgumentParser:
     add_log_options(run)
     run.add_argument("--calibration", type=Path, help="calibration TOML from 'fuzzynav calibrate'")
     run.add_argument("--config", type=Path, help="settings TOML (see 'fuzzynav settings --dump')")
-    run.add_argument("--out", type=Path, required=True, help="output directory")
+    run.add_argument("-o", "--out", type=Path, required=True, help="output directory")
     run.add_argument(
         "--mode",
         choices=("smoothed", "online", "closed"),
@@ -354,7 +354,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     add_log_options(cal)
     cal.add_argument("--config", type=Path, help="settings TOML (stop detection)")
-    cal.add_argument("--out", type=Path, required=True, help="calibration TOML to write")
+    cal.add_argument("-o", "--out", type=Path, required=True, help="calibration TOML to write")
     cal.set_defaults(handler=_cmd_calibrate)
 
     ev = commands.add_parser(
@@ -379,7 +379,9 @@ def _build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--mapping", type=Path, help="the log's mapping TOML (generic)")
     ev.add_argument("--can", type=Path, help="the log's CAN CSV (sensorlog)")
     ev.add_argument("--baseline", type=Path, help="baseline.csv to score beside it")
-    ev.add_argument("--out", type=Path, help="directory to write metrics.json and errors.csv to")
+    ev.add_argument(
+        "-o", "--out", type=Path, help="directory to write metrics.json and errors.csv to"
+    )
     _add_overwrite_option(ev)
     ev.set_defaults(handler=_cmd_evaluate)
 
@@ -427,6 +429,7 @@ def _build_parser() -> argparse.ArgumentParser:
         ),
     )
     demo.add_argument(
+        "-o",
         "--out",
         type=Path,
         default=Path("fuzzynav-demo"),
@@ -633,6 +636,11 @@ def _settings(path: Path | None):
     return EstimatorSettings.load(path) if path is not None else EstimatorSettings()
 
 
+def _seconds(value: float) -> str:
+    """A signed duration for a person: "+0.42 s", or "n/a" where nothing could be measured."""
+    return f"{value:+.2f} s" if math.isfinite(value) else "n/a"
+
+
 def _metrics_table(evaluation) -> list[str]:
     rows = [
         ("heading error mean", "deg", "heading_mean_deg"),
@@ -658,7 +666,7 @@ def _metrics_table(evaluation) -> list[str]:
     lines.append(
         f"stops ({evaluation.speed_source}): {stops.true_stops - stops.missed}/{stops.true_stops} "
         f"found, {stops.false_stops} false, sample F1 {stops.f1:.3f}, move-onset latency "
-        f"{stops.onset_latency_s:+.2f} s, stop latency {stops.stop_latency_s:+.2f} s"
+        f"{_seconds(stops.onset_latency_s)}, stop latency {_seconds(stops.stop_latency_s)}"
     )
     return lines
 

@@ -593,12 +593,12 @@ def start_online(
         closing=closing,
     )
     mode = (
-        f"closed: the online estimate (final {est.latency_s:g} s after its sample) with each "
+        f"closed: the online estimate (final {est.latency_s:.2f} s after its sample) with each "
         "moving segment's heading, pitch and speed closed on the stop it arrives at, given out "
         f"once {ARRIVAL_S:g} s of that stop have come (segments up to "
         f"{settings.online.closing_hold_s:g} s)"
         if closing
-        else f"online: every estimate final {est.latency_s:g} s after its sample (no closure "
+        else f"online: every estimate final {est.latency_s:.2f} s after its sample (no closure "
         "on the next stop)"
     )
     notes = [
