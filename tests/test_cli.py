@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 import tomllib
@@ -12,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fuzzynav.cli import _seconds, main
+from fuzzynav.cli import main
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -133,12 +132,6 @@ def test_errors_are_one_line_without_traceback(args, fragment) -> None:
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("fuzzynav: error: ") and fragment in lines[0]
     assert "Traceback" not in result.stderr
-
-
-def test_a_duration_nothing_measured_reads_n_a() -> None:
-    """The metrics table's latencies: signed seconds, or "n/a" (no stop matched), never "nan"."""
-    assert _seconds(0.4213) == "+0.42 s" and _seconds(-7.324) == "-7.32 s"
-    assert _seconds(math.nan) == "n/a"
 
 
 def test_simulate_without_out_is_a_usage_error() -> None:

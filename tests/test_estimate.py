@@ -309,3 +309,29 @@ def test_a_steady_banked_turn_keeps_its_roll_and_pitch_from_the_pitch_reached_th
     assert np.abs(np.degrees(pitch)).max() < 0.01
     apart = integrate_roll(t, gyr, np.full(n, np.radians(5.7)), bank, 0.0)
     assert np.degrees(apart[-1] - bank) > 8.0
+
+
+def test_stop_scores_by_hand_and_where_nothing_can_be_scored() -> None:
+    """Sample F1 on hand-made masks (10 samples at 1 Hz); with no stop and none detected there
+    is nothing to score: F1, precision and recall are NaN and the summary says n/a."""
+    t = np.arange(10.0)
+    truth = np.zeros(10, bool)
+    truth[2:6] = True  # a stop of 4 samples, moving off at t = 6
+    found = np.zeros(10, bool)
+    found[3:7] = True  # found 1 s late, 3 of its 4 samples, and 1 moving sample
+    s = stop_scores(t, truth, found)
+    assert (s.precision, s.recall) == (0.75, 0.75) and s.f1 == pytest.approx(0.75)
+    assert (s.onset_latency_s, s.stop_latency_s) == (1.0, 1.0)
+    assert s.summary() == (
+        "1/1 found, 0 false, sample F1 0.750, move-onset latency +1.00 s, stop latency +1.00 s"
+    )
+    none = stop_scores(t, np.zeros(10, bool), np.zeros(10, bool))
+    assert np.isnan([none.precision, none.recall, none.f1]).all()
+    assert (
+        none.summary()
+        == "0/0 found, 0 false, sample F1 n/a, move-onset latency n/a, stop latency n/a"
+    )
+    false = stop_scores(t, np.zeros(10, bool), found)
+    assert false.false_stops == 1 and false.f1 == 0.0 and np.isnan(false.recall)
+    missed = stop_scores(t, truth, np.zeros(10, bool))
+    assert missed.missed == 1 and missed.f1 == 0.0 and np.isnan(missed.precision)

@@ -552,11 +552,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     for label, unit, a, b, paper in rows:
         paper_text = f"{paper:>9.3g}" if paper == paper else f"{'-':>9s}"
         console.result(f"{label + ' (' + unit + ')':26s}{a:>10.3f}{b:>12.3f}{paper_text}")
-    console.result(
-        f"stops: {stops.true_stops - stops.missed}/{stops.true_stops} found, "
-        f"{stops.false_stops} false, sample F1 {stops.f1:.3f}, "
-        f"move-onset latency {stops.onset_latency_s:+.2f} s"
-    )
+    console.result(f"stops: {stops.summary()}")
     for note in result.notes:
         console.result(f"note: {note}")
     console.result(
@@ -636,11 +632,6 @@ def _settings(path: Path | None):
     return EstimatorSettings.load(path) if path is not None else EstimatorSettings()
 
 
-def _seconds(value: float) -> str:
-    """A signed duration for a person: "+0.42 s", or "n/a" where nothing could be measured."""
-    return f"{value:+.2f} s" if math.isfinite(value) else "n/a"
-
-
 def _metrics_table(evaluation) -> list[str]:
     rows = [
         ("heading error mean", "deg", "heading_mean_deg"),
@@ -663,11 +654,7 @@ def _metrics_table(evaluation) -> list[str]:
         other = f"{base_end:>12.3f}" if base_end is not None else f"{'-':>12s}"
         lines.append(f"{'final position vs odometry (m)':30s}{fused_end:>10.3f}{other}")
     stops = evaluation.stops
-    lines.append(
-        f"stops ({evaluation.speed_source}): {stops.true_stops - stops.missed}/{stops.true_stops} "
-        f"found, {stops.false_stops} false, sample F1 {stops.f1:.3f}, move-onset latency "
-        f"{_seconds(stops.onset_latency_s)}, stop latency {_seconds(stops.stop_latency_s)}"
-    )
+    lines.append(f"stops ({evaluation.speed_source}): {stops.summary()}")
     return lines
 
 

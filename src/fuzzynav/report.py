@@ -387,8 +387,7 @@ def _html(title: str, figures, result, evaluation, description: str = "", truth_
         st = evaluation.stops
         parts.append(
             f"<p>Stops against the {html.escape(evaluation.speed_source)}: "
-            f"{st.true_stops - st.missed}/{st.true_stops} found, {st.false_stops} false, "
-            f"sample F1 {st.f1:.3f}, move-onset latency {st.onset_latency_s:+.2f} s.</p>"
+            f"{html.escape(st.summary())}.</p>"
         )
         if st.per_stop:
             parts.append(

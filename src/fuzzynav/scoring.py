@@ -7,6 +7,7 @@ truth (or any table with truth's columns) at whole seconds.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -30,7 +31,8 @@ class StopScores:
     false_stops : int
         Detected stops that overlap no true stop.
     precision, recall, f1 : float
-        Sample-level scores of "stopped".
+        Sample-level scores of "stopped". Precision is NaN where nothing was detected, recall
+        where nothing was stopped, F1 where neither (a drive with no stop, rightly found none).
     onset_latency_s : float
         Median delay (s) from a true move-off to the detected one (negative: early).
     stop_latency_s : float
@@ -49,6 +51,20 @@ class StopScores:
     onset_latency_s: float
     stop_latency_s: float
     per_stop: tuple[tuple[float, float, bool, float], ...] = ()
+
+    def summary(self) -> str:
+        """One line for a person: "3/4 found, 0 false, sample F1 0.912, move-onset latency
+        +0.42 s, stop latency +1.10 s", with "n/a" for what no stop could measure."""
+
+        def seconds(value: float) -> str:
+            return f"{value:+.2f} s" if math.isfinite(value) else "n/a"
+
+        f1 = f"{self.f1:.3f}" if math.isfinite(self.f1) else "n/a"
+        return (
+            f"{self.true_stops - self.missed}/{self.true_stops} found, {self.false_stops} false, "
+            f"sample F1 {f1}, move-onset latency {seconds(self.onset_latency_s)}, "
+            f"stop latency {seconds(self.stop_latency_s)}"
+        )
 
 
 def stop_scores(
@@ -72,9 +88,15 @@ def stop_scores(
     missed = sum(not overlaps(r, found_runs) for r in truth_runs)
     false = sum(not overlaps(r, truth_runs) for r in found_runs)
     tp = float(np.sum(w[true_stopped & detected]))
-    precision = tp / max(1.0, float(w[detected].sum()))
-    recall = tp / max(1.0, float(w[true_stopped].sum()))
-    f1 = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
+    found, true = float(w[detected].sum()), float(w[true_stopped].sum())
+    precision = tp / found if found > 0 else math.nan  # nothing detected: no precision
+    recall = tp / true if true > 0 else math.nan  # nothing to find: no recall
+    if found == 0 and true == 0:  # no stop and none detected: nothing to score
+        f1 = math.nan
+    elif tp == 0:  # every true stop sample missed, or every detected one false
+        f1 = 0.0
+    else:
+        f1 = 2 * precision * recall / (precision + recall)
     onset, stop = [], []
     per_stop = tuple(
         (
