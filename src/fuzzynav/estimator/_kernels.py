@@ -14,6 +14,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from fuzzynav.estimator._cache import refresh
+
+refresh()  # before any kernel below is loaded from numba's cache (see there)
+
 
 @numba.njit(cache=True, inline="always")
 def trapezoid(y: float, a: float, b: float, c: float, d: float) -> float:
