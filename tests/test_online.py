@@ -459,14 +459,47 @@ def test_the_levelling_is_the_same_whatever_the_chunking(no_stop, size):
     assert_chunking_changes_nothing(drive.log, rows, size, single_s=0.0)
 
 
-@pytest.mark.parametrize("scenario", ["mountain", "cruise"])
-def test_a_good_gyro_is_not_levelled_where_the_road_climbs_or_never_stops(scenario):
+@pytest.mark.parametrize(
+    ("scenario", "limit"),
+    # measured 0.75° (mountain), 0.94° (cruise) and 1.33° (highway, after its first stop's
+    # rates), the gyros' alone 0.9°, 0.95° and 1.25°
+    [("mountain", 1.0), ("cruise", 1.0), ("highway", 1.5)],
+)
+def test_a_good_gyro_is_not_levelled_where_the_road_climbs_or_never_stops(scenario, limit):
     # `mountain`: minutes on +8 % and -9 % grades, whose pitch is in the accelerometers' too, so
-    # it does not read as drift; on either, a tactical gyro's own drift never reaches a road's 5°
+    # it does not read as drift; on any of them, a tactical gyro's own drift (or what is left of
+    # it once the highway's first stop rated it) never reaches a road's 5°
     drive = simulate(
         scenario, SimulationSettings(rate_hz=20.0, vehicle="compact", grade="tactical")
     )
     rows = rows_of(drive.log, [])
     assert not (rows["quality"].to_numpy() & 32).any()
-    # measured 0.75° (mountain) and 0.94° (cruise), the gyros' alone 0.9° and 0.95°
-    assert _tilt_error_deg(rows, drive.truth).max() < 1.0
+    assert _tilt_error_deg(rows, drive.truth).max() < limit
+
+
+def test_a_segment_that_outlives_its_stop_s_rate_has_its_pitch_levelled():
+    """`highway`: the stop at its start rates the MEMS gyros' drift, then 10 minutes that no stop
+    ends, over which their bias wanders from that rate. The pitch is levelled against f_x once
+    its drift has left the stop's rate by more than a road and a speed change could show; before,
+    the stop's rate held to the end and the pitch ran 25° off."""
+    drive = simulate("highway", SimulationSettings(rate_hz=20.0, vehicle="compact", seed=5))
+    rows = rows_of(drive.log, [])
+    t = rows["t"].to_numpy()
+    levelled = (rows["quality"].to_numpy() & 32) > 0
+    assert levelled.any() and not levelled[t < 20.0 + 20.0].any()  # the stop ends at 20 s
+    # measured 0.99° in the last 2 minutes (levelled from 243 s), the gyros' alone 23.2° at most
+    error = _tilt_error_deg(rows, drive.truth)
+    assert error[t > t[-1] - 120.0].max() < 1.5 and error.max() < 12.0
+
+
+def test_the_levelling_waits_while_a_stop_is_coming():
+    """urban/compact/mt9 seed 8 brakes from 13.9 m/s to a stop at the end of a 58-s segment: the
+    braking, in f_x at the fit's edge, tilts the pitch's line by more than the speed bound allows
+    for. With a memory of 30 s (so that a 58-s segment after a rated stop may be levelled) it
+    is not levelled: a candidate stop has arrived within the latency."""
+    drive = simulate("urban", SimulationSettings(rate_hz=20.0, vehicle="compact", seed=8))
+    short = EstimatorSettings(online=OnlineSettings(level_memory_s=30.0))
+    rows = rows_of(drive.log, [], settings=short)
+    assert not (rows["quality"].to_numpy() & 32).any()
+    # measured 2.04°; 8.6° with the pitch levelled into the braking (54 samples)
+    assert _tilt_error_deg(rows, drive.truth).max() < 3.0

@@ -56,7 +56,7 @@ def _layout(*names: str) -> tuple[int, ...]:
  POOL_W, POOL_WR, POOL_WRR, RATE_SIGMA, ARW, LAST_REST_T, LAST_RATE_T, REF_G, SHAKE_W, SHAKE_G,
  SHAKE_F, INITIAL_YAW, INITIAL_SPEED, CAND_T, STOP_HEADING, ANCHOR_T, KF_P, KF_T, CORR_A, CORR_J,
  CORR_T, S_TRAIL_YAW, S_TRAIL_FY, S_TRAIL_WZ, SEG, STOP_FORCE, LAST_AID_T, INITIAL_TILT,
- TURNED, LEVEL_T, LEVEL_RAW, LEVEL_ROLL, LEVEL_FIT, ANCHORS, F_SIZE) = _layout(
+ TURNED, LEVEL_T, LEVEL_RAW, LEVEL_ROLL, LEVEL_FIT, LEVEL_PRIOR, ANCHORS, F_SIZE) = _layout(
     "s_lag_f*3", "s_lag_t", "s_aj*3", "s_fwd_f", "s_fwd_t", "s_smooth_g*3", "s_smooth_f*3",
     "s_sc_g*3", "s_sc_g2*3", "s_sc_f*3", "s_sc_f2*3", "t0", "scale", "stopped_since",
     "low_since", "att*3", "base*3", "speed", "north", "east", "accel_prev", "gn_prev", "ge_prev",
@@ -67,7 +67,7 @@ def _layout(*names: str) -> tuple[int, ...]:
     "initial_yaw", "initial_speed", "cand_t", "stop_heading", "anchor_t", "kf_p*9", "kf_t",
     "corr_a", "corr_j", "corr_t", "s_trail_yaw", "s_trail_fy", "s_trail_wz", "seg*3",
     "stop_force", "last_aid_t", "initial_tilt*2", "turned", "level_t", "level_raw*2",
-    "level_roll", "level_fit*10", f"anchors*{3 * 10}",
+    "level_roll", "level_fit*10", "level_prior*2", f"anchors*{3 * 10}",
 )  # fmt: skip
 
 # the angles whose sine and cosine :func:`_sin_cos` takes from an anchor (3 slots each, from
@@ -80,12 +80,12 @@ def _layout(*names: str) -> tuple[int, ...]:
 (N_SEEN, N_FINAL, MOTION, FIRED, CONFIRMED, PROV_STOP_START, SETTLE_ONSET, ACTIVE_COUNT,
  VERDICT, CAND_START, STOP_COUNT, BLOCK_COUNT, BLOCKS, RATED_STOPS, HAS_REF_G, ACCEPTED,
  DECIDED, STOP_BY_STOP, FIXED, TURN_COUNT, GYRO_YAW, REST_COUNT, INITIAL_REST, SEEN_MOTION,
- JUDGE_AT, LEVELLED, I_SIZE) = _layout(
+ JUDGE_AT, LEVELLED, CANDIDATE_AT, I_SIZE) = _layout(
     "n_seen", "n_final", "motion", "fired", "confirmed", "prov_stop_start", "settle_onset",
     "active_count", "verdict", "cand_start", "stop_count", "block_count", "blocks",
     "rated_stops", "has_ref_g", "accepted", "decided", "stop_by_stop*3", "fixed",
     "turn_count", "gyro_yaw", "rest_count", "initial_rest", "seen_motion", "judge_at",
-    "levelled*2",
+    "levelled*2", "candidate_at",
 )  # fmt: skip
 
 # float parameters
@@ -187,7 +187,7 @@ def new_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     f[ANCHORS:F_SIZE] = np.nan  # no anchor yet: the first use takes the sine and cosine exactly
     s = np.zeros(I_SIZE, np.int64)
     s[MOTION] = s[FIRED] = s[PROV_STOP_START] = s[SETTLE_ONSET] = -1
-    s[VERDICT] = s[CAND_START] = s[DECIDED] = s[JUDGE_AT] = -1
+    s[VERDICT] = s[CAND_START] = s[DECIDED] = s[JUDGE_AT] = s[CANDIDATE_AT] = -1
     return ring, f, s, np.zeros((6, HIST_BINS))
 
 
@@ -937,6 +937,8 @@ def _apply_rates(f, s, fp, ip, rates, sigma, t_end, duration):
                 spread = np.hypot(spread, mean)
         if c == 2:
             f[RATE_SIGMA] = spread
+        else:  # the stops' tilt rate, which a segment the levelling took over starts from
+            f[LEVEL_PRIOR + c] = f[RATE_APPLIED + c]
 
 
 @numba.njit(cache=True, inline="always")
@@ -990,12 +992,13 @@ def _fit(f, c):
 
 
 @numba.njit(cache=True)
-def _level(f, s, fp, c, t, angle, reference, keep):
-    """The tilt's axis c (0 roll, 1 pitch) levelled, in a moving segment while no stop has given
-    a drift rate (the batch's :func:`.integrity.level_gyros`, causal). A line in the time ``t``
-    (s) since the segment began is fitted to the tilt the gyros carry from its start
-    (``LEVEL_RAW``, nothing levelled) less a ``reference`` (rad), by least squares that forget
-    at ``keep`` per sample (``level_memory_s``):
+def _level(f, s, fp, c, t, angle, reference, keep, stop_ahead):
+    """The tilt's axis c (0 roll, 1 pitch) levelled in a moving segment (the batch's
+    :func:`.integrity.level_gyros`, causal, and also where a stop gave a drift rate, which a
+    segment that no stop ends for minutes outlives). A line in the time ``t`` (s) since the
+    segment began is fitted to the tilt the gyros carry from its start (``LEVEL_RAW``, no drift
+    rate taken out) less a ``reference`` (rad), by least squares that forget at ``keep`` per
+    sample (``level_memory_s``):
 
     * pitch: the accelerometers' asin(f_x / g). The road's grade is in both, so it does not read
       as drift, and the vehicle's dV/dt in f_x averages out, its speed being bounded;
@@ -1004,13 +1007,20 @@ def _level(f, s, fp, c, t, angle, reference, keep):
       bring V ω_z, with no speed to take it out.)
 
     Its slope is the gyros' drift. It is applied (renewed at each sample) once ``level_min_s``
-    has passed and the drift moves the tilt over the fit's span T (the time so far, at most two
-    memories) by more than ``level_tilt`` (more than a road could), and for the pitch by more
-    than a speed change of ``level_speed_change`` at the fit's edge could fake as well (dV/dt in
-    f_x: 6 ΔV / (g T) rad of tilt). Then the angle is the gyros' less the whole line: the
-    reference's on average over the memory. Returns ``angle`` (rad), so levelled."""
+    has passed and the drift, less the stops' rate in force (``LEVEL_PRIOR``, 0 before any),
+    moves the tilt over the fit's span T (the time so far, at most two memories) by more than
+    ``level_tilt`` (more than a road could), and for the pitch by more than a speed change of
+    ``level_speed_change`` at the fit's edge could fake as well (dV/dt in f_x: 6 ΔV / (g T) rad
+    of tilt). Not while a stop candidate has arrived within the latency (``stop_ahead``): the
+    braking into it is in f_x at the fit's very edge, from a speed that may be all the segment's,
+    and a stop that ends the segment rates the drift itself. Then the angle is the gyros' less
+    the whole line: the reference's on average over the memory. Returns ``angle`` (rad), so
+    levelled."""
     _fit_add(f, c, t, f[LEVEL_RAW + c] - reference, keep)
-    if t < fp[P_LEVEL_MIN]:
+    # after a stop's rate, not before a memory: the rate holds that long, and the departure from
+    # the stop, at the fit's edge, fakes no more than a road then (the real cloudpose phone's
+    # last segment: 59 s, its pitch levelled at 34 s by 17° and its speed worse against the CAN)
+    if t < (fp[P_LEVEL_MIN] if s[RATED_STOPS] == 0 else fp[P_LEVEL_MEMORY]):
         return angle
     offset, drift = _fit(f, c)
     if not np.isfinite(drift):
@@ -1019,7 +1029,7 @@ def _level(f, s, fp, c, t, angle, reference, keep):
     bound = fp[P_LEVEL_TILT]
     if c == 1:  # as much as a speed change at the fit's edge can fake
         bound += speed_faked_tilt(span, f[GRAVITY], fp[P_LEVEL_SPEED])
-    if not s[LEVELLED + c] and abs(drift) * span > bound:
+    if not (s[LEVELLED + c] or stop_ahead) and abs(drift - f[LEVEL_PRIOR + c]) * span > bound:
         s[LEVELLED + c] = 1
     if not s[LEVELLED + c]:
         return angle
@@ -1106,28 +1116,32 @@ def _finalize(ring, f, s, hist, fp, ip, work, k, last, tile, out, n_out, stops, 
             if ring[before, AT_REST] == 1.0:  # a segment begins: its gyro-only yaw from here
                 f[SEG], f[SEG + 1], f[SEG + 2] = f[ATT], f[ATT + 1], f[ATT + 2]
                 s[GYRO_YAW] = ip[P_GYRO_YAW] and f[e + 2] == 0.0
-            level = ip[P_INTEGRITY] and s[RATED_STOPS] == 0  # no stop gave a drift rate
-            if level and (ring[before, AT_REST] == 1.0 or k == 1):  # levelled from here
+            level = ip[P_INTEGRITY]  # every moving segment's tilt is fitted (:func:`_level`)
+            if level and (ring[before, AT_REST] == 1.0 or k == 1):  # from here
                 f[LEVEL_T] = 0.0
                 f[LEVEL_RAW], f[LEVEL_RAW + 1] = f[ATT], f[ATT + 1]
                 f[LEVEL_ROLL] = f[ATT]
                 f[LEVEL_FIT : LEVEL_FIT + 10] = 0.0
                 s[LEVELLED] = s[LEVELLED + 1] = 0
-                f[e] = f[e + 1] = 0.0
+                f[e], f[e + 1] = f[LEVEL_PRIOR], f[LEVEL_PRIOR + 1]  # the stops' (0 with none)
             roll, pitch, yaw = _heun(
                 f, ATT, A_ROLL, ring, before, row, f[e], f[e + 1], f[e + 2], dt
             )
-            if level:  # the gyros' own tilt, nothing levelled
+            if level:  # the gyros' own tilt, no drift rate taken out
                 f[LEVEL_T] += dt
                 f[LEVEL_RAW] += roll - f[ATT] + f[e] * dt
                 f[LEVEL_RAW + 1] += pitch - f[ATT + 1] + f[e + 1] * dt
                 gravity = f[GRAVITY]
                 along = min(max(ring[row, ACC] / gravity, -1.0), 1.0)
                 keep = np.exp(-dt / fp[P_LEVEL_MEMORY])
-                pitch = _level(f, s, fp, 1, f[LEVEL_T], pitch, np.arcsin(along), keep)
-                roll = _level(f, s, fp, 0, f[LEVEL_T], roll, f[LEVEL_ROLL], keep)
+                ahead = s[CANDIDATE_AT] > k  # a stop may end the segment within the latency
+                pitch = _level(f, s, fp, 1, f[LEVEL_T], pitch, np.arcsin(along), keep, ahead)
+                if s[RATED_STOPS] == 0:  # after a rated stop, the pitch alone: the stop's
+                    # roll is a ramp's or a cross-slope's, not the road's after it (hilly,
+                    # tactical: roll 0.5° → 4.8° levelled against it); f_x carries the road
+                    roll = _level(f, s, fp, 0, f[LEVEL_T], roll, f[LEVEL_ROLL], keep, ahead)
             if s[GYRO_YAW]:  # no yaw rate to apply: the yaw is the gyros' (eq. 1-3 in full),
-                e0, e1 = (0.0, 0.0) if level else (f[e], f[e + 1])  # the stops' tilt rates
+                e0, e1 = (f[LEVEL_PRIOR], f[LEVEL_PRIOR + 1]) if level else (f[e], f[e + 1])
                 seg = _heun(f, SEG, G_ROLL, ring, before, row, e0, e1, 0.0, dt)
                 f[SEG], f[SEG + 1], f[SEG + 2] = seg
                 yaw = seg[2]
@@ -1570,6 +1584,8 @@ def advance(
                     chain, False,
                 )  # fmt: skip
             _table2(ring, f, s, fp, ip, work, i)
+            if ring[row, STATE] == 0:  # the latest stop candidate (what the levelling waits on)
+                s[CANDIDATE_AT] = i
             s[N_SEEN] = i + 1
             known_until, final_until = i, i - latency
         elif finish:  # every sample left is final, with what has arrived

@@ -40,7 +40,8 @@ class OnlineSettings:
         (:func:`._online._level`; the batch's ``integrity.level_min_s``) once it has lasted this
         long (s) and the fitted drift moves the tilt over it by more than
         ``integrity.level_tilt`` (a road's) and, for the pitch, than
-        ``integrity.level_speed_change`` could fake. Default 20 s (the two bounds decide; on
+        ``integrity.level_speed_change`` could fake; after a stop's rate, its pitch alone, where
+        the drift leaves that rate by as much. Default 20 s (the two bounds decide; on
         simulated cruise and mountain drives, every vehicle, no tactical gyro was levelled even
         at 10 s).
     level_memory_s : float

@@ -525,9 +525,9 @@ def _read_only(array: NDArray[np.float64]) -> NDArray[np.float64]:
 
 #: What some ``quality`` bits mean online, where no stop is known ahead.
 ONLINE_QUALITY = {
-    32: "roll and pitch levelled (no stop gave a drift rate): their drift fitted over the last "
-    "online.level_memory_s, the pitch against the accelerometers' (f_x), the roll against the "
-    "segment's first",
+    32: "tilt levelled: its drift fitted over the last online.level_memory_s, the pitch against "
+    "the accelerometers' (f_x), and, where no stop gave a drift rate, the roll against the "
+    "segment's first; after a stop's rate, the pitch alone, once the drift left that rate",
     256: "speed unaided: more than integrity.max_unaided_s since the last rest (eq. 7's error "
     "grows without bound until the next)",
     512: "speed corrected by the speed fixes of turns (f_y = V ω_z) since the last rest",
