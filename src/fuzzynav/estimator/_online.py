@@ -1007,7 +1007,8 @@ def _level(f, s, fp, c, t, angle, reference, keep, stop_ahead):
       bring V ω_z, with no speed to take it out.)
 
     Its slope is the gyros' drift. It is applied (renewed at each sample) once ``level_min_s``
-    has passed and the drift, less the stops' rate in force (``LEVEL_PRIOR``, 0 before any),
+    has passed (after a stop's rate, ``level_memory_s``: the caller levels only the pitch then)
+    and the drift, less the stops' rate in force (``LEVEL_PRIOR``, 0 before any),
     moves the tilt over the fit's span T (the time so far, at most two memories) by more than
     ``level_tilt`` (more than a road could), and for the pitch by more than a speed change of
     ``level_speed_change`` at the fit's edge could fake as well (dV/dt in f_x: 6 ΔV / (g T) rad
