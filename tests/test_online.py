@@ -503,3 +503,22 @@ def test_the_levelling_waits_while_a_stop_is_coming():
     assert not (rows["quality"].to_numpy() & 32).any()
     # measured 2.04°; 8.6° with the pitch levelled into the braking (54 samples)
     assert _tilt_error_deg(rows, drive.truth).max() < 3.0
+
+
+def test_a_creep_the_receiver_calls_rest_does_not_bias_the_start_heading():
+    """The first course is carried back to the log's start with the yaw gyro's rate while the
+    reference says the vehicle has not moved. A receiver's speed lags a creep (the real NUANCE
+    car turned at 3.5 °/s through the last 3 s of its 18-s "rest"): a 5 °/s turn in the last 4 s
+    of `paper`'s 30-s rest must not move that rate, as it moved the mean by 0.7 °/s."""
+    from dataclasses import replace
+
+    from fuzzynav.estimator.online import _initial_rest_bias
+
+    log = simulate("paper", SimulationSettings(seed=1)).log
+    ref = log.reference
+    still_end = float(ref["t"][ref["speed"] >= 0.5].iloc[0]) - 1.0  # as the start-up takes it
+    imu = log.imu.copy()
+    creep = (imu["t"] > still_end - 4.0) & (imu["t"] < still_end)
+    imu.loc[creep, "gyr_z"] += math.radians(5.0)
+    crept = _initial_rest_bias(replace(log, imu=imu))
+    assert abs(math.degrees(crept - _initial_rest_bias(log))) < 0.02  # °/s

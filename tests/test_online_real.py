@@ -63,6 +63,10 @@ def test_nuance_online_keeps_tilt_and_speed_bounded() -> None:
     scores = evaluate(est, log, baseline=result.baseline)
     assert scores.fused.heading_rms_deg <= scores.baseline.heading_rms_deg
     assert scores.fused.speed_rms < 3.0  # measured 1.8 m/s
+    # the first course carried back by the rest's yaw rate: the car turns at 3.5 °/s in the last
+    # 3 s of what the receiver calls rest; measured 6.8° RMS (smoothed 6.6°), 11.2° when that
+    # turn went into the rest's mean rate (the initial heading 7° off)
+    assert scores.fused.heading_rms_deg < 8.0
 
 
 def test_cloudpose_closed_closes_the_speed_on_the_can_stops(cloudpose_dir: Path) -> None:

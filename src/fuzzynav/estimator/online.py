@@ -545,10 +545,14 @@ def _starts_at_rest(log: SensorLog, still: float = 0.3, within_s: float = 2.0) -
     return bool(len(near)) and bool((near < still).all())
 
 
-def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0) -> float:
-    """The yaw gyro's mean rate (rad/s) while the reference says the vehicle has not yet moved
+def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0, spreads: float = 3.0) -> float:
+    """The yaw gyro's rate at rest (rad/s) while the reference says the vehicle has not yet moved
     (before its first fix at 0.5 m/s or more, less ``margin_s``), to carry the first course back
-    to the log's start; 0 without such a stretch of 2 s or more."""
+    to the log's start; 0 without such a stretch of 2 s or more. It is the mean of the stretch's
+    1-s means that lie within ``spreads`` robust σ (1.4826 × their median absolute deviation)
+    of their median: a receiver's speed lags a creep, and the real NUANCE car turned at 3.5 °/s
+    for the last 3 s of its 18 s "at rest" (GNSS 0.07-0.35 m/s), which made the plain mean
+    −0.36 °/s against the rest's −0.03 °/s, and the initial heading 7° off for the whole drive."""
     ref = log.reference
     if ref is None or "speed" not in ref:
         return 0.0
@@ -558,7 +562,15 @@ def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0) -> float:
     still = log.t < float(moving.iloc[0]) - margin_s
     if log.t[still].size < 2 or log.t[still][-1] - log.t[0] < 2.0:
         return 0.0
-    return float(log.gyr[still, 2].mean())
+    t, rate = log.t[still], log.gyr[still, 2]
+    block = ((t - t[0]) // 1.0).astype(np.int64)
+    counts = np.bincount(block)
+    full = counts > 0
+    means = np.bincount(block, rate)[full] / counts[full]
+    centre = float(np.median(means))
+    spread = 1.4826 * float(np.median(np.abs(means - centre)))
+    kept = np.abs(means - centre) <= spreads * spread
+    return float(np.average(means[kept], weights=counts[full][kept]))
 
 
 def start_online(
