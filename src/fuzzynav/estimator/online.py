@@ -565,12 +565,12 @@ def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0, spreads: float = 3
     t, rate = log.t[still], log.gyr[still, 2]
     block = ((t - t[0]) // 1.0).astype(np.int64)
     counts = np.bincount(block)
-    full = counts > 0
-    means = np.bincount(block, rate)[full] / counts[full]
+    present = counts > 0  # a gap in the log leaves its seconds empty
+    means = np.bincount(block, rate)[present] / counts[present]
     centre = float(np.median(means))
     spread = 1.4826 * float(np.median(np.abs(means - centre)))
-    kept = np.abs(means - centre) <= spreads * spread
-    return float(np.average(means[kept], weights=counts[full][kept]))
+    kept = np.abs(means - centre) <= spreads * spread  # the median's own block at least
+    return float(np.average(means[kept], weights=counts[present][kept]))
 
 
 def start_online(
