@@ -569,7 +569,7 @@ def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0, spreads: float = 3
     means = np.bincount(block, rate)[present] / counts[present]
     centre = float(np.median(means))
     spread = 1.4826 * float(np.median(np.abs(means - centre)))
-    kept = np.abs(means - centre) <= spreads * spread  # the median's own block at least
+    kept = np.abs(means - centre) <= spreads * spread  # half the blocks at least (one MAD)
     return float(np.average(means[kept], weights=counts[present][kept]))
 
 
