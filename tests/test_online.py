@@ -4,6 +4,7 @@ close to the truth of a simulated drive, and one-line errors for bad input."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -14,7 +15,7 @@ from hypothesis import strategies as st
 from fuzzynav.errors import FuzzynavError
 from fuzzynav.estimator import EstimatorSettings, estimate
 from fuzzynav.estimator.compiled import OnlineSettings, required_latency_s
-from fuzzynav.estimator.online import ONLINE_COLUMNS, OnlineEstimator
+from fuzzynav.estimator.online import ONLINE_COLUMNS, OnlineEstimator, _initial_rest_bias
 from fuzzynav.sim import SimulationSettings, simulate
 from onlinerows import assert_chunking_changes_nothing, assert_same_rows, fed, rows_of
 
@@ -510,10 +511,6 @@ def test_a_creep_the_receiver_calls_rest_does_not_bias_the_start_heading():
     reference says the vehicle has not moved. A receiver's speed lags a creep (the real NUANCE
     car turned at 3.5 °/s through the last 3 s of its 18-s "rest"): a 5 °/s turn in the last 4 s
     of `paper`'s 30-s rest must not move that rate, as it moved the mean by 0.7 °/s."""
-    from dataclasses import replace
-
-    from fuzzynav.estimator.online import _initial_rest_bias
-
     log = simulate("paper", SimulationSettings(seed=1)).log
     ref = log.reference
     still_end = float(ref["t"][ref["speed"] >= 0.5].iloc[0]) - 1.0  # as the start-up takes it

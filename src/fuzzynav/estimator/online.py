@@ -63,6 +63,7 @@ from fuzzynav.estimator.closing import ARRIVAL_S, CLOSED, StopCloser
 from fuzzynav.estimator.frames import column_table, estimates_frame
 from fuzzynav.estimator.fuzzy import FuzzyEngine
 from fuzzynav.estimator.settings import EstimatorSettings
+from fuzzynav.runs import second_means
 from fuzzynav.sensorlog import LogMetadata, SensorLog
 
 if TYPE_CHECKING:
@@ -562,15 +563,11 @@ def _initial_rest_bias(log: SensorLog, margin_s: float = 1.0, spreads: float = 3
     still = log.t < float(moving.iloc[0]) - margin_s
     if log.t[still].size < 2 or log.t[still][-1] - log.t[0] < 2.0:
         return 0.0
-    t, rate = log.t[still], log.gyr[still, 2]
-    block = ((t - t[0]) // 1.0).astype(np.int64)
-    counts = np.bincount(block)
-    present = counts > 0  # a gap in the log leaves its seconds empty
-    means = np.bincount(block, rate)[present] / counts[present]
+    means = second_means(log.t[still], log.gyr[still, 2:3])[:, 0]
     centre = float(np.median(means))
     spread = 1.4826 * float(np.median(np.abs(means - centre)))
-    kept = np.abs(means - centre) <= spreads * spread  # half the blocks at least (one MAD)
-    return float(np.average(means[kept], weights=counts[present][kept]))
+    kept = np.abs(means - centre) <= spreads * spread  # half the seconds at least (one MAD)
+    return float(means[kept].mean())
 
 
 def start_online(
